@@ -1,0 +1,15 @@
+# dtail's root config. Pick an experiment: `dtail experiment=<name>`; list groups: `dtail --help`.
+defaults:
+  - env: pendulum
+  - expert: ppo
+  - agent: dtail_gan
+  - schedule: bernoulli
+  - experiment: benchmark
+  - _self_
+
+# The job an experiment runs (see dtail/cli.py: JOBS).
+job: benchmark
+# Master seed of the run; every component derives its seed from it.
+seed: 0
+# Where results, checkpoints and logs go (Hydra's run folder by default).
+output_dir: ${hydra:runtime.output_dir}

@@ -1,0 +1,4 @@
+# Run multirun sweeps (seeds, experiments) in parallel local processes.
+defaults:
+  - joblib
+n_jobs: 2

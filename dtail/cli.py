@@ -1,0 +1,62 @@
+"""The `dtail` command: a Hydra entry point.
+
+`dtail experiment=<name> [key=value ...]` composes `configs/config.yaml` with the chosen
+experiment and runs its `job`. `dtail --help` lists the config groups; `dtail -m ...`
+sweeps (e.g. `seed=0,1,2`) through Hydra's launchers.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import hydra
+from omegaconf import DictConfig, OmegaConf
+
+__all__ = ["JOBS", "config_dir", "main", "run_job"]
+
+JOBS: dict[str, str] = {
+    "benchmark": "dtail._benchmarks:run_benchmark_job",
+    "collect": "dtail.experts.jobs:run_collect",
+}
+"""Job name → `module:function` taking the composed config and returning a result dict."""
+
+
+def config_dir() -> Path:
+    """The folder of dtail's Hydra configs (inside the installed package)."""
+    return Path(__file__).resolve().parent / "configs"
+
+
+def run_job(cfg: DictConfig) -> dict[str, Any]:
+    """Runs `cfg.job` and returns its result."""
+    job = cfg.get("job")
+    if job not in JOBS:
+        raise SystemExit(f"dtail: unknown job {job!r}; known jobs: {', '.join(sorted(JOBS))}")
+    module, func = JOBS[job].split(":")
+    try:
+        fn = getattr(importlib.import_module(module), func)
+    except ImportError as e:
+        raise SystemExit(f"dtail: job {job!r} is not available in this installation: {e}") from e
+    return fn(cfg)
+
+
+@hydra.main(version_base="1.3", config_path="configs", config_name="config")
+def _hydra_main(cfg: DictConfig) -> None:
+    result = run_job(cfg)
+    if result:
+        out = Path(cfg.output_dir) / "result.json"
+        out.write_text(json.dumps(result, indent=2, default=str))
+        print(f"result written to {out}")
+
+
+def main() -> None:
+    """Console-script entry point."""
+    _hydra_main()
+
+
+if __name__ == "__main__":
+    main()
+    sys.exit(0)

@@ -1,0 +1,42 @@
+"""Learner rewards from discriminator logits.
+
+The discriminator returns a logit ℓ with D = σ(ℓ) = P(sample is expert). The learner is
+rewarded with `"gail"`: softplus(ℓ) = −log(1 − D), or `"airl"`: ℓ = log D − log(1 − D).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from dtail import _rust
+from dtail._arrays import as_f32
+
+__all__ = ["RewardKind", "from_logits"]
+
+RewardKind = Literal["gail", "airl"]
+_KINDS = ("gail", "airl")
+
+
+def from_logits(logits: Any, kind: RewardKind = "gail") -> Any:
+    """Rewards for logits: a torch tensor in gives a tensor out, anything else a float32 array.
+
+    Stable for |ℓ| up to 1e4 (and beyond): softplus is computed as max(ℓ, 0) + log1p(e^−|ℓ|).
+    """
+    if kind not in _KINDS:
+        raise ValueError(f"kind must be one of {_KINDS}, got {kind!r}")
+    if isinstance(logits, torch.Tensor):
+        if logits.device.type == "cpu" and logits.dtype == torch.float32:
+            x = logits.detach().contiguous().numpy()
+            return torch.from_numpy(_rust.rewards_from_logits(x, kind))
+        return F.softplus(logits, threshold=1.0) if kind == "gail" else logits.clone()
+    return _rust.rewards_from_logits(as_f32(logits, "logits"), kind)
+
+
+def _reference(logits: np.ndarray, kind: RewardKind = "gail") -> np.ndarray:
+    """NumPy reference of `from_logits` (used by the tests)."""
+    x = np.asarray(logits, dtype=np.float64)
+    return (np.logaddexp(0.0, x) if kind == "gail" else x).astype(np.float32)

@@ -1,0 +1,622 @@
+//! Fixed-capacity ring buffer of transitions with per-row metadata.
+//!
+//! Fields are stored row-major in one `Vec` each and never reallocated, so the Python
+//! layer can hand out zero-copy views of them. Filtered sampling (by task, by step index)
+//! goes through an index that is rebuilt lazily after rows were added.
+
+use std::collections::{BTreeMap, HashMap};
+use std::io::Write;
+
+use crate::error::{check_len, CoreError, CoreResult};
+use crate::rng::Rng;
+
+/// Rows to append, `n` transitions, every field row-major.
+pub struct Rows<'a> {
+    pub obs: &'a [f32],
+    pub act: &'a [f32],
+    pub rew: &'a [f32],
+    pub next_obs: &'a [f32],
+    pub done: &'a [f32],
+    pub episode: &'a [i64],
+    pub t: &'a [i64],
+    pub task: &'a [i64],
+}
+
+/// Destination of a sample of `n` rows, every field row-major.
+pub struct RowsMut<'a> {
+    pub obs: &'a mut [f32],
+    pub act: &'a mut [f32],
+    pub rew: &'a mut [f32],
+    pub next_obs: &'a mut [f32],
+    pub done: &'a mut [f32],
+    pub episode: &'a mut [i64],
+    pub t: &'a mut [i64],
+    pub task: &'a mut [i64],
+}
+
+/// Which rows a sample draws from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Selector {
+    /// Every stored row.
+    All,
+    /// Rows of one task.
+    Task(i64),
+    /// Rows whose step index is `t` (the nearest stored `t` when none is), optionally
+    /// restricted to one task.
+    Aligned { t: i64, task: Option<i64> },
+}
+
+#[derive(Debug, Default)]
+struct Index {
+    by_task: HashMap<i64, Vec<u32>>,
+    by_t: BTreeMap<i64, Vec<u32>>,
+    by_task_t: BTreeMap<(i64, i64), Vec<u32>>,
+}
+
+/// The fields a buffer stores, in file order.
+pub const FLOAT_FIELDS: [&str; 5] = ["obs", "act", "rew", "next_obs", "done"];
+/// The int64 metadata fields, in file order.
+pub const INT_FIELDS: [&str; 3] = ["episode", "t", "task"];
+
+const MAGIC: &[u8; 8] = b"DTAILRB\0";
+const FORMAT_VERSION: u32 = 1;
+const HEADER_LEN: usize = 8 + 4 + 5 * 8 + 4 * 8;
+
+/// A ring buffer of transitions.
+#[derive(Debug)]
+pub struct ReplayStorage {
+    capacity: usize,
+    obs_dim: usize,
+    act_dim: usize,
+    obs: Vec<f32>,
+    act: Vec<f32>,
+    rew: Vec<f32>,
+    next_obs: Vec<f32>,
+    done: Vec<f32>,
+    episode: Vec<i64>,
+    t: Vec<i64>,
+    task: Vec<i64>,
+    len: usize,
+    pos: usize,
+    rng: Rng,
+    index: Option<Index>,
+}
+
+impl ReplayStorage {
+    /// An empty buffer of `capacity` rows.
+    pub fn new(capacity: usize, obs_dim: usize, act_dim: usize, seed: u64) -> CoreResult<Self> {
+        if capacity == 0 {
+            return Err(CoreError::value("capacity must be positive, got 0"));
+        }
+        if capacity > u32::MAX as usize {
+            return Err(CoreError::value(format!(
+                "capacity must be at most {}, got {capacity}",
+                u32::MAX
+            )));
+        }
+        if obs_dim == 0 {
+            return Err(CoreError::value("obs_dim must be positive, got 0"));
+        }
+        if act_dim == 0 {
+            return Err(CoreError::value("act_dim must be positive, got 0"));
+        }
+        let total = capacity
+            .checked_mul(2 * obs_dim + act_dim + 2)
+            .ok_or_else(|| CoreError::value("capacity * row size overflows"))?;
+        let _ = total;
+        Ok(ReplayStorage {
+            capacity,
+            obs_dim,
+            act_dim,
+            obs: vec![0.0; capacity * obs_dim],
+            act: vec![0.0; capacity * act_dim],
+            rew: vec![0.0; capacity],
+            next_obs: vec![0.0; capacity * obs_dim],
+            done: vec![0.0; capacity],
+            episode: vec![0; capacity],
+            t: vec![0; capacity],
+            task: vec![0; capacity],
+            len: 0,
+            pos: 0,
+            rng: Rng::seed_from_u64(seed),
+            index: None,
+        })
+    }
+
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+    pub fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+    pub fn act_dim(&self) -> usize {
+        self.act_dim
+    }
+    /// Number of stored rows.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+    /// Storage row the next added transition goes to.
+    pub fn pos(&self) -> usize {
+        self.pos
+    }
+    pub fn rng_state(&self) -> [u64; 4] {
+        self.rng.state()
+    }
+    pub fn set_rng_state(&mut self, state: [u64; 4]) -> CoreResult<()> {
+        self.rng = Rng::from_state(state)?;
+        Ok(())
+    }
+
+    /// Width of a float field (1 for `rew` and `done`).
+    pub fn field_width(&self, field: &str) -> CoreResult<usize> {
+        match field {
+            "obs" | "next_obs" => Ok(self.obs_dim),
+            "act" => Ok(self.act_dim),
+            "rew" | "done" | "episode" | "t" | "task" => Ok(1),
+            _ => Err(CoreError::value(format!(
+                "unknown field {field:?}; fields are obs, act, rew, next_obs, done, episode, t, task"
+            ))),
+        }
+    }
+
+    /// The whole storage of a float field (capacity rows).
+    pub fn float_field(&self, field: &str) -> CoreResult<&[f32]> {
+        match field {
+            "obs" => Ok(&self.obs),
+            "act" => Ok(&self.act),
+            "rew" => Ok(&self.rew),
+            "next_obs" => Ok(&self.next_obs),
+            "done" => Ok(&self.done),
+            _ => Err(CoreError::value(format!("{field:?} is not a float field"))),
+        }
+    }
+
+    /// The whole storage of an int64 field (capacity rows).
+    pub fn int_field(&self, field: &str) -> CoreResult<&[i64]> {
+        match field {
+            "episode" => Ok(&self.episode),
+            "t" => Ok(&self.t),
+            "task" => Ok(&self.task),
+            _ => Err(CoreError::value(format!("{field:?} is not an int field"))),
+        }
+    }
+
+    /// Appends `n` rows (n = `rows.rew.len()`), overwriting the oldest when full.
+    pub fn add(&mut self, rows: &Rows<'_>) -> CoreResult<()> {
+        let n = rows.rew.len();
+        check_len("obs", rows.obs.len(), n, self.obs_dim)?;
+        check_len("act", rows.act.len(), n, self.act_dim)?;
+        check_len("next_obs", rows.next_obs.len(), n, self.obs_dim)?;
+        check_len("done", rows.done.len(), n, 1)?;
+        check_len("episode", rows.episode.len(), n, 1)?;
+        check_len("t", rows.t.len(), n, 1)?;
+        check_len("task", rows.task.len(), n, 1)?;
+        if n == 0 {
+            return Ok(());
+        }
+        // Only the last `capacity` rows of an oversized batch survive.
+        let skip = n.saturating_sub(self.capacity);
+        if skip > 0 {
+            self.pos = (self.pos + skip) % self.capacity;
+        }
+        let (od, ad) = (self.obs_dim, self.act_dim);
+        let mut i = skip;
+        while i < n {
+            let chunk = (n - i).min(self.capacity - self.pos);
+            let (p, q) = (self.pos, i);
+            self.obs[p * od..(p + chunk) * od].copy_from_slice(&rows.obs[q * od..(q + chunk) * od]);
+            self.next_obs[p * od..(p + chunk) * od]
+                .copy_from_slice(&rows.next_obs[q * od..(q + chunk) * od]);
+            self.act[p * ad..(p + chunk) * ad].copy_from_slice(&rows.act[q * ad..(q + chunk) * ad]);
+            self.rew[p..p + chunk].copy_from_slice(&rows.rew[q..q + chunk]);
+            self.done[p..p + chunk].copy_from_slice(&rows.done[q..q + chunk]);
+            self.episode[p..p + chunk].copy_from_slice(&rows.episode[q..q + chunk]);
+            self.t[p..p + chunk].copy_from_slice(&rows.t[q..q + chunk]);
+            self.task[p..p + chunk].copy_from_slice(&rows.task[q..q + chunk]);
+            self.pos = (self.pos + chunk) % self.capacity;
+            self.len = (self.len + chunk).min(self.capacity);
+            i += chunk;
+        }
+        self.index = None;
+        Ok(())
+    }
+
+    fn ensure_index(&mut self) {
+        if self.index.is_none() {
+            let mut idx = Index::default();
+            for row in 0..self.len {
+                let (task, t) = (self.task[row], self.t[row]);
+                idx.by_task.entry(task).or_default().push(row as u32);
+                idx.by_t.entry(t).or_default().push(row as u32);
+                idx.by_task_t.entry((task, t)).or_default().push(row as u32);
+            }
+            self.index = Some(idx);
+        }
+    }
+
+    /// The task ids present in the buffer, sorted.
+    pub fn tasks(&mut self) -> Vec<i64> {
+        self.ensure_index();
+        let mut tasks: Vec<i64> =
+            self.index.as_ref().map(|i| i.by_task.keys().copied().collect()).unwrap_or_default();
+        tasks.sort_unstable();
+        tasks
+    }
+
+    /// Draws `n` row indices (with replacement) from the rows `selector` picks.
+    pub fn sample_indices(&mut self, n: usize, selector: Selector) -> CoreResult<Vec<usize>> {
+        if n == 0 {
+            return Err(CoreError::value("batch_size must be positive, got 0"));
+        }
+        if self.len == 0 {
+            return Err(CoreError::value("cannot sample from an empty buffer"));
+        }
+        let mut out = Vec::with_capacity(n);
+        if selector == Selector::All {
+            let len = self.len as u64;
+            for _ in 0..n {
+                out.push(self.rng.below(len) as usize);
+            }
+            return Ok(out);
+        }
+        self.ensure_index();
+        let rows = match (self.index.as_ref(), selector) {
+            (Some(idx), Selector::Task(task)) => idx.by_task.get(&task),
+            (Some(idx), Selector::Aligned { t, task: None }) => {
+                let lo = idx.by_t.range(..=t).next_back().map(|(k, v)| (*k, v));
+                let hi = idx.by_t.range(t..).next().map(|(k, v)| (*k, v));
+                choose_nearest(lo, hi, t)
+            }
+            (Some(idx), Selector::Aligned { t, task: Some(task) }) => {
+                let lo = idx.by_task_t.range((task, i64::MIN)..=(task, t)).next_back();
+                let hi = idx.by_task_t.range((task, t)..=(task, i64::MAX)).next();
+                choose_nearest(lo.map(|(k, v)| (k.1, v)), hi.map(|(k, v)| (k.1, v)), t)
+            }
+            _ => None,
+        };
+        match rows {
+            Some(rows) => {
+                let len = rows.len() as u64;
+                for _ in 0..n {
+                    out.push(rows[self.rng.below(len) as usize] as usize);
+                }
+                Ok(out)
+            }
+            None => {
+                let task = match selector {
+                    Selector::Task(k) | Selector::Aligned { task: Some(k), .. } => k,
+                    _ => 0,
+                };
+                let tasks = self.tasks();
+                Err(CoreError::value(format!(
+                    "unknown task id {task}: the buffer holds rows of tasks {tasks:?}"
+                )))
+            }
+        }
+    }
+
+    /// Copies the rows `indices` into `out` (every field of `out` sized for them).
+    pub fn gather(&self, indices: &[usize], out: &mut RowsMut<'_>) -> CoreResult<()> {
+        let n = indices.len();
+        let (od, ad) = (self.obs_dim, self.act_dim);
+        check_len("out.obs", out.obs.len(), n, od)?;
+        check_len("out.act", out.act.len(), n, ad)?;
+        check_len("out.next_obs", out.next_obs.len(), n, od)?;
+        check_len("out.rew", out.rew.len(), n, 1)?;
+        check_len("out.done", out.done.len(), n, 1)?;
+        check_len("out.episode", out.episode.len(), n, 1)?;
+        check_len("out.t", out.t.len(), n, 1)?;
+        check_len("out.task", out.task.len(), n, 1)?;
+        if let Some(&bad) = indices.iter().find(|&&r| r >= self.len) {
+            return Err(CoreError::value(format!(
+                "row index {bad} out of range for {} stored rows",
+                self.len
+            )));
+        }
+        for (k, &r) in indices.iter().enumerate() {
+            out.obs[k * od..(k + 1) * od].copy_from_slice(&self.obs[r * od..(r + 1) * od]);
+            out.next_obs[k * od..(k + 1) * od].copy_from_slice(&self.next_obs[r * od..(r + 1) * od]);
+            out.act[k * ad..(k + 1) * ad].copy_from_slice(&self.act[r * ad..(r + 1) * ad]);
+            out.rew[k] = self.rew[r];
+            out.done[k] = self.done[r];
+            out.episode[k] = self.episode[r];
+            out.t[k] = self.t[r];
+            out.task[k] = self.task[r];
+        }
+        Ok(())
+    }
+
+    /// Samples `out`-many rows into `out`.
+    pub fn sample_into(&mut self, selector: Selector, out: &mut RowsMut<'_>) -> CoreResult<()> {
+        let idx = self.sample_indices(out.rew.len(), selector)?;
+        self.gather(&idx, out)
+    }
+
+    /// Serializes the buffer (stored rows, write position and RNG state) with a CRC32
+    /// checksum.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let n = self.len;
+        let mut buf = Vec::with_capacity(HEADER_LEN + n * (8 * 4 + (2 * self.obs_dim + self.act_dim + 2) * 4) + 4);
+        buf.extend_from_slice(MAGIC);
+        buf.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        for v in [self.capacity, self.obs_dim, self.act_dim, self.len, self.pos] {
+            buf.extend_from_slice(&(v as u64).to_le_bytes());
+        }
+        for s in self.rng.state() {
+            buf.extend_from_slice(&s.to_le_bytes());
+        }
+        let (od, ad) = (self.obs_dim, self.act_dim);
+        for (data, w) in [
+            (&self.obs, od),
+            (&self.act, ad),
+            (&self.rew, 1),
+            (&self.next_obs, od),
+            (&self.done, 1),
+        ] {
+            for v in &data[..n * w] {
+                buf.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        for data in [&self.episode, &self.t, &self.task] {
+            for v in &data[..n] {
+                buf.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        let crc = crc32fast::hash(&buf);
+        buf.extend_from_slice(&crc.to_le_bytes());
+        buf
+    }
+
+    /// Parses [`ReplayStorage::to_bytes`]' output; `source` names it in errors.
+    pub fn from_bytes(bytes: &[u8], source: &str) -> CoreResult<Self> {
+        if bytes.len() < 8 || &bytes[..8] != MAGIC {
+            return Err(CoreError::value(format!(
+                "{source} is not a dtail replay buffer file (bad magic bytes)"
+            )));
+        }
+        if bytes.len() < HEADER_LEN + 4 {
+            return Err(CoreError::value(format!(
+                "{source} is truncated: {} bytes, shorter than the header",
+                bytes.len()
+            )));
+        }
+        let mut r = Reader { bytes, pos: 8 };
+        let version = r.u32();
+        if version != FORMAT_VERSION {
+            return Err(CoreError::value(format!(
+                "{source} has replay buffer format version {version}; this dtail reads version {FORMAT_VERSION}"
+            )));
+        }
+        let dims: Vec<u64> = (0..5).map(|_| r.u64()).collect();
+        let state = [r.u64(), r.u64(), r.u64(), r.u64()];
+        let to_usize = |v: u64, what: &str| -> CoreResult<usize> {
+            usize::try_from(v).map_err(|_| CoreError::value(format!("{source}: {what} {v} is too large")))
+        };
+        let capacity = to_usize(dims[0], "capacity")?;
+        let obs_dim = to_usize(dims[1], "obs_dim")?;
+        let act_dim = to_usize(dims[2], "act_dim")?;
+        let len = to_usize(dims[3], "len")?;
+        let pos = to_usize(dims[4], "pos")?;
+        let row_bytes = (2 * obs_dim + act_dim + 2)
+            .checked_mul(4)
+            .and_then(|b| b.checked_add(3 * 8))
+            .ok_or_else(|| CoreError::value(format!("{source}: corrupt header")))?;
+        let expected = len
+            .checked_mul(row_bytes)
+            .and_then(|b| b.checked_add(HEADER_LEN + 4))
+            .ok_or_else(|| CoreError::value(format!("{source}: corrupt header")))?;
+        if bytes.len() != expected {
+            return Err(CoreError::value(format!(
+                "{source} is truncated or corrupt: expected {expected} bytes, found {}",
+                bytes.len()
+            )));
+        }
+        let body = &bytes[..bytes.len() - 4];
+        let stored = u32::from_le_bytes(bytes[bytes.len() - 4..].try_into().unwrap_or([0; 4]));
+        if crc32fast::hash(body) != stored {
+            return Err(CoreError::value(format!(
+                "{source} is corrupt: checksum mismatch"
+            )));
+        }
+        if len > capacity || (pos >= capacity) || (len < capacity && pos != len) {
+            return Err(CoreError::value(format!(
+                "{source}: inconsistent header (capacity {capacity}, len {len}, pos {pos})"
+            )));
+        }
+        let mut s = ReplayStorage::new(capacity, obs_dim, act_dim, 0)?;
+        s.rng = Rng::from_state(state)?;
+        s.len = len;
+        s.pos = pos;
+        for (field, w) in [("obs", obs_dim), ("act", act_dim), ("rew", 1), ("next_obs", obs_dim), ("done", 1)] {
+            let dst: &mut Vec<f32> = match field {
+                "obs" => &mut s.obs,
+                "act" => &mut s.act,
+                "rew" => &mut s.rew,
+                "next_obs" => &mut s.next_obs,
+                _ => &mut s.done,
+            };
+            for v in dst[..len * w].iter_mut() {
+                *v = r.f32();
+            }
+        }
+        for field in INT_FIELDS {
+            let dst: &mut Vec<i64> = match field {
+                "episode" => &mut s.episode,
+                "t" => &mut s.t,
+                _ => &mut s.task,
+            };
+            for v in dst[..len].iter_mut() {
+                *v = r.i64();
+            }
+        }
+        Ok(s)
+    }
+
+    /// Writes the buffer to `path` atomically (temporary file, fsync, rename).
+    pub fn save(&self, path: &str) -> CoreResult<()> {
+        let bytes = self.to_bytes();
+        write_atomically(path, &bytes)
+    }
+
+    /// Reads a buffer written by [`ReplayStorage::save`].
+    pub fn load(path: &str) -> CoreResult<Self> {
+        let bytes = std::fs::read(path).map_err(|e| CoreError::io(path, &e))?;
+        Self::from_bytes(&bytes, path)
+    }
+}
+
+/// Writes `bytes` to `path` through a temporary file in the same folder and a rename, so a
+/// crash never leaves a half-written file at `path`.
+pub fn write_atomically(path: &str, bytes: &[u8]) -> CoreResult<()> {
+    let tmp = format!("{path}.tmp-{}", std::process::id());
+    let result = (|| -> std::io::Result<()> {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(CoreError::io(path, &e));
+    }
+    Ok(())
+}
+
+fn choose_nearest<'m>(
+    lo: Option<(i64, &'m Vec<u32>)>,
+    hi: Option<(i64, &'m Vec<u32>)>,
+    t: i64,
+) -> Option<&'m Vec<u32>> {
+    match (lo, hi) {
+        (Some((a, va)), Some((b, vb))) => {
+            if (t as i128 - a as i128) <= (b as i128 - t as i128) {
+                Some(va)
+            } else {
+                Some(vb)
+            }
+        }
+        (Some((_, v)), None) | (None, Some((_, v))) => Some(v),
+        (None, None) => None,
+    }
+}
+
+struct Reader<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+}
+
+impl Reader<'_> {
+    fn take<const N: usize>(&mut self) -> [u8; N] {
+        let mut out = [0u8; N];
+        out.copy_from_slice(&self.bytes[self.pos..self.pos + N]);
+        self.pos += N;
+        out
+    }
+    fn u32(&mut self) -> u32 {
+        u32::from_le_bytes(self.take())
+    }
+    fn u64(&mut self) -> u64 {
+        u64::from_le_bytes(self.take())
+    }
+    fn i64(&mut self) -> i64 {
+        i64::from_le_bytes(self.take())
+    }
+    fn f32(&mut self) -> f32 {
+        f32::from_le_bytes(self.take())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn filled(capacity: usize, n: usize) -> ReplayStorage {
+        let mut s = ReplayStorage::new(capacity, 2, 1, 0).unwrap();
+        let obs: Vec<f32> = (0..n * 2).map(|v| v as f32).collect();
+        let act: Vec<f32> = (0..n).map(|v| v as f32).collect();
+        let rew = act.clone();
+        let done = vec![0.0; n];
+        let ep: Vec<i64> = (0..n as i64).map(|i| i / 10).collect();
+        let t: Vec<i64> = (0..n as i64).map(|i| i % 10).collect();
+        let task: Vec<i64> = (0..n as i64).map(|i| i % 2).collect();
+        s.add(&Rows { obs: &obs, act: &act, rew: &rew, next_obs: &obs, done: &done, episode: &ep, t: &t, task: &task })
+            .unwrap();
+        s
+    }
+
+    fn sample(s: &mut ReplayStorage, n: usize, sel: Selector) -> (Vec<f32>, Vec<i64>, Vec<i64>) {
+        let (mut o, mut a, mut r, mut no, mut d) =
+            (vec![0.0; n * 2], vec![0.0; n], vec![0.0; n], vec![0.0; n * 2], vec![0.0; n]);
+        let (mut e, mut t, mut k) = (vec![0; n], vec![0; n], vec![0; n]);
+        let mut out = RowsMut { obs: &mut o, act: &mut a, rew: &mut r, next_obs: &mut no, done: &mut d, episode: &mut e, t: &mut t, task: &mut k };
+        s.sample_into(sel, &mut out).unwrap();
+        (a, t, k)
+    }
+
+    #[test]
+    fn ring_overwrites_oldest() {
+        let s = filled(5, 7);
+        assert_eq!(s.len(), 5);
+        assert_eq!(s.pos(), 2);
+        // rows 5, 6 overwrote storage rows 0, 1
+        assert_eq!(&s.act[..5], &[5.0, 6.0, 2.0, 3.0, 4.0]);
+        let big = filled(3, 10);
+        assert_eq!(&big.act[..3], &[9.0, 7.0, 8.0]);
+        assert_eq!(big.pos(), 1);
+    }
+
+    #[test]
+    fn sampling_by_task_and_step() {
+        let mut s = filled(100, 100);
+        let (a, _, k) = sample(&mut s, 50, Selector::Task(1));
+        assert!(k.iter().all(|&v| v == 1));
+        assert!(a.iter().all(|&v| (v as i64) % 2 == 1));
+        let (_, t, _) = sample(&mut s, 50, Selector::Aligned { t: 3, task: None });
+        assert!(t.iter().all(|&v| v == 3));
+        // no t = 42 stored: the nearest (9) is used
+        let (_, t, _) = sample(&mut s, 10, Selector::Aligned { t: 42, task: Some(0) });
+        assert!(t.iter().all(|&v| v == 8), "{t:?}");
+        let (_, t, k) = sample(&mut s, 10, Selector::Aligned { t: 3, task: Some(1) });
+        assert!(t.iter().all(|&v| v == 3) && k.iter().all(|&v| v == 1));
+        assert!(s.sample_indices(3, Selector::Task(7)).is_err());
+        assert!(s.sample_indices(0, Selector::All).is_err());
+    }
+
+    #[test]
+    fn same_seed_same_samples() {
+        let mut a = filled(100, 100);
+        let mut b = filled(100, 100);
+        assert_eq!(a.sample_indices(20, Selector::All).unwrap(), b.sample_indices(20, Selector::All).unwrap());
+    }
+
+    #[test]
+    fn empty_and_bad_rows() {
+        let mut s = ReplayStorage::new(4, 2, 1, 0).unwrap();
+        assert!(s.sample_indices(1, Selector::All).is_err());
+        let err = s
+            .add(&Rows { obs: &[0.0; 3], act: &[0.0], rew: &[0.0], next_obs: &[0.0; 2], done: &[0.0], episode: &[0], t: &[0], task: &[0] })
+            .unwrap_err();
+        assert!(err.to_string().contains("obs"));
+        assert!(ReplayStorage::new(0, 1, 1, 0).is_err());
+    }
+
+    #[test]
+    fn bytes_round_trip_and_corruption() {
+        let mut s = filled(8, 11);
+        let bytes = s.to_bytes();
+        let mut r = ReplayStorage::from_bytes(&bytes, "mem").unwrap();
+        assert_eq!(r.act, s.act);
+        assert_eq!(r.pos(), s.pos());
+        assert_eq!(r.sample_indices(5, Selector::All).unwrap(), s.sample_indices(5, Selector::All).unwrap());
+        assert!(ReplayStorage::from_bytes(&bytes[..bytes.len() - 3], "mem").is_err());
+        let mut bad = bytes.clone();
+        let k = bad.len() / 2;
+        bad[k] ^= 0xFF;
+        assert!(ReplayStorage::from_bytes(&bad, "mem").unwrap_err().to_string().contains("checksum"));
+        assert!(ReplayStorage::from_bytes(b"PK\x03\x04 not a buffer", "mem").unwrap_err().to_string().contains("not a dtail"));
+    }
+}

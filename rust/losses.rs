@@ -1,0 +1,225 @@
+//! Loss kernels with their gradients, for batches of row vectors.
+//!
+//! Each function returns the batch-mean loss and writes the gradient of that loss (for an
+//! upstream gradient of 1) into the caller's buffer; the autograd wrappers scale it.
+
+use crate::error::{check_len, CoreError, CoreResult};
+
+#[inline]
+fn dot(a: &[f32], b: &[f32]) -> f32 {
+    let mut acc = [0.0f32; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for k in 0..8 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    let mut s = acc.iter().sum::<f32>();
+    for (x, y) in ra.iter().zip(rb) {
+        s += x * y;
+    }
+    s
+}
+
+/// Cosine-similarity contrastive loss: per pair −cos(z, z_other) where `same_task` is set
+/// and +cos where not, averaged over the batch. Norms are clamped below at `eps` (as torch's
+/// `cosine_similarity`). The gradient flows into `z` only (`z_other` is stop-gradient).
+pub fn contrastive_cosine(
+    z: &[f32],
+    z_other: &[f32],
+    same_task: &[bool],
+    dim: usize,
+    eps: f32,
+    grad_z: &mut [f32],
+) -> CoreResult<f32> {
+    let b = same_task.len();
+    if b == 0 {
+        return Err(CoreError::value("z must hold at least one row"));
+    }
+    check_len("z", z.len(), b, dim)?;
+    check_len("z_other", z_other.len(), b, dim)?;
+    check_len("grad_z", grad_z.len(), b, dim)?;
+    let inv_b = 1.0 / b as f32;
+    let mut total = 0.0f32;
+    for i in 0..b {
+        let (zi, oi) = (&z[i * dim..(i + 1) * dim], &z_other[i * dim..(i + 1) * dim]);
+        let nz_raw = dot(zi, zi).sqrt();
+        let no_raw = dot(oi, oi).sqrt();
+        let nz = nz_raw.max(eps);
+        let no = no_raw.max(eps);
+        let cos = dot(zi, oi) / (nz * no);
+        let sign = if same_task[i] { -1.0 } else { 1.0 };
+        total += sign * cos;
+        // d cos / d z = o / (|z| |o|) − cos z / |z|²  (the clamp, when active, is constant)
+        let a = sign * inv_b / (nz * no);
+        let c = if nz_raw > eps { sign * inv_b * cos / (nz * nz) } else { 0.0 };
+        let gi = &mut grad_z[i * dim..(i + 1) * dim];
+        for k in 0..dim {
+            gi[k] = a * oi[k] - c * zi[k];
+        }
+    }
+    Ok(total * inv_b)
+}
+
+/// Batch mean of the p-norm of `f_a − f_b` (p ≥ 1, or infinity). Writes d loss / d f_a
+/// (d loss / d f_b is its negative). The subgradient at a zero difference is 0.
+pub fn feature_distance(
+    f_a: &[f32],
+    f_b: &[f32],
+    rows: usize,
+    dim: usize,
+    p: f64,
+    grad_a: &mut [f32],
+) -> CoreResult<f32> {
+    if !(p >= 1.0) {
+        return Err(CoreError::value(format!("p must be >= 1 (or inf), got {p}")));
+    }
+    if rows == 0 {
+        return Err(CoreError::value("f_a must hold at least one row"));
+    }
+    check_len("f_a", f_a.len(), rows, dim)?;
+    check_len("f_b", f_b.len(), rows, dim)?;
+    check_len("grad_a", grad_a.len(), rows, dim)?;
+    let inv_n = 1.0 / rows as f32;
+    let mut total = 0.0f32;
+    let mut diff = vec![0.0f32; dim];
+    for i in 0..rows {
+        let (a, bb) = (&f_a[i * dim..(i + 1) * dim], &f_b[i * dim..(i + 1) * dim]);
+        for k in 0..dim {
+            diff[k] = a[k] - bb[k];
+        }
+        let g = &mut grad_a[i * dim..(i + 1) * dim];
+        if p == 2.0 {
+            let norm = dot(&diff, &diff).sqrt();
+            total += norm;
+            let s = if norm > 0.0 { inv_n / norm } else { 0.0 };
+            for k in 0..dim {
+                g[k] = diff[k] * s;
+            }
+        } else if p == 1.0 {
+            total += diff.iter().map(|d| d.abs()).sum::<f32>();
+            for k in 0..dim {
+                g[k] = if diff[k] > 0.0 { inv_n } else if diff[k] < 0.0 { -inv_n } else { 0.0 };
+            }
+        } else if p.is_infinite() {
+            let norm = diff.iter().fold(0.0f32, |m, d| m.max(d.abs()));
+            total += norm;
+            let ties = diff.iter().filter(|d| d.abs() == norm).count() as f32;
+            for k in 0..dim {
+                g[k] = if norm > 0.0 && diff[k].abs() == norm {
+                    diff[k].signum() * inv_n / ties
+                } else {
+                    0.0
+                };
+            }
+        } else {
+            let pf = p as f32;
+            let sum: f32 = diff.iter().map(|d| d.abs().powf(pf)).sum();
+            let norm = sum.powf(1.0 / pf);
+            total += norm;
+            for k in 0..dim {
+                g[k] = if norm > 0.0 {
+                    diff[k].signum() * (diff[k].abs() / norm).powf(pf - 1.0) * inv_n
+                } else {
+                    0.0
+                };
+            }
+        }
+    }
+    Ok(total * inv_n)
+}
+
+/// Mean binary cross-entropy with logits, stable for large |logit|. Writes the gradients
+/// with respect to the logits and the targets.
+pub fn bce_with_logits(
+    logits: &[f32],
+    targets: &[f32],
+    grad_logits: &mut [f32],
+    grad_targets: &mut [f32],
+) -> CoreResult<f32> {
+    let n = logits.len();
+    if n == 0 {
+        return Err(CoreError::value("logits must hold at least one value"));
+    }
+    check_len("targets", targets.len(), n, 1)?;
+    check_len("grad_logits", grad_logits.len(), n, 1)?;
+    check_len("grad_targets", grad_targets.len(), n, 1)?;
+    let inv_n = 1.0 / n as f32;
+    let mut total = 0.0f32;
+    for i in 0..n {
+        let (x, y) = (logits[i], targets[i]);
+        let e = (-x.abs()).exp();
+        total += x.max(0.0) - x * y + e.ln_1p();
+        let sig = if x >= 0.0 { 1.0 / (1.0 + e) } else { e / (1.0 + e) };
+        grad_logits[i] = (sig - y) * inv_n;
+        grad_targets[i] = -x * inv_n;
+    }
+    Ok(total * inv_n)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn numeric_grad(f: impl Fn(&[f32]) -> f32, x: &[f32]) -> Vec<f32> {
+        let h = 1e-3f32;
+        (0..x.len())
+            .map(|i| {
+                let (mut a, mut b) = (x.to_vec(), x.to_vec());
+                a[i] += h;
+                b[i] -= h;
+                (f(&a) - f(&b)) / (2.0 * h)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn contrastive_values_and_gradient() {
+        let z = [1.0, 0.0, 0.5, 0.5, -0.3, 0.2];
+        let o = [1.0, 0.0, -0.5, -0.5, 0.4, 0.9];
+        let same = [true, false, true];
+        let mut g = [0.0; 6];
+        let loss = contrastive_cosine(&z, &o, &same, 2, 1e-8, &mut g).unwrap();
+        // pair 0: cos 1 → −1; pair 1: cos −1 → −1
+        let c2 = (-0.3 * 0.4 + 0.2 * 0.9) / ((0.13f32).sqrt() * (0.97f32).sqrt());
+        assert!((loss - (-1.0 - 1.0 - c2) / 3.0).abs() < 1e-6);
+        let num = numeric_grad(|zz| {
+            let mut gg = [0.0; 6];
+            contrastive_cosine(zz, &o, &same, 2, 1e-8, &mut gg).unwrap()
+        }, &z);
+        for (a, b) in g.iter().zip(&num) {
+            assert!((a - b).abs() < 1e-3, "{g:?} {num:?}");
+        }
+    }
+
+    #[test]
+    fn feature_distance_norms() {
+        let a = [3.0, 4.0, 1.0, 1.0];
+        let b = [0.0, 0.0, 1.0, 1.0];
+        let mut g = [0.0; 4];
+        let l2 = feature_distance(&a, &b, 2, 2, 2.0, &mut g).unwrap();
+        assert!((l2 - 2.5).abs() < 1e-6);
+        assert_eq!(&g[2..], &[0.0, 0.0]);
+        assert!((g[0] - 0.3).abs() < 1e-6);
+        let l1 = feature_distance(&a, &b, 2, 2, 1.0, &mut g).unwrap();
+        assert!((l1 - 3.5).abs() < 1e-6);
+        let linf = feature_distance(&a, &b, 2, 2, f64::INFINITY, &mut g).unwrap();
+        assert!((linf - 2.0).abs() < 1e-6);
+        let l3 = feature_distance(&a, &b, 2, 2, 3.0, &mut g).unwrap();
+        assert!((l3 - (91f32).powf(1.0 / 3.0) / 2.0).abs() < 1e-5);
+        assert!(feature_distance(&a, &b, 2, 2, 0.5, &mut g).is_err());
+    }
+
+    #[test]
+    fn bce_matches_formula_and_is_stable() {
+        let x = [0.0, 2.0, -1e4, 1e4];
+        let y = [1.0, 0.0, 0.0, 1.0];
+        let (mut gx, mut gy) = ([0.0; 4], [0.0; 4]);
+        let loss = bce_with_logits(&x, &y, &mut gx, &mut gy).unwrap();
+        let expect = (std::f32::consts::LN_2 + (1.0 + 2f32.exp()).ln()) / 4.0;
+        assert!((loss - expect).abs() < 1e-6, "{loss} {expect}");
+        assert!((gx[0] - (-0.125)).abs() < 1e-7);
+        assert!(gx.iter().all(|g| g.is_finite()));
+    }
+}

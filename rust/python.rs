@@ -1,0 +1,837 @@
+//! The pyo3 bindings: the only place that knows about Python.
+//!
+//! Every wrapper validates dtype (by its signature: pyo3 names the argument on a
+//! mismatch), shape and contiguity, converts kernel errors into Python exceptions, and
+//! releases the GIL around loops that take more than a few microseconds.
+
+use numpy::ndarray::{Array2, ArrayD, ArrayView1, ArrayView2, IxDyn};
+use numpy::npyffi::NPY_ARRAY_WRITEABLE;
+use numpy::{
+    Element, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArray, PyReadonlyArray1,
+    PyReadonlyArray2, PyReadonlyArrayDyn, PyUntypedArrayMethods,
+};
+use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyTuple;
+
+use crate::buffer::{ReplayStorage, Rows, RowsMut, Selector};
+use crate::error::CoreError;
+use crate::features::{self, Layout, Normalizer, TaskIds, TaskShape};
+use crate::mlp::{self, Activation, Dense};
+use crate::normalize::RunningMeanStd;
+use crate::rewards::{self, RewardKind};
+use crate::schedules::{Bernoulli, ForgettingCurve};
+
+impl From<CoreError> for PyErr {
+    fn from(e: CoreError) -> PyErr {
+        match e {
+            CoreError::Value(m) => PyValueError::new_err(m),
+            CoreError::Type(m) => PyTypeError::new_err(m),
+            CoreError::Io { message, not_found: true } => PyFileNotFoundError::new_err(message),
+            CoreError::Io { message, .. } => PyOSError::new_err(message),
+        }
+    }
+}
+
+/// Work (in elements) above which a wrapper releases the GIL.
+const RELEASE_GIL_ABOVE: usize = 16_384;
+
+fn contiguous<'a, T: Element, D: numpy::ndarray::Dimension>(
+    a: &'a PyReadonlyArray<'_, T, D>,
+    name: &str,
+) -> PyResult<&'a [T]> {
+    a.as_slice()
+        .map_err(|_| PyValueError::new_err(format!("{name} must be a C-contiguous array")))
+}
+
+fn expect_shape(name: &str, got: &[usize], want: &[usize]) -> PyResult<()> {
+    if got != want {
+        return Err(PyValueError::new_err(format!(
+            "{name} must have shape {want:?}, got {got:?}"
+        )));
+    }
+    Ok(())
+}
+
+fn read_only<T, D>(a: &Bound<'_, numpy::PyArray<T, D>>) {
+    // SAFETY: `a` is a live array we just created; clearing a flag bit is always allowed.
+    unsafe {
+        (*a.as_array_ptr()).flags &= !NPY_ARRAY_WRITEABLE;
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Replay buffer
+
+/// Fixed-capacity ring buffer of transitions (see `dtail.data.ReplayBuffer`).
+#[pyclass(name = "ReplayBuffer", module = "dtail._rust")]
+pub struct PyReplayBuffer {
+    inner: ReplayStorage,
+}
+
+type Sample<'py> = Bound<'py, PyTuple>;
+
+impl PyReplayBuffer {
+    fn sample_with<'py>(&mut self, py: Python<'py>, n: usize, selector: Selector) -> PyResult<Sample<'py>> {
+        let (od, ad) = (self.inner.obs_dim(), self.inner.act_dim());
+        let idx = self.inner.sample_indices(n, selector)?;
+        // SAFETY: the arrays are freshly allocated, C-contiguous and fully written by
+        // `gather` before Python can see them.
+        unsafe {
+            let obs = PyArray2::<f32>::new(py, [n, od], false);
+            let act = PyArray2::<f32>::new(py, [n, ad], false);
+            let rew = PyArray1::<f32>::new(py, [n], false);
+            let next_obs = PyArray2::<f32>::new(py, [n, od], false);
+            let done = PyArray1::<f32>::new(py, [n], false);
+            let episode = PyArray1::<i64>::new(py, [n], false);
+            let t = PyArray1::<i64>::new(py, [n], false);
+            let task = PyArray1::<i64>::new(py, [n], false);
+            {
+                let mut out = RowsMut {
+                    obs: obs.as_slice_mut().map_err(|_| PyValueError::new_err("alloc"))?,
+                    act: act.as_slice_mut().map_err(|_| PyValueError::new_err("alloc"))?,
+                    rew: rew.as_slice_mut().map_err(|_| PyValueError::new_err("alloc"))?,
+                    next_obs: next_obs.as_slice_mut().map_err(|_| PyValueError::new_err("alloc"))?,
+                    done: done.as_slice_mut().map_err(|_| PyValueError::new_err("alloc"))?,
+                    episode: episode.as_slice_mut().map_err(|_| PyValueError::new_err("alloc"))?,
+                    t: t.as_slice_mut().map_err(|_| PyValueError::new_err("alloc"))?,
+                    task: task.as_slice_mut().map_err(|_| PyValueError::new_err("alloc"))?,
+                };
+                let inner = &self.inner;
+                if n * (2 * od + ad) > RELEASE_GIL_ABOVE {
+                    py.detach(|| inner.gather(&idx, &mut out))?;
+                } else {
+                    inner.gather(&idx, &mut out)?;
+                }
+            }
+            PyTuple::new(
+                py,
+                [
+                    obs.into_any(),
+                    act.into_any(),
+                    rew.into_any(),
+                    next_obs.into_any(),
+                    done.into_any(),
+                    episode.into_any(),
+                    t.into_any(),
+                    task.into_any(),
+                ],
+            )
+        }
+    }
+}
+
+#[pymethods]
+impl PyReplayBuffer {
+    #[new]
+    #[pyo3(signature = (capacity, obs_dim, act_dim, seed))]
+    fn new(capacity: i64, obs_dim: i64, act_dim: i64, seed: u64) -> PyResult<Self> {
+        let positive = |name: &str, v: i64| -> PyResult<usize> {
+            if v <= 0 {
+                return Err(PyValueError::new_err(format!("{name} must be positive, got {v}")));
+            }
+            Ok(v as usize)
+        };
+        Ok(PyReplayBuffer {
+            inner: ReplayStorage::new(
+                positive("capacity", capacity)?,
+                positive("obs_dim", obs_dim)?,
+                positive("act_dim", act_dim)?,
+                seed,
+            )?,
+        })
+    }
+
+    #[getter]
+    fn capacity(&self) -> usize {
+        self.inner.capacity()
+    }
+    #[getter]
+    fn obs_dim(&self) -> usize {
+        self.inner.obs_dim()
+    }
+    #[getter]
+    fn act_dim(&self) -> usize {
+        self.inner.act_dim()
+    }
+    #[getter]
+    fn pos(&self) -> usize {
+        self.inner.pos()
+    }
+    fn __len__(&self) -> usize {
+        self.inner.len()
+    }
+
+    /// The ids of the tasks stored, sorted.
+    fn tasks(&mut self) -> Vec<i64> {
+        self.inner.tasks()
+    }
+
+    #[getter]
+    fn rng_state(&self) -> [u64; 4] {
+        self.inner.rng_state()
+    }
+    #[setter]
+    fn set_rng_state(&mut self, state: [u64; 4]) -> PyResult<()> {
+        Ok(self.inner.set_rng_state(state)?)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (obs, act, rew, next_obs, done, episode, t, task))]
+    fn add(
+        &mut self,
+        obs: PyReadonlyArray2<'_, f32>,
+        act: PyReadonlyArray2<'_, f32>,
+        rew: PyReadonlyArray1<'_, f32>,
+        next_obs: PyReadonlyArray2<'_, f32>,
+        done: PyReadonlyArray1<'_, f32>,
+        episode: PyReadonlyArray1<'_, i64>,
+        t: PyReadonlyArray1<'_, i64>,
+        task: PyReadonlyArray1<'_, i64>,
+    ) -> PyResult<()> {
+        let n = rew.len();
+        let (od, ad) = (self.inner.obs_dim(), self.inner.act_dim());
+        expect_shape("obs", obs.shape(), &[n, od])?;
+        expect_shape("act", act.shape(), &[n, ad])?;
+        expect_shape("next_obs", next_obs.shape(), &[n, od])?;
+        expect_shape("done", done.shape(), &[n])?;
+        expect_shape("episode", episode.shape(), &[n])?;
+        expect_shape("t", t.shape(), &[n])?;
+        expect_shape("task", task.shape(), &[n])?;
+        let rows = Rows {
+            obs: contiguous(&obs, "obs")?,
+            act: contiguous(&act, "act")?,
+            rew: contiguous(&rew, "rew")?,
+            next_obs: contiguous(&next_obs, "next_obs")?,
+            done: contiguous(&done, "done")?,
+            episode: contiguous(&episode, "episode")?,
+            t: contiguous(&t, "t")?,
+            task: contiguous(&task, "task")?,
+        };
+        Ok(self.inner.add(&rows)?)
+    }
+
+    /// Samples `batch_size` rows, of one task when `task` is given. Returns the tuple
+    /// (obs, act, rew, next_obs, done, episode, t, task).
+    #[pyo3(signature = (batch_size, task=None))]
+    fn sample<'py>(&mut self, py: Python<'py>, batch_size: i64, task: Option<i64>) -> PyResult<Sample<'py>> {
+        if batch_size <= 0 {
+            return Err(PyValueError::new_err(format!("batch_size must be positive, got {batch_size}")));
+        }
+        let selector = match task {
+            None => Selector::All,
+            Some(k) => Selector::Task(k),
+        };
+        self.sample_with(py, batch_size as usize, selector)
+    }
+
+    /// Samples `batch_size` rows whose step index is `t` (the nearest stored one when
+    /// there is none), of one task when `task` is given.
+    #[pyo3(signature = (batch_size, t, task=None))]
+    fn sample_aligned<'py>(
+        &mut self,
+        py: Python<'py>,
+        batch_size: i64,
+        t: i64,
+        task: Option<i64>,
+    ) -> PyResult<Sample<'py>> {
+        if batch_size <= 0 {
+            return Err(PyValueError::new_err(format!("batch_size must be positive, got {batch_size}")));
+        }
+        self.sample_with(py, batch_size as usize, Selector::Aligned { t, task })
+    }
+
+    /// A read-only zero-copy view of the stored rows of `field`, in storage order.
+    fn view<'py>(slf: Bound<'py, Self>, field: &str) -> PyResult<Bound<'py, PyAny>> {
+        let this = slf.borrow();
+        let len = this.inner.len();
+        let width = this.inner.field_width(field)?;
+        let container = slf.clone().into_any();
+        let out = match field {
+            "obs" | "act" | "next_obs" => {
+                let data = this.inner.float_field(field)?;
+                let view = ArrayView2::from_shape((len, width), &data[..len * width])
+                    .map_err(|e| PyValueError::new_err(e.to_string()))?;
+                // SAFETY: the storage is allocated once and never reallocated, and the
+                // view keeps the buffer object (its owner) alive.
+                let arr = unsafe { PyArray2::borrow_from_array(&view, container) };
+                read_only(&arr);
+                arr.into_any()
+            }
+            "rew" | "done" => {
+                let data = this.inner.float_field(field)?;
+                let view = ArrayView1::from(&data[..len]);
+                // SAFETY: as above.
+                let arr = unsafe { PyArray1::borrow_from_array(&view, container) };
+                read_only(&arr);
+                arr.into_any()
+            }
+            _ => {
+                let data = this.inner.int_field(field)?;
+                let view = ArrayView1::from(&data[..len]);
+                // SAFETY: as above.
+                let arr = unsafe { PyArray1::borrow_from_array(&view, container) };
+                read_only(&arr);
+                arr.into_any()
+            }
+        };
+        Ok(out)
+    }
+
+    /// Writes the buffer to `path` atomically.
+    fn save(&self, py: Python<'_>, path: &str) -> PyResult<()> {
+        let inner = &self.inner;
+        Ok(py.detach(|| inner.save(path))?)
+    }
+
+    /// Reads a buffer written by `save`.
+    #[staticmethod]
+    fn load(py: Python<'_>, path: &str) -> PyResult<Self> {
+        let inner = py.detach(|| ReplayStorage::load(path))?;
+        Ok(PyReplayBuffer { inner })
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// GAE, rewards, losses
+
+/// Advantages and returns over a `(T, n_envs)` rollout, as SB3 computes them.
+#[pyfunction]
+#[pyo3(signature = (rewards, values, episode_starts, last_values, last_dones, gamma, gae_lambda))]
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+fn gae<'py>(
+    py: Python<'py>,
+    rewards: PyReadonlyArray2<'py, f32>,
+    values: PyReadonlyArray2<'py, f32>,
+    episode_starts: PyReadonlyArray2<'py, f32>,
+    last_values: PyReadonlyArray1<'py, f32>,
+    last_dones: PyReadonlyArray1<'py, f32>,
+    gamma: f64,
+    gae_lambda: f64,
+) -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyArray2<f32>>)> {
+    let shape = [rewards.shape()[0], rewards.shape()[1]];
+    let (n_steps, n_envs) = (shape[0], shape[1]);
+    expect_shape("values", values.shape(), &shape)?;
+    expect_shape("episode_starts", episode_starts.shape(), &shape)?;
+    expect_shape("last_values", last_values.shape(), &[n_envs])?;
+    expect_shape("last_dones", last_dones.shape(), &[n_envs])?;
+    let (r, v, s) = (
+        contiguous(&rewards, "rewards")?,
+        contiguous(&values, "values")?,
+        contiguous(&episode_starts, "episode_starts")?,
+    );
+    let (lv, ld) = (contiguous(&last_values, "last_values")?, contiguous(&last_dones, "last_dones")?);
+    let mut adv = vec![0.0f32; n_steps * n_envs];
+    let mut ret = vec![0.0f32; n_steps * n_envs];
+    let run = |adv: &mut [f32], ret: &mut [f32]| {
+        crate::gae::gae(r, v, s, lv, ld, n_steps, n_envs, gamma, gae_lambda, adv, ret)
+    };
+    if n_steps * n_envs > RELEASE_GIL_ABOVE {
+        py.detach(|| run(&mut adv, &mut ret))?;
+    } else {
+        run(&mut adv, &mut ret)?;
+    }
+    let to_arr = |v: Vec<f32>| -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let a = Array2::from_shape_vec((n_steps, n_envs), v).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        Ok(PyArray2::from_owned_array(py, a))
+    };
+    Ok((to_arr(adv)?, to_arr(ret)?))
+}
+
+/// Learner rewards from discriminator logits: `"gail"` softplus(ℓ), `"airl"` ℓ.
+#[pyfunction]
+#[pyo3(signature = (logits, kind))]
+fn rewards_from_logits<'py>(
+    py: Python<'py>,
+    logits: PyReadonlyArrayDyn<'py, f32>,
+    kind: &str,
+) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
+    let kind = RewardKind::parse(kind)?;
+    let x = contiguous(&logits, "logits")?;
+    let mut out = vec![0.0f32; x.len()];
+    rewards::from_logits(x, kind, &mut out)?;
+    let a = ArrayD::from_shape_vec(IxDyn(logits.shape()), out).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok(PyArrayDyn::from_owned_array(py, a))
+}
+
+fn rows_2d(name: &str, a: &PyReadonlyArray2<'_, f32>) -> (usize, usize, String) {
+    (a.shape()[0], a.shape()[1], name.to_string())
+}
+
+/// Contrastive cosine loss and its gradient with respect to `z`.
+#[pyfunction]
+#[pyo3(signature = (z, z_other, same_task, eps=1e-8))]
+fn contrastive_cosine<'py>(
+    py: Python<'py>,
+    z: PyReadonlyArray2<'py, f32>,
+    z_other: PyReadonlyArray2<'py, f32>,
+    same_task: PyReadonlyArray1<'py, bool>,
+    eps: f32,
+) -> PyResult<(f32, Bound<'py, PyArray2<f32>>)> {
+    let (b, d, _) = rows_2d("z", &z);
+    expect_shape("z_other", z_other.shape(), &[b, d])?;
+    expect_shape("same_task", same_task.shape(), &[b])?;
+    let mut grad = Array2::<f32>::zeros((b, d));
+    let g = grad.as_slice_mut().ok_or_else(|| PyValueError::new_err("alloc"))?;
+    let loss = crate::losses::contrastive_cosine(
+        contiguous(&z, "z")?,
+        contiguous(&z_other, "z_other")?,
+        contiguous(&same_task, "same_task")?,
+        d,
+        eps,
+        g,
+    )?;
+    Ok((loss, PyArray2::from_owned_array(py, grad)))
+}
+
+/// Batch mean of ‖f_a − f_b‖_p and its gradient with respect to `f_a`.
+#[pyfunction]
+#[pyo3(signature = (f_a, f_b, p=2.0))]
+fn feature_distance<'py>(
+    py: Python<'py>,
+    f_a: PyReadonlyArray2<'py, f32>,
+    f_b: PyReadonlyArray2<'py, f32>,
+    p: f64,
+) -> PyResult<(f32, Bound<'py, PyArray2<f32>>)> {
+    let (b, d, _) = rows_2d("f_a", &f_a);
+    expect_shape("f_b", f_b.shape(), &[b, d])?;
+    let mut grad = Array2::<f32>::zeros((b, d));
+    let g = grad.as_slice_mut().ok_or_else(|| PyValueError::new_err("alloc"))?;
+    let loss = crate::losses::feature_distance(contiguous(&f_a, "f_a")?, contiguous(&f_b, "f_b")?, b, d, p, g)?;
+    Ok((loss, PyArray2::from_owned_array(py, grad)))
+}
+
+/// Mean BCE-with-logits and its gradients with respect to logits and targets.
+#[pyfunction]
+#[pyo3(signature = (logits, targets))]
+#[allow(clippy::type_complexity)]
+fn bce_with_logits<'py>(
+    py: Python<'py>,
+    logits: PyReadonlyArrayDyn<'py, f32>,
+    targets: PyReadonlyArrayDyn<'py, f32>,
+) -> PyResult<(f32, Bound<'py, PyArrayDyn<f32>>, Bound<'py, PyArrayDyn<f32>>)> {
+    expect_shape("targets", targets.shape(), logits.shape())?;
+    let shape = IxDyn(logits.shape());
+    let mut gx = ArrayD::<f32>::zeros(shape.clone());
+    let mut gy = ArrayD::<f32>::zeros(shape);
+    let loss = crate::losses::bce_with_logits(
+        contiguous(&logits, "logits")?,
+        contiguous(&targets, "targets")?,
+        gx.as_slice_mut().ok_or_else(|| PyValueError::new_err("alloc"))?,
+        gy.as_slice_mut().ok_or_else(|| PyValueError::new_err("alloc"))?,
+    )?;
+    Ok((loss, PyArrayDyn::from_owned_array(py, gx), PyArrayDyn::from_owned_array(py, gy)))
+}
+
+// ---------------------------------------------------------------------------------------
+// Running mean / std
+
+/// Running mean and variance over rows of `dim` values (see `dtail.data.RunningMeanStd`).
+#[pyclass(name = "RunningMeanStd", module = "dtail._rust")]
+pub struct PyRunningMeanStd {
+    inner: RunningMeanStd,
+}
+
+#[pymethods]
+impl PyRunningMeanStd {
+    #[new]
+    fn new(dim: usize) -> PyResult<Self> {
+        Ok(PyRunningMeanStd { inner: RunningMeanStd::new(dim)? })
+    }
+
+    #[getter]
+    fn dim(&self) -> usize {
+        self.inner.dim()
+    }
+    #[getter]
+    fn count(&self) -> f64 {
+        self.inner.count()
+    }
+    #[getter]
+    fn mean<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.inner.mean())
+    }
+    #[getter]
+    fn var<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.inner.var())
+    }
+
+    /// Adds a batch of rows (float64, shape (n, dim)).
+    fn update(&mut self, batch: PyReadonlyArray2<'_, f64>) -> PyResult<()> {
+        expect_shape("batch", batch.shape(), &[batch.shape()[0], self.inner.dim()])?;
+        let rows = batch.shape()[0];
+        Ok(self.inner.update(contiguous(&batch, "batch")?, rows)?)
+    }
+
+    /// Merges `other`'s statistics into these.
+    fn merge(&mut self, other: PyRef<'_, PyRunningMeanStd>) -> PyResult<()> {
+        Ok(self.inner.merge(&other.inner)?)
+    }
+
+    /// `(x − mean) / sqrt(var + eps)` for float32 rows, clipped when `clip` is given.
+    #[pyo3(signature = (x, eps=1e-8, clip=None))]
+    fn normalize<'py>(
+        &self,
+        py: Python<'py>,
+        x: PyReadonlyArray2<'py, f32>,
+        eps: f64,
+        clip: Option<f32>,
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        expect_shape("x", x.shape(), &[x.shape()[0], self.inner.dim()])?;
+        let mut out = Array2::<f32>::zeros((x.shape()[0], self.inner.dim()));
+        self.inner.normalize(
+            contiguous(&x, "x")?,
+            out.as_slice_mut().ok_or_else(|| PyValueError::new_err("alloc"))?,
+            eps,
+            clip,
+        )?;
+        Ok(PyArray2::from_owned_array(py, out))
+    }
+
+    /// Replaces the statistics.
+    fn set_state(&mut self, mean: Vec<f64>, var: Vec<f64>, count: f64) -> PyResult<()> {
+        if mean.len() != self.inner.dim() {
+            return Err(PyValueError::new_err(format!(
+                "mean must have {} values, got {}",
+                self.inner.dim(),
+                mean.len()
+            )));
+        }
+        self.inner = RunningMeanStd::from_parts(mean, var, count)?;
+        Ok(())
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Feature extraction
+
+/// The shared input layout of a set of tasks: per task (obs_dim, act_dim, discrete).
+#[pyclass(name = "FeatureLayout", module = "dtail._rust", frozen)]
+pub struct PyFeatureLayout {
+    inner: Layout,
+}
+
+#[pymethods]
+impl PyFeatureLayout {
+    #[new]
+    #[pyo3(signature = (tasks, include_action=true))]
+    fn new(tasks: Vec<(usize, usize, bool)>, include_action: bool) -> PyResult<Self> {
+        let shapes = tasks
+            .into_iter()
+            .map(|(obs_dim, act_dim, discrete)| TaskShape { obs_dim, act_dim, discrete })
+            .collect();
+        Ok(PyFeatureLayout { inner: Layout::new(shapes, include_action)? })
+    }
+    #[getter]
+    fn width(&self) -> usize {
+        self.inner.width()
+    }
+    #[getter]
+    fn max_obs_dim(&self) -> usize {
+        self.inner.max_obs()
+    }
+    #[getter]
+    fn max_act_dim(&self) -> usize {
+        self.inner.max_act()
+    }
+    #[getter]
+    fn include_action(&self) -> bool {
+        self.inner.include_action()
+    }
+    #[getter]
+    fn tasks(&self) -> Vec<(usize, usize, bool)> {
+        self.inner.tasks().iter().map(|t| (t.obs_dim, t.act_dim, t.discrete)).collect()
+    }
+}
+
+/// Builds network inputs into `out` (float32, (n, layout.width)).
+#[pyfunction]
+#[pyo3(signature = (layout, obs, act, task, task_ids, obs_rms, eps, clip, out))]
+#[allow(clippy::too_many_arguments)]
+fn build_inputs(
+    py: Python<'_>,
+    layout: PyRef<'_, PyFeatureLayout>,
+    obs: PyReadonlyArray2<'_, f32>,
+    act: Option<PyReadonlyArray2<'_, f32>>,
+    task: i64,
+    task_ids: Option<PyReadonlyArray1<'_, i64>>,
+    obs_rms: Option<PyRef<'_, PyRunningMeanStd>>,
+    eps: f64,
+    clip: Option<f32>,
+    out: Bound<'_, PyArray2<f32>>,
+) -> PyResult<()> {
+    let rows = obs.shape()[0];
+    expect_shape("out", out.shape(), &[rows, layout.inner.width()])?;
+    let obs_s = contiguous(&obs, "obs")?;
+    let act_s = match &act {
+        Some(a) => Some((contiguous(a, "act")?, a.shape()[1])),
+        None => None,
+    };
+    let ids = match &task_ids {
+        Some(ids) => TaskIds::PerRow(contiguous(ids, "task")?),
+        None => TaskIds::One(task),
+    };
+    let stats = obs_rms.map(|r| {
+        let mean: Vec<f32> = r.inner.mean().iter().map(|m| *m as f32).collect();
+        (mean, r.inner.inv_std(eps))
+    });
+    let norm = stats.as_ref().map(|(m, s)| Normalizer {
+        mean: m,
+        inv_std: s,
+        clip: clip.unwrap_or(f32::INFINITY),
+    });
+    let mut out_rw = out.try_readwrite().map_err(|_| PyValueError::new_err("out is already borrowed"))?;
+    let out_s = out_rw
+        .as_slice_mut()
+        .map_err(|_| PyValueError::new_err("out must be a C-contiguous array"))?;
+    let l = &layout.inner;
+    let cols = obs.shape()[1];
+    let run = |o: &mut [f32]| features::build_inputs(l, obs_s, cols, act_s, ids, norm.as_ref(), rows, o);
+    if rows * l.width() > RELEASE_GIL_ABOVE {
+        py.detach(|| run(out_s))?;
+    } else {
+        run(out_s)?;
+    }
+    Ok(())
+}
+
+/// A compiled inference plan of an MLP over borrowed float32 parameter arrays.
+#[pyclass(name = "MlpPlan", module = "dtail._rust", frozen)]
+pub struct PyMlpPlan {
+    weights: Vec<Py<PyArray2<f32>>>,
+    biases: Vec<Option<Py<PyArray1<f32>>>>,
+    activations: Vec<Activation>,
+    dims: Vec<(usize, usize)>,
+}
+
+#[pymethods]
+impl PyMlpPlan {
+    #[new]
+    fn new(
+        py: Python<'_>,
+        weights: Vec<Py<PyArray2<f32>>>,
+        biases: Vec<Option<Py<PyArray1<f32>>>>,
+        activations: Vec<String>,
+    ) -> PyResult<Self> {
+        if weights.len() != biases.len() || weights.len() != activations.len() {
+            return Err(PyValueError::new_err(format!(
+                "weights, biases and activations must have the same length, got {}, {} and {}",
+                weights.len(),
+                biases.len(),
+                activations.len()
+            )));
+        }
+        let acts = activations.iter().map(|a| Activation::parse(a)).collect::<Result<Vec<_>, _>>()?;
+        let mut dims = Vec::with_capacity(weights.len());
+        for (k, w) in weights.iter().enumerate() {
+            let w = w.bind(py);
+            if !w.is_c_contiguous() {
+                return Err(PyValueError::new_err(format!("weights[{k}] must be C-contiguous")));
+            }
+            let (n_out, n_in) = (w.shape()[0], w.shape()[1]);
+            if let Some(b) = &biases[k] {
+                let b = b.bind(py);
+                if !b.is_c_contiguous() || b.shape() != [n_out] {
+                    return Err(PyValueError::new_err(format!(
+                        "biases[{k}] must be a C-contiguous array of shape ({n_out},)"
+                    )));
+                }
+            }
+            dims.push((n_in, n_out));
+        }
+        let plan = PyMlpPlan { weights, biases, activations: acts, dims };
+        plan.with_layers(py, |layers| mlp::check_layers(layers))?;
+        Ok(plan)
+    }
+
+    /// Number of inputs of the first layer.
+    #[getter]
+    fn n_in(&self) -> usize {
+        self.dims.first().map(|d| d.0).unwrap_or(0)
+    }
+    /// Number of outputs of the last layer.
+    #[getter]
+    fn n_out(&self) -> usize {
+        self.dims.last().map(|d| d.1).unwrap_or(0)
+    }
+    /// Multiply-adds per input row.
+    #[getter]
+    fn flops_per_row(&self) -> usize {
+        self.dims.iter().map(|(i, o)| i * o).sum()
+    }
+
+    /// The forward pass of float32 rows `x` (n, n_in).
+    fn forward<'py>(&self, py: Python<'py>, x: PyReadonlyArray2<'py, f32>) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let rows = x.shape()[0];
+        expect_shape("x", x.shape(), &[rows, self.n_in()])?;
+        let xs = contiguous(&x, "x")?;
+        let n_out = self.n_out();
+        let mut out = Array2::<f32>::zeros((rows, n_out));
+        let o = out.as_slice_mut().ok_or_else(|| PyValueError::new_err("alloc"))?;
+        let big = rows * self.flops_per_row() > 64 * RELEASE_GIL_ABOVE;
+        self.with_layers(py, |layers| {
+            if big {
+                py.detach(|| mlp::forward(layers, xs, rows, o))
+            } else {
+                mlp::forward(layers, xs, rows, o)
+            }
+        })?;
+        Ok(PyArray2::from_owned_array(py, out))
+    }
+}
+
+impl PyMlpPlan {
+    fn with_layers<R>(
+        &self,
+        py: Python<'_>,
+        f: impl FnOnce(&[Dense<'_>]) -> Result<R, CoreError>,
+    ) -> PyResult<R> {
+        let ws: Vec<Bound<'_, PyArray2<f32>>> = self.weights.iter().map(|w| w.bind(py).clone()).collect();
+        let bs: Vec<Option<Bound<'_, PyArray1<f32>>>> =
+            self.biases.iter().map(|b| b.as_ref().map(|b| b.bind(py).clone())).collect();
+        let mut layers = Vec::with_capacity(ws.len());
+        for (k, w) in ws.iter().enumerate() {
+            // SAFETY: the plan holds references to the arrays (so they stay alive), their
+            // contiguity was checked at construction and numpy arrays cannot be resized while
+            // referenced. Only reads are made; the parameters are owned by the caller's model.
+            let weight = unsafe { w.as_slice() }
+                .map_err(|_| PyValueError::new_err(format!("weights[{k}] is no longer contiguous")))?;
+            let bias = match &bs[k] {
+                Some(b) => Some(
+                    unsafe { b.as_slice() }
+                        .map_err(|_| PyValueError::new_err(format!("biases[{k}] is no longer contiguous")))?,
+                ),
+                None => None,
+            };
+            let (n_in, n_out) = self.dims[k];
+            layers.push(Dense { weight, bias, n_in, n_out, activation: self.activations[k] });
+        }
+        Ok(f(&layers)?)
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Repetition schedules
+
+/// Review the source task with probability `lam` at every step.
+#[pyclass(name = "BernoulliSchedule", module = "dtail._rust")]
+pub struct PyBernoulli {
+    inner: Bernoulli,
+}
+
+#[pymethods]
+impl PyBernoulli {
+    #[new]
+    #[pyo3(signature = (lam, seed))]
+    fn new(lam: f64, seed: u64) -> PyResult<Self> {
+        Ok(PyBernoulli { inner: Bernoulli::new(lam, seed)? })
+    }
+    fn step(&mut self) -> bool {
+        self.inner.step()
+    }
+    #[getter]
+    fn lam(&self) -> f64 {
+        self.inner.lam()
+    }
+    #[getter]
+    fn steps(&self) -> u64 {
+        self.inner.steps()
+    }
+    #[getter]
+    fn reviews(&self) -> u64 {
+        self.inner.reviews()
+    }
+    #[getter]
+    fn rng_state(&self) -> [u64; 4] {
+        self.inner.rng_state()
+    }
+    /// Restores (lam, rng_state, steps, reviews).
+    fn restore(&mut self, lam: f64, rng_state: [u64; 4], steps: u64, reviews: u64) -> PyResult<()> {
+        self.inner = Bernoulli::from_parts(lam, rng_state, steps, reviews)?;
+        Ok(())
+    }
+}
+
+/// Spaced repetition on the forgetting curve R = exp(−t / S).
+#[pyclass(name = "ForgettingCurveSchedule", module = "dtail._rust")]
+pub struct PyForgettingCurve {
+    inner: ForgettingCurve,
+}
+
+#[pymethods]
+impl PyForgettingCurve {
+    #[new]
+    #[pyo3(signature = (initial_strength, growth, threshold))]
+    fn new(initial_strength: f64, growth: f64, threshold: f64) -> PyResult<Self> {
+        Ok(PyForgettingCurve { inner: ForgettingCurve::new(initial_strength, growth, threshold)? })
+    }
+    fn step(&mut self) -> bool {
+        self.inner.step()
+    }
+    #[getter]
+    fn retention(&self) -> f64 {
+        self.inner.retention()
+    }
+    #[getter]
+    fn initial_strength(&self) -> f64 {
+        self.inner.initial_strength()
+    }
+    #[getter]
+    fn growth(&self) -> f64 {
+        self.inner.growth()
+    }
+    #[getter]
+    fn threshold(&self) -> f64 {
+        self.inner.threshold()
+    }
+    #[getter]
+    fn strength(&self) -> f64 {
+        self.inner.strength()
+    }
+    #[getter]
+    fn since_review(&self) -> u64 {
+        self.inner.since_review()
+    }
+    #[getter]
+    fn steps(&self) -> u64 {
+        self.inner.steps()
+    }
+    #[getter]
+    fn reviews(&self) -> u64 {
+        self.inner.reviews()
+    }
+    /// Restores (initial_strength, growth, threshold, strength, since_review, steps, reviews).
+    #[allow(clippy::too_many_arguments)]
+    fn restore(
+        &mut self,
+        initial_strength: f64,
+        growth: f64,
+        threshold: f64,
+        strength: f64,
+        since_review: u64,
+        steps: u64,
+        reviews: u64,
+    ) -> PyResult<()> {
+        self.inner = ForgettingCurve::from_parts(initial_strength, growth, threshold, strength, since_review, steps, reviews)?;
+        Ok(())
+    }
+}
+
+/// dtail's native core.
+#[pymodule]
+fn _rust(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyReplayBuffer>()?;
+    m.add_class::<PyRunningMeanStd>()?;
+    m.add_class::<PyFeatureLayout>()?;
+    m.add_class::<PyMlpPlan>()?;
+    m.add_class::<PyBernoulli>()?;
+    m.add_class::<PyForgettingCurve>()?;
+    m.add_function(wrap_pyfunction!(gae, m)?)?;
+    m.add_function(wrap_pyfunction!(rewards_from_logits, m)?)?;
+    m.add_function(wrap_pyfunction!(contrastive_cosine, m)?)?;
+    m.add_function(wrap_pyfunction!(feature_distance, m)?)?;
+    m.add_function(wrap_pyfunction!(bce_with_logits, m)?)?;
+    m.add_function(wrap_pyfunction!(build_inputs, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
