@@ -175,7 +175,7 @@ def build_inputs(
 
 # --- MLP forward ----------------------------------------------------------------------
 
-RUST_MLP_MAX_WORK = 2_000_000
+RUST_MLP_MAX_WORK = 1_200_000
 """Batch rows × multiply-adds per row up to which `mlp_forward` runs in Rust (larger batches
 go to torch, whose BLAS is faster there). Measured by `benchmarks/bench_mlp.py`."""
 
@@ -183,9 +183,32 @@ _ACTIVATIONS: dict[type[nn.Module], str] = {nn.Tanh: "tanh", nn.ReLU: "relu", nn
 
 
 class _CompiledMLP:
-    """A Rust inference plan over a module's parameters plus what detects that it went stale."""
+    """A Rust inference plan over a module's parameters, plus what detects that it went stale.
 
-    def __init__(self, module: nn.Sequential) -> None:
+    `plan` is None when the module cannot run in Rust (unsupported layers, non-CPU or
+    non-float32 parameters); `reason` says why.
+    """
+
+    def __init__(self, module: nn.Module) -> None:
+        self.params: list[torch.Tensor] = list(module.parameters())
+        self.ptrs = [p.data_ptr() for p in self.params]
+        self.plan: _rust.MlpPlan | None = None
+        self.arrays: list[np.ndarray] = []
+        self.flops_per_row = 0
+        self.reason = ""
+        try:
+            self._build(module)
+        except TypeError as e:
+            self.reason = str(e)
+
+    def _build(self, module: nn.Module) -> None:
+        if not isinstance(module, nn.Sequential):
+            raise TypeError(
+                f"module must be an nn.Sequential of Linear and activation layers, got {type(module).__name__}"
+            )
+        for p in self.params:
+            if p.device.type != "cpu" or p.dtype != torch.float32 or not p.is_contiguous():
+                raise TypeError(f"parameters must be contiguous CPU float32 tensors, got {p.dtype} on {p.device}")
         layers: list[nn.Linear] = []
         acts: list[str] = []
         for i, child in enumerate(module):
@@ -205,42 +228,32 @@ class _CompiledMLP:
                 )
         if not layers:
             raise TypeError("the module has no Linear layer")
-        self.params: list[torch.Tensor] = []
-        weights, biases = [], []
+        weights: list[np.ndarray] = []
+        biases: list[np.ndarray | None] = []
         for lin in layers:
+            # .detach().numpy() shares the parameter's memory: no copy, and in-place
+            # optimizer updates are seen by the next forward.
             weights.append(lin.weight.detach().numpy())
-            self.params.append(lin.weight)
-            if lin.bias is not None:
-                biases.append(lin.bias.detach().numpy())
-                self.params.append(lin.bias)
-            else:
-                biases.append(None)
-        self.ptrs = [p.data_ptr() for p in self.params]
+            biases.append(None if lin.bias is None else lin.bias.detach().numpy())
+        self.arrays = weights + [b for b in biases if b is not None]
         self.plan = _rust.MlpPlan(weights, biases, acts)
-        self.flops_per_row: int = self.plan.flops_per_row
+        self.flops_per_row = self.plan.flops_per_row
 
     def fresh(self) -> bool:
-        return all(p.data_ptr() == ptr for p, ptr in zip(self.params, self.ptrs, strict=True))
+        """False once a parameter's storage was replaced (e.g. `module.to(...)`)."""
+        return list(map(torch.Tensor.data_ptr, self.params)) == self.ptrs
 
 
 _PLANS: weakref.WeakKeyDictionary[nn.Module, _CompiledMLP] = weakref.WeakKeyDictionary()
 
 
-def _rust_compatible(module: nn.Module) -> bool:
-    return isinstance(module, nn.Sequential) and all(
-        p.device.type == "cpu" and p.dtype == torch.float32 and p.is_contiguous() for p in module.parameters()
-    )
-
-
 def compile_mlp(module: nn.Module) -> _CompiledMLP:
-    """The (cached) Rust plan of `module`; raises TypeError for unsupported layers."""
-    if not isinstance(module, nn.Sequential):
-        raise TypeError(f"module must be an nn.Sequential of Linear and activation layers, got {type(module).__name__}")
-    plan = _PLANS.get(module)
-    if plan is None or not plan.fresh():
-        plan = _CompiledMLP(module)
-        _PLANS[module] = plan
-    return plan
+    """The cached compiled form of `module` (rebuilt when its parameters' storage changed)."""
+    compiled = _PLANS.get(module)
+    if compiled is None or not compiled.fresh():
+        compiled = _CompiledMLP(module)
+        _PLANS[module] = compiled
+    return compiled
 
 
 def mlp_forward(x: Any, module: nn.Module, *, backend: str = "auto") -> Any:
@@ -250,23 +263,26 @@ def mlp_forward(x: Any, module: nn.Module, *, backend: str = "auto") -> Any:
         x: (n, in) inputs: a torch tensor (a tensor comes back) or an array-like (a float32
             NumPy array comes back).
         module: the MLP; its CPU float32 parameters are read in place, never copied.
-        backend: "auto" (Rust up to `RUST_MLP_MAX_WORK`, torch beyond), "rust" or "torch".
+        backend: "auto" (Rust up to `RUST_MLP_MAX_WORK` rows × multiply-adds, torch beyond,
+            and torch for modules Rust cannot run), "rust" (TypeError if it cannot) or "torch".
     """
-    if backend not in ("auto", "rust", "torch"):
-        raise ValueError(f"backend must be 'auto', 'rust' or 'torch', got {backend!r}")
+    compiled = _PLANS.get(module)
+    if compiled is None or not compiled.fresh():
+        compiled = compile_mlp(module)
+    plan = compiled.plan
     is_tensor = isinstance(x, torch.Tensor)
-    if backend != "torch" and _rust_compatible(module) and (not is_tensor or x.device.type == "cpu"):
-        plan = compile_mlp(module)
-        xs = x.detach().numpy() if is_tensor else x
-        xs = as_f32(xs, "x")
+    if backend != "torch" and plan is not None and (not is_tensor or x.device.type == "cpu"):
+        xs = as_f32(x.detach().numpy() if is_tensor else x, "x")
         if xs.ndim == 1:
             xs = xs.reshape(1, -1)
-        if backend == "rust" or xs.shape[0] * plan.flops_per_row <= RUST_MLP_MAX_WORK:
-            y = plan.plan.forward(xs)
+        if backend == "rust" or xs.shape[0] * compiled.flops_per_row <= RUST_MLP_MAX_WORK:
+            y = plan.forward(xs)
             return torch.from_numpy(y) if is_tensor else y
     elif backend == "rust":
-        raise TypeError("the rust backend needs an nn.Sequential with CPU float32 parameters")
+        raise TypeError(f"the rust backend cannot run this module: {compiled.reason or 'input not on the CPU'}")
+    elif backend not in ("auto", "torch"):
+        raise ValueError(f"backend must be 'auto', 'rust' or 'torch', got {backend!r}")
     with torch.no_grad():
-        xt = x if is_tensor else torch.as_tensor(as_f32(x, "x"))
+        xt = x if is_tensor else torch.from_numpy(as_f32(x, "x"))
         y = module(xt)
     return y if is_tensor else y.numpy()

@@ -32,6 +32,11 @@ def _rust_ok(*tensors: torch.Tensor) -> bool:
     )
 
 
+def _scaled(grad: torch.Tensor, grad_out: torch.Tensor) -> torch.Tensor:
+    """`grad · grad_out`, skipping the multiplication for the usual upstream gradient of 1."""
+    return grad if grad_out.item() == 1.0 else grad * grad_out
+
+
 def _check_pair(a: torch.Tensor, b: torch.Tensor, name_a: str, name_b: str) -> None:
     if a.ndim != 2:
         raise ValueError(f"{name_a} must have shape (batch, dim), got {tuple(a.shape)}")
@@ -60,14 +65,13 @@ class _ContrastiveCosine(torch.autograd.Function):
     @staticmethod
     def forward(ctx: Any, z: torch.Tensor, z_other: torch.Tensor, same: np.ndarray, eps: float) -> torch.Tensor:
         loss, grad = _rust.contrastive_cosine(z.detach().numpy(), z_other.detach().numpy(), same, eps)
-        ctx.save_for_backward(torch.from_numpy(grad))
-        return torch.tensor(loss, dtype=torch.float32)
+        ctx.grad = torch.from_numpy(grad)
+        return torch.from_numpy(loss)
 
     @staticmethod
     @once_differentiable
     def backward(ctx: Any, grad_out: torch.Tensor) -> tuple[Any, ...]:
-        (grad,) = ctx.saved_tensors
-        return grad * grad_out, None, None, None
+        return _scaled(ctx.grad, grad_out), None, None, None
 
 
 def contrastive_cosine(
@@ -111,15 +115,18 @@ class _FeatureDistance(torch.autograd.Function):
     @staticmethod
     def forward(ctx: Any, f_a: torch.Tensor, f_b: torch.Tensor, p: float) -> torch.Tensor:
         loss, grad = _rust.feature_distance(f_a.detach().numpy(), f_b.detach().numpy(), p)
-        ctx.save_for_backward(torch.from_numpy(grad))
-        return torch.tensor(loss, dtype=torch.float32)
+        ctx.grad = torch.from_numpy(grad)
+        return torch.from_numpy(loss)
 
     @staticmethod
     @once_differentiable
     def backward(ctx: Any, grad_out: torch.Tensor) -> tuple[Any, ...]:
-        (grad,) = ctx.saved_tensors
-        g = grad * grad_out
-        return g, -g, None
+        g = _scaled(ctx.grad, grad_out)
+        return (
+            g if ctx.needs_input_grad[0] else None,
+            -g if ctx.needs_input_grad[1] else None,
+            None,
+        )
 
 
 def feature_distance(f_a: torch.Tensor, f_b: torch.Tensor, p: float = 2) -> torch.Tensor:
@@ -144,16 +151,16 @@ class _BCEWithLogits(torch.autograd.Function):
     @staticmethod
     def forward(ctx: Any, logits: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
         loss, gx, gy = _rust.bce_with_logits(logits.detach().numpy(), targets.detach().numpy())
-        ctx.save_for_backward(torch.from_numpy(gx), torch.from_numpy(gy))
-        return torch.tensor(loss, dtype=torch.float32)
+        ctx.grads = (gx, gy)
+        return torch.from_numpy(loss)
 
     @staticmethod
     @once_differentiable
     def backward(ctx: Any, grad_out: torch.Tensor) -> tuple[Any, ...]:
-        gx, gy = ctx.saved_tensors
+        gx, gy = ctx.grads
         return (
-            gx * grad_out if ctx.needs_input_grad[0] else None,
-            gy * grad_out if ctx.needs_input_grad[1] else None,
+            _scaled(torch.from_numpy(gx), grad_out) if ctx.needs_input_grad[0] else None,
+            _scaled(torch.from_numpy(gy), grad_out) if ctx.needs_input_grad[1] else None,
         )
 
 

@@ -53,7 +53,7 @@ struct Index {
     by_task_t: BTreeMap<(i64, i64), Vec<u32>>,
 }
 
-/// The fields a buffer stores, in file order.
+/// The float fields a buffer stores, in file order.
 pub const FLOAT_FIELDS: [&str; 5] = ["obs", "act", "rew", "next_obs", "done"];
 /// The int64 metadata fields, in file order.
 pub const INT_FIELDS: [&str; 3] = ["episode", "t", "task"];
@@ -62,20 +62,35 @@ const MAGIC: &[u8; 8] = b"DTAILRB\0";
 const FORMAT_VERSION: u32 = 1;
 const HEADER_LEN: usize = 8 + 4 + 5 * 8 + 4 * 8;
 
+/// Where a field lives inside a record, in units of its element type.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FieldLayout {
+    /// Offset of the field inside a record (f32 units for float fields, i64 units for ints).
+    pub offset: usize,
+    /// Values per row.
+    pub width: usize,
+    /// Distance between consecutive rows (same units as `offset`).
+    pub row_stride: usize,
+    /// Whether the field is int64 (else float32).
+    pub is_int: bool,
+}
+
 /// A ring buffer of transitions.
+///
+/// Rows are stored as records (array of structs): `obs | next_obs | act | rew | done` as
+/// float32, padded to 8 bytes, then `episode | t | task` as int64. A sampled row is then one
+/// contiguous run of memory, which halves the cache misses of random sampling compared with
+/// one array per field; per-field views are strided.
 #[derive(Debug)]
 pub struct ReplayStorage {
     capacity: usize,
     obs_dim: usize,
     act_dim: usize,
-    obs: Vec<f32>,
-    act: Vec<f32>,
-    rew: Vec<f32>,
-    next_obs: Vec<f32>,
-    done: Vec<f32>,
-    episode: Vec<i64>,
-    t: Vec<i64>,
-    task: Vec<i64>,
+    /// u64 words per record.
+    rec_words: usize,
+    /// u64 words of the float part of a record.
+    float_words: usize,
+    data: Vec<u64>,
     len: usize,
     pos: usize,
     rng: Rng,
@@ -100,22 +115,19 @@ impl ReplayStorage {
         if act_dim == 0 {
             return Err(CoreError::value("act_dim must be positive, got 0"));
         }
+        let n_floats = 2 * obs_dim + act_dim + 2;
+        let float_words = n_floats.div_ceil(2);
+        let rec_words = float_words + 3;
         let total = capacity
-            .checked_mul(2 * obs_dim + act_dim + 2)
+            .checked_mul(rec_words)
             .ok_or_else(|| CoreError::value("capacity * row size overflows"))?;
-        let _ = total;
         Ok(ReplayStorage {
             capacity,
             obs_dim,
             act_dim,
-            obs: vec![0.0; capacity * obs_dim],
-            act: vec![0.0; capacity * act_dim],
-            rew: vec![0.0; capacity],
-            next_obs: vec![0.0; capacity * obs_dim],
-            done: vec![0.0; capacity],
-            episode: vec![0; capacity],
-            t: vec![0; capacity],
-            task: vec![0; capacity],
+            rec_words,
+            float_words,
+            data: vec![0; total],
             len: 0,
             pos: 0,
             rng: Rng::seed_from_u64(seed),
@@ -151,38 +163,62 @@ impl ReplayStorage {
         Ok(())
     }
 
-    /// Width of a float field (1 for `rew` and `done`).
-    pub fn field_width(&self, field: &str) -> CoreResult<usize> {
+    /// Where `field` lives inside a record.
+    pub fn field_layout(&self, field: &str) -> CoreResult<FieldLayout> {
+        let (od, ad) = (self.obs_dim, self.act_dim);
+        let fs = 2 * self.rec_words;
+        let f = |offset, width| FieldLayout {
+            offset,
+            width,
+            row_stride: fs,
+            is_int: false,
+        };
+        let i = |k| FieldLayout {
+            offset: self.float_words + k,
+            width: 1,
+            row_stride: self.rec_words,
+            is_int: true,
+        };
         match field {
-            "obs" | "next_obs" => Ok(self.obs_dim),
-            "act" => Ok(self.act_dim),
-            "rew" | "done" | "episode" | "t" | "task" => Ok(1),
+            "obs" => Ok(f(0, od)),
+            "next_obs" => Ok(f(od, od)),
+            "act" => Ok(f(2 * od, ad)),
+            "rew" => Ok(f(2 * od + ad, 1)),
+            "done" => Ok(f(2 * od + ad + 1, 1)),
+            "episode" => Ok(i(0)),
+            "t" => Ok(i(1)),
+            "task" => Ok(i(2)),
             _ => Err(CoreError::value(format!(
                 "unknown field {field:?}; fields are obs, act, rew, next_obs, done, episode, t, task"
             ))),
         }
     }
 
-    /// The whole storage of a float field (capacity rows).
-    pub fn float_field(&self, field: &str) -> CoreResult<&[f32]> {
-        match field {
-            "obs" => Ok(&self.obs),
-            "act" => Ok(&self.act),
-            "rew" => Ok(&self.rew),
-            "next_obs" => Ok(&self.next_obs),
-            "done" => Ok(&self.done),
-            _ => Err(CoreError::value(format!("{field:?} is not a float field"))),
-        }
+    /// The whole storage seen as float32 values (use with [`ReplayStorage::field_layout`]).
+    pub fn floats(&self) -> &[f32] {
+        bytemuck::cast_slice(&self.data)
     }
 
-    /// The whole storage of an int64 field (capacity rows).
-    pub fn int_field(&self, field: &str) -> CoreResult<&[i64]> {
-        match field {
-            "episode" => Ok(&self.episode),
-            "t" => Ok(&self.t),
-            "task" => Ok(&self.task),
-            _ => Err(CoreError::value(format!("{field:?} is not an int field"))),
-        }
+    /// The whole storage seen as int64 values (use with [`ReplayStorage::field_layout`]).
+    pub fn ints(&self) -> &[i64] {
+        bytemuck::cast_slice(&self.data)
+    }
+
+    /// The stored values of `field` of storage row `row`, as f32 (ints converted).
+    pub fn row_values(&self, field: &str, row: usize) -> CoreResult<Vec<f64>> {
+        let l = self.field_layout(field)?;
+        let start = row * l.row_stride + l.offset;
+        Ok(if l.is_int {
+            self.ints()[start..start + l.width]
+                .iter()
+                .map(|v| *v as f64)
+                .collect()
+        } else {
+            self.floats()[start..start + l.width]
+                .iter()
+                .map(|v| *v as f64)
+                .collect()
+        })
     }
 
     /// Appends `n` rows (n = `rows.rew.len()`), overwriting the oldest when full.
@@ -203,24 +239,23 @@ impl ReplayStorage {
         if skip > 0 {
             self.pos = (self.pos + skip) % self.capacity;
         }
-        let (od, ad) = (self.obs_dim, self.act_dim);
-        let mut i = skip;
-        while i < n {
-            let chunk = (n - i).min(self.capacity - self.pos);
-            let (p, q) = (self.pos, i);
-            self.obs[p * od..(p + chunk) * od].copy_from_slice(&rows.obs[q * od..(q + chunk) * od]);
-            self.next_obs[p * od..(p + chunk) * od]
-                .copy_from_slice(&rows.next_obs[q * od..(q + chunk) * od]);
-            self.act[p * ad..(p + chunk) * ad].copy_from_slice(&rows.act[q * ad..(q + chunk) * ad]);
-            self.rew[p..p + chunk].copy_from_slice(&rows.rew[q..q + chunk]);
-            self.done[p..p + chunk].copy_from_slice(&rows.done[q..q + chunk]);
-            self.episode[p..p + chunk].copy_from_slice(&rows.episode[q..q + chunk]);
-            self.t[p..p + chunk].copy_from_slice(&rows.t[q..q + chunk]);
-            self.task[p..p + chunk].copy_from_slice(&rows.task[q..q + chunk]);
-            self.pos = (self.pos + chunk) % self.capacity;
-            self.len = (self.len + chunk).min(self.capacity);
-            i += chunk;
+        let (od, ad, rw, fw) = (self.obs_dim, self.act_dim, self.rec_words, self.float_words);
+        for q in skip..n {
+            let p = self.pos;
+            let rec = &mut self.data[p * rw..(p + 1) * rw];
+            let (fpart, ipart) = rec.split_at_mut(fw);
+            let fl: &mut [f32] = bytemuck::cast_slice_mut(fpart);
+            fl[..od].copy_from_slice(&rows.obs[q * od..(q + 1) * od]);
+            fl[od..2 * od].copy_from_slice(&rows.next_obs[q * od..(q + 1) * od]);
+            fl[2 * od..2 * od + ad].copy_from_slice(&rows.act[q * ad..(q + 1) * ad]);
+            fl[2 * od + ad] = rows.rew[q];
+            fl[2 * od + ad + 1] = rows.done[q];
+            ipart[0] = rows.episode[q] as u64;
+            ipart[1] = rows.t[q] as u64;
+            ipart[2] = rows.task[q] as u64;
+            self.pos = (p + 1) % self.capacity;
         }
+        self.len = (self.len + (n - skip)).min(self.capacity);
         self.index = None;
         Ok(())
     }
@@ -228,8 +263,10 @@ impl ReplayStorage {
     fn ensure_index(&mut self) {
         if self.index.is_none() {
             let mut idx = Index::default();
+            let ints = self.ints();
+            let (rw, fw) = (self.rec_words, self.float_words);
             for row in 0..self.len {
-                let (task, t) = (self.task[row], self.t[row]);
+                let (t, task) = (ints[row * rw + fw + 1], ints[row * rw + fw + 2]);
                 idx.by_task.entry(task).or_default().push(row as u32);
                 idx.by_t.entry(t).or_default().push(row as u32);
                 idx.by_task_t.entry((task, t)).or_default().push(row as u32);
@@ -241,8 +278,11 @@ impl ReplayStorage {
     /// The task ids present in the buffer, sorted.
     pub fn tasks(&mut self) -> Vec<i64> {
         self.ensure_index();
-        let mut tasks: Vec<i64> =
-            self.index.as_ref().map(|i| i.by_task.keys().copied().collect()).unwrap_or_default();
+        let mut tasks: Vec<i64> = self
+            .index
+            .as_ref()
+            .map(|i| i.by_task.keys().copied().collect())
+            .unwrap_or_default();
         tasks.sort_unstable();
         tasks
     }
@@ -271,8 +311,17 @@ impl ReplayStorage {
                 let hi = idx.by_t.range(t..).next().map(|(k, v)| (*k, v));
                 choose_nearest(lo, hi, t)
             }
-            (Some(idx), Selector::Aligned { t, task: Some(task) }) => {
-                let lo = idx.by_task_t.range((task, i64::MIN)..=(task, t)).next_back();
+            (
+                Some(idx),
+                Selector::Aligned {
+                    t,
+                    task: Some(task),
+                },
+            ) => {
+                let lo = idx
+                    .by_task_t
+                    .range((task, i64::MIN)..=(task, t))
+                    .next_back();
                 let hi = idx.by_task_t.range((task, t)..=(task, i64::MAX)).next();
                 choose_nearest(lo.map(|(k, v)| (k.1, v)), hi.map(|(k, v)| (k.1, v)), t)
             }
@@ -317,15 +366,23 @@ impl ReplayStorage {
                 self.len
             )));
         }
+        let (rw, fw) = (self.rec_words, self.float_words);
+        let data = &self.data;
+        const AHEAD: usize = 6;
         for (k, &r) in indices.iter().enumerate() {
-            out.obs[k * od..(k + 1) * od].copy_from_slice(&self.obs[r * od..(r + 1) * od]);
-            out.next_obs[k * od..(k + 1) * od].copy_from_slice(&self.next_obs[r * od..(r + 1) * od]);
-            out.act[k * ad..(k + 1) * ad].copy_from_slice(&self.act[r * ad..(r + 1) * ad]);
-            out.rew[k] = self.rew[r];
-            out.done[k] = self.done[r];
-            out.episode[k] = self.episode[r];
-            out.t[k] = self.t[r];
-            out.task[k] = self.task[r];
+            if let Some(&ahead) = indices.get(k + AHEAD) {
+                prefetch_record(&data[ahead * rw..(ahead + 1) * rw]);
+            }
+            let rec = &data[r * rw..(r + 1) * rw];
+            let fl: &[f32] = bytemuck::cast_slice(&rec[..fw]);
+            out.obs[k * od..(k + 1) * od].copy_from_slice(&fl[..od]);
+            out.next_obs[k * od..(k + 1) * od].copy_from_slice(&fl[od..2 * od]);
+            out.act[k * ad..(k + 1) * ad].copy_from_slice(&fl[2 * od..2 * od + ad]);
+            out.rew[k] = fl[2 * od + ad];
+            out.done[k] = fl[2 * od + ad + 1];
+            out.episode[k] = rec[fw] as i64;
+            out.t[k] = rec[fw + 1] as i64;
+            out.task[k] = rec[fw + 2] as i64;
         }
         Ok(())
     }
@@ -340,30 +397,48 @@ impl ReplayStorage {
     /// checksum.
     pub fn to_bytes(&self) -> Vec<u8> {
         let n = self.len;
-        let mut buf = Vec::with_capacity(HEADER_LEN + n * (8 * 4 + (2 * self.obs_dim + self.act_dim + 2) * 4) + 4);
+        let mut buf = Vec::with_capacity(
+            HEADER_LEN + n * (8 * 4 + (2 * self.obs_dim + self.act_dim + 2) * 4) + 4,
+        );
         buf.extend_from_slice(MAGIC);
         buf.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
-        for v in [self.capacity, self.obs_dim, self.act_dim, self.len, self.pos] {
+        for v in [
+            self.capacity,
+            self.obs_dim,
+            self.act_dim,
+            self.len,
+            self.pos,
+        ] {
             buf.extend_from_slice(&(v as u64).to_le_bytes());
         }
         for s in self.rng.state() {
             buf.extend_from_slice(&s.to_le_bytes());
         }
-        let (od, ad) = (self.obs_dim, self.act_dim);
-        for (data, w) in [
-            (&self.obs, od),
-            (&self.act, ad),
-            (&self.rew, 1),
-            (&self.next_obs, od),
-            (&self.done, 1),
-        ] {
-            for v in &data[..n * w] {
-                buf.extend_from_slice(&v.to_le_bytes());
+        for field in FLOAT_FIELDS {
+            let l = self.field_layout(field).unwrap_or(FieldLayout {
+                offset: 0,
+                width: 0,
+                row_stride: 0,
+                is_int: false,
+            });
+            let fl = self.floats();
+            for row in 0..n {
+                let start = row * l.row_stride + l.offset;
+                for v in &fl[start..start + l.width] {
+                    buf.extend_from_slice(&v.to_le_bytes());
+                }
             }
         }
-        for data in [&self.episode, &self.t, &self.task] {
-            for v in &data[..n] {
-                buf.extend_from_slice(&v.to_le_bytes());
+        for field in INT_FIELDS {
+            let l = self.field_layout(field).unwrap_or(FieldLayout {
+                offset: 0,
+                width: 0,
+                row_stride: 0,
+                is_int: true,
+            });
+            let ints = self.ints();
+            for row in 0..n {
+                buf.extend_from_slice(&ints[row * l.row_stride + l.offset].to_le_bytes());
             }
         }
         let crc = crc32fast::hash(&buf);
@@ -394,7 +469,8 @@ impl ReplayStorage {
         let dims: Vec<u64> = (0..5).map(|_| r.u64()).collect();
         let state = [r.u64(), r.u64(), r.u64(), r.u64()];
         let to_usize = |v: u64, what: &str| -> CoreResult<usize> {
-            usize::try_from(v).map_err(|_| CoreError::value(format!("{source}: {what} {v} is too large")))
+            usize::try_from(v)
+                .map_err(|_| CoreError::value(format!("{source}: {what} {v} is too large")))
         };
         let capacity = to_usize(dims[0], "capacity")?;
         let obs_dim = to_usize(dims[1], "obs_dim")?;
@@ -431,26 +507,21 @@ impl ReplayStorage {
         s.rng = Rng::from_state(state)?;
         s.len = len;
         s.pos = pos;
-        for (field, w) in [("obs", obs_dim), ("act", act_dim), ("rew", 1), ("next_obs", obs_dim), ("done", 1)] {
-            let dst: &mut Vec<f32> = match field {
-                "obs" => &mut s.obs,
-                "act" => &mut s.act,
-                "rew" => &mut s.rew,
-                "next_obs" => &mut s.next_obs,
-                _ => &mut s.done,
-            };
-            for v in dst[..len * w].iter_mut() {
-                *v = r.f32();
+        for field in FLOAT_FIELDS {
+            let l = s.field_layout(field)?;
+            let fl: &mut [f32] = bytemuck::cast_slice_mut(&mut s.data);
+            for row in 0..len {
+                let start = row * l.row_stride + l.offset;
+                for v in fl[start..start + l.width].iter_mut() {
+                    *v = r.f32();
+                }
             }
         }
         for field in INT_FIELDS {
-            let dst: &mut Vec<i64> = match field {
-                "episode" => &mut s.episode,
-                "t" => &mut s.t,
-                _ => &mut s.task,
-            };
-            for v in dst[..len].iter_mut() {
-                *v = r.i64();
+            let l = s.field_layout(field)?;
+            let ints: &mut [i64] = bytemuck::cast_slice_mut(&mut s.data);
+            for row in 0..len {
+                ints[row * l.row_stride + l.offset] = r.i64();
             }
         }
         Ok(s)
@@ -467,6 +538,26 @@ impl ReplayStorage {
         let bytes = std::fs::read(path).map_err(|e| CoreError::io(path, &e))?;
         Self::from_bytes(&bytes, path)
     }
+}
+
+/// Hints the CPU to fetch a record's cache lines (no effect off x86_64).
+#[inline(always)]
+fn prefetch_record(rec: &[u64]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let mut i = 0;
+        while i < rec.len() {
+            // SAFETY: the pointer is inside `rec`; prefetching never faults.
+            #[allow(unused_unsafe)]
+            unsafe {
+                _mm_prefetch(rec.as_ptr().add(i) as *const i8, _MM_HINT_T0)
+            };
+            i += 8;
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = rec;
 }
 
 /// Writes `bytes` to `path` through a temporary file in the same folder and a rename, so a
@@ -543,16 +634,39 @@ mod tests {
         let ep: Vec<i64> = (0..n as i64).map(|i| i / 10).collect();
         let t: Vec<i64> = (0..n as i64).map(|i| i % 10).collect();
         let task: Vec<i64> = (0..n as i64).map(|i| i % 2).collect();
-        s.add(&Rows { obs: &obs, act: &act, rew: &rew, next_obs: &obs, done: &done, episode: &ep, t: &t, task: &task })
-            .unwrap();
+        s.add(&Rows {
+            obs: &obs,
+            act: &act,
+            rew: &rew,
+            next_obs: &obs,
+            done: &done,
+            episode: &ep,
+            t: &t,
+            task: &task,
+        })
+        .unwrap();
         s
     }
 
     fn sample(s: &mut ReplayStorage, n: usize, sel: Selector) -> (Vec<f32>, Vec<i64>, Vec<i64>) {
-        let (mut o, mut a, mut r, mut no, mut d) =
-            (vec![0.0; n * 2], vec![0.0; n], vec![0.0; n], vec![0.0; n * 2], vec![0.0; n]);
+        let (mut o, mut a, mut r, mut no, mut d) = (
+            vec![0.0; n * 2],
+            vec![0.0; n],
+            vec![0.0; n],
+            vec![0.0; n * 2],
+            vec![0.0; n],
+        );
         let (mut e, mut t, mut k) = (vec![0; n], vec![0; n], vec![0; n]);
-        let mut out = RowsMut { obs: &mut o, act: &mut a, rew: &mut r, next_obs: &mut no, done: &mut d, episode: &mut e, t: &mut t, task: &mut k };
+        let mut out = RowsMut {
+            obs: &mut o,
+            act: &mut a,
+            rew: &mut r,
+            next_obs: &mut no,
+            done: &mut d,
+            episode: &mut e,
+            t: &mut t,
+            task: &mut k,
+        };
         s.sample_into(sel, &mut out).unwrap();
         (a, t, k)
     }
@@ -563,9 +677,13 @@ mod tests {
         assert_eq!(s.len(), 5);
         assert_eq!(s.pos(), 2);
         // rows 5, 6 overwrote storage rows 0, 1
-        assert_eq!(&s.act[..5], &[5.0, 6.0, 2.0, 3.0, 4.0]);
+        let acts: Vec<f64> = (0..5).map(|r| s.row_values("act", r).unwrap()[0]).collect();
+        assert_eq!(acts, [5.0, 6.0, 2.0, 3.0, 4.0]);
         let big = filled(3, 10);
-        assert_eq!(&big.act[..3], &[9.0, 7.0, 8.0]);
+        let acts: Vec<f64> = (0..3)
+            .map(|r| big.row_values("act", r).unwrap()[0])
+            .collect();
+        assert_eq!(acts, [9.0, 7.0, 8.0]);
         assert_eq!(big.pos(), 1);
     }
 
@@ -578,9 +696,23 @@ mod tests {
         let (_, t, _) = sample(&mut s, 50, Selector::Aligned { t: 3, task: None });
         assert!(t.iter().all(|&v| v == 3));
         // no t = 42 stored: the nearest (9) is used
-        let (_, t, _) = sample(&mut s, 10, Selector::Aligned { t: 42, task: Some(0) });
+        let (_, t, _) = sample(
+            &mut s,
+            10,
+            Selector::Aligned {
+                t: 42,
+                task: Some(0),
+            },
+        );
         assert!(t.iter().all(|&v| v == 8), "{t:?}");
-        let (_, t, k) = sample(&mut s, 10, Selector::Aligned { t: 3, task: Some(1) });
+        let (_, t, k) = sample(
+            &mut s,
+            10,
+            Selector::Aligned {
+                t: 3,
+                task: Some(1),
+            },
+        );
         assert!(t.iter().all(|&v| v == 3) && k.iter().all(|&v| v == 1));
         assert!(s.sample_indices(3, Selector::Task(7)).is_err());
         assert!(s.sample_indices(0, Selector::All).is_err());
@@ -590,7 +722,10 @@ mod tests {
     fn same_seed_same_samples() {
         let mut a = filled(100, 100);
         let mut b = filled(100, 100);
-        assert_eq!(a.sample_indices(20, Selector::All).unwrap(), b.sample_indices(20, Selector::All).unwrap());
+        assert_eq!(
+            a.sample_indices(20, Selector::All).unwrap(),
+            b.sample_indices(20, Selector::All).unwrap()
+        );
     }
 
     #[test]
@@ -598,7 +733,16 @@ mod tests {
         let mut s = ReplayStorage::new(4, 2, 1, 0).unwrap();
         assert!(s.sample_indices(1, Selector::All).is_err());
         let err = s
-            .add(&Rows { obs: &[0.0; 3], act: &[0.0], rew: &[0.0], next_obs: &[0.0; 2], done: &[0.0], episode: &[0], t: &[0], task: &[0] })
+            .add(&Rows {
+                obs: &[0.0; 3],
+                act: &[0.0],
+                rew: &[0.0],
+                next_obs: &[0.0; 2],
+                done: &[0.0],
+                episode: &[0],
+                t: &[0],
+                task: &[0],
+            })
             .unwrap_err();
         assert!(err.to_string().contains("obs"));
         assert!(ReplayStorage::new(0, 1, 1, 0).is_err());
@@ -609,14 +753,23 @@ mod tests {
         let mut s = filled(8, 11);
         let bytes = s.to_bytes();
         let mut r = ReplayStorage::from_bytes(&bytes, "mem").unwrap();
-        assert_eq!(r.act, s.act);
+        assert_eq!(r.data, s.data);
         assert_eq!(r.pos(), s.pos());
-        assert_eq!(r.sample_indices(5, Selector::All).unwrap(), s.sample_indices(5, Selector::All).unwrap());
+        assert_eq!(
+            r.sample_indices(5, Selector::All).unwrap(),
+            s.sample_indices(5, Selector::All).unwrap()
+        );
         assert!(ReplayStorage::from_bytes(&bytes[..bytes.len() - 3], "mem").is_err());
         let mut bad = bytes.clone();
         let k = bad.len() / 2;
         bad[k] ^= 0xFF;
-        assert!(ReplayStorage::from_bytes(&bad, "mem").unwrap_err().to_string().contains("checksum"));
-        assert!(ReplayStorage::from_bytes(b"PK\x03\x04 not a buffer", "mem").unwrap_err().to_string().contains("not a dtail"));
+        assert!(ReplayStorage::from_bytes(&bad, "mem")
+            .unwrap_err()
+            .to_string()
+            .contains("checksum"));
+        assert!(ReplayStorage::from_bytes(b"PK\x03\x04 not a buffer", "mem")
+            .unwrap_err()
+            .to_string()
+            .contains("not a dtail"));
     }
 }

@@ -50,7 +50,12 @@ impl Layout {
         }
         let max_obs = tasks.iter().map(|t| t.obs_dim).max().unwrap_or(0);
         let max_act = tasks.iter().map(|t| t.act_dim).max().unwrap_or(0);
-        Ok(Layout { tasks, max_obs, max_act, include_action })
+        Ok(Layout {
+            tasks,
+            max_obs,
+            max_act,
+            include_action,
+        })
     }
 
     pub fn tasks(&self) -> &[TaskShape] {
@@ -130,7 +135,11 @@ pub fn build_inputs(
     }
     if layout.include_action {
         match act {
-            None => return Err(CoreError::value("act is required: the layout includes actions")),
+            None => {
+                return Err(CoreError::value(
+                    "act is required: the layout includes actions",
+                ))
+            }
             Some((a, cols)) if a.len() != rows * cols => {
                 return Err(CoreError::value(format!(
                     "act must have shape ({rows}, {cols}), got {} values",
@@ -215,8 +224,16 @@ mod tests {
     fn pads_and_one_hot_encodes() {
         let layout = Layout::new(
             vec![
-                TaskShape { obs_dim: 3, act_dim: 1, discrete: false },
-                TaskShape { obs_dim: 4, act_dim: 2, discrete: true },
+                TaskShape {
+                    obs_dim: 3,
+                    act_dim: 1,
+                    discrete: false,
+                },
+                TaskShape {
+                    obs_dim: 4,
+                    act_dim: 2,
+                    discrete: true,
+                },
             ],
             true,
         )
@@ -225,20 +242,80 @@ mod tests {
         let obs = [1.0, 2.0, 3.0, 9.0, 5.0, 6.0, 7.0, 8.0];
         let act = [0.5, 1.0];
         let mut out = [7.0f32; 12];
-        build_inputs(&layout, &obs, 4, Some((&act, 1)), TaskIds::PerRow(&[0, 1]), None, 2, &mut out).unwrap();
-        assert_eq!(out, [1.0, 2.0, 3.0, 0.0, 0.5, 0.0, 5.0, 6.0, 7.0, 8.0, 0.0, 1.0]);
-        let bad = build_inputs(&layout, &obs, 4, Some((&[0.0, 2.0], 1)), TaskIds::PerRow(&[0, 1]), None, 2, &mut out);
+        build_inputs(
+            &layout,
+            &obs,
+            4,
+            Some((&act, 1)),
+            TaskIds::PerRow(&[0, 1]),
+            None,
+            2,
+            &mut out,
+        )
+        .unwrap();
+        assert_eq!(
+            out,
+            [1.0, 2.0, 3.0, 0.0, 0.5, 0.0, 5.0, 6.0, 7.0, 8.0, 0.0, 1.0]
+        );
+        let bad = build_inputs(
+            &layout,
+            &obs,
+            4,
+            Some((&[0.0, 2.0], 1)),
+            TaskIds::PerRow(&[0, 1]),
+            None,
+            2,
+            &mut out,
+        );
         assert!(bad.unwrap_err().to_string().contains("action index"));
-        let bad = build_inputs(&layout, &obs, 4, Some((&act, 1)), TaskIds::One(5), None, 2, &mut out);
+        let bad = build_inputs(
+            &layout,
+            &obs,
+            4,
+            Some((&act, 1)),
+            TaskIds::One(5),
+            None,
+            2,
+            &mut out,
+        );
         assert!(bad.unwrap_err().to_string().contains("unknown task id 5"));
     }
 
     #[test]
     fn normalizes_native_dimensions_only() {
-        let layout = Layout::new(vec![TaskShape { obs_dim: 1, act_dim: 1, discrete: false }, TaskShape { obs_dim: 2, act_dim: 1, discrete: false }], false).unwrap();
-        let n = Normalizer { mean: &[1.0, 1.0], inv_std: &[0.5, 0.5], clip: f32::INFINITY };
+        let layout = Layout::new(
+            vec![
+                TaskShape {
+                    obs_dim: 1,
+                    act_dim: 1,
+                    discrete: false,
+                },
+                TaskShape {
+                    obs_dim: 2,
+                    act_dim: 1,
+                    discrete: false,
+                },
+            ],
+            false,
+        )
+        .unwrap();
+        let n = Normalizer {
+            mean: &[1.0, 1.0],
+            inv_std: &[0.5, 0.5],
+            clip: f32::INFINITY,
+        };
         let mut out = [9.0f32; 2];
-        build_inputs(&layout, &[3.0], 1, None, TaskIds::One(0), Some(&n), 1, &mut out).unwrap();
+        build_inputs(
+            &layout,
+            &[3.0],
+            1,
+            None,
+            TaskIds::One(0),
+            Some(&n),
+            1,
+            &mut out,
+        )
+        .unwrap();
         assert_eq!(out, [1.0, 0.0]);
     }
 }

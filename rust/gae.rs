@@ -7,7 +7,9 @@ use crate::error::{check_len, CoreError, CoreResult};
 /// Checks that a discount-like parameter lies in [0, 1].
 pub fn check_unit(name: &str, v: f64) -> CoreResult<()> {
     if !(0.0..=1.0).contains(&v) {
-        return Err(CoreError::value(format!("{name} must lie in [0, 1], got {v}")));
+        return Err(CoreError::value(format!(
+            "{name} must lie in [0, 1], got {v}"
+        )));
     }
     Ok(())
 }
@@ -50,7 +52,10 @@ pub fn gae(
             (last_values, last_dones)
         } else {
             let nrow = row + n_envs;
-            (&values[nrow..nrow + n_envs], &episode_starts[nrow..nrow + n_envs])
+            (
+                &values[nrow..nrow + n_envs],
+                &episode_starts[nrow..nrow + n_envs],
+            )
         };
         for e in 0..n_envs {
             let nnt = 1.0 - next_cut[e];
@@ -75,7 +80,20 @@ mod tests {
         let starts = [1.0, 0.0, 0.0];
         let mut adv = [0.0; 3];
         let mut ret = [0.0; 3];
-        gae(&r, &v, &starts, &[9.0], &[1.0], 3, 1, 0.9, 1.0, &mut adv, &mut ret).unwrap();
+        gae(
+            &r,
+            &v,
+            &starts,
+            &[9.0],
+            &[1.0],
+            3,
+            1,
+            0.9,
+            1.0,
+            &mut adv,
+            &mut ret,
+        )
+        .unwrap();
         // lambda = 1: returns are discounted sums of rewards
         let expect = [1.0 + 0.9 + 0.81, 1.0 + 0.9, 1.0];
         for i in 0..3 {
@@ -90,7 +108,20 @@ mod tests {
         let v = [0.0, 5.0];
         let mut adv = [0.0; 2];
         let mut ret = [0.0; 2];
-        gae(&r, &v, &[0.0, 1.0], &[0.0], &[1.0], 2, 1, 0.99, 0.95, &mut adv, &mut ret).unwrap();
+        gae(
+            &r,
+            &v,
+            &[0.0, 1.0],
+            &[0.0],
+            &[1.0],
+            2,
+            1,
+            0.99,
+            0.95,
+            &mut adv,
+            &mut ret,
+        )
+        .unwrap();
         assert_eq!(adv[0], 0.0);
     }
 
@@ -98,11 +129,47 @@ mod tests {
     fn rejects_bad_parameters() {
         let mut a = [0.0; 1];
         let mut b = [0.0; 1];
-        let e = gae(&[0.0], &[0.0], &[0.0], &[0.0], &[0.0], 1, 1, 1.5, 0.9, &mut a, &mut b);
+        let e = gae(
+            &[0.0],
+            &[0.0],
+            &[0.0],
+            &[0.0],
+            &[0.0],
+            1,
+            1,
+            1.5,
+            0.9,
+            &mut a,
+            &mut b,
+        );
         assert!(e.unwrap_err().to_string().contains("gamma"));
-        let e = gae(&[0.0], &[0.0], &[0.0], &[0.0], &[0.0], 1, 1, 0.9, -0.1, &mut a, &mut b);
+        let e = gae(
+            &[0.0],
+            &[0.0],
+            &[0.0],
+            &[0.0],
+            &[0.0],
+            1,
+            1,
+            0.9,
+            -0.1,
+            &mut a,
+            &mut b,
+        );
         assert!(e.unwrap_err().to_string().contains("gae_lambda"));
-        let e = gae(&[0.0; 2], &[0.0], &[0.0], &[0.0], &[0.0], 1, 1, 0.9, 0.9, &mut a, &mut b);
+        let e = gae(
+            &[0.0; 2],
+            &[0.0],
+            &[0.0],
+            &[0.0],
+            &[0.0],
+            1,
+            1,
+            0.9,
+            0.9,
+            &mut a,
+            &mut b,
+        );
         assert!(e.unwrap_err().to_string().contains("rewards"));
     }
 }

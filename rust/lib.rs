@@ -8,6 +8,7 @@
 
 pub mod buffer;
 pub mod error;
+pub mod fastmath;
 pub mod features;
 pub mod gae;
 pub mod losses;

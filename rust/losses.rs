@@ -4,6 +4,7 @@
 //! upstream gradient of 1) into the caller's buffer; the autograd wrappers scale it.
 
 use crate::error::{check_len, CoreError, CoreResult};
+use crate::fastmath::{fast_exp, fast_ln1p_unit};
 
 #[inline]
 fn dot(a: &[f32], b: &[f32]) -> f32 {
@@ -53,7 +54,11 @@ pub fn contrastive_cosine(
         total += sign * cos;
         // d cos / d z = o / (|z| |o|) − cos z / |z|²  (the clamp, when active, is constant)
         let a = sign * inv_b / (nz * no);
-        let c = if nz_raw > eps { sign * inv_b * cos / (nz * nz) } else { 0.0 };
+        let c = if nz_raw > eps {
+            sign * inv_b * cos / (nz * nz)
+        } else {
+            0.0
+        };
         let gi = &mut grad_z[i * dim..(i + 1) * dim];
         for k in 0..dim {
             gi[k] = a * oi[k] - c * zi[k];
@@ -73,7 +78,9 @@ pub fn feature_distance(
     grad_a: &mut [f32],
 ) -> CoreResult<f32> {
     if !(p >= 1.0) {
-        return Err(CoreError::value(format!("p must be >= 1 (or inf), got {p}")));
+        return Err(CoreError::value(format!(
+            "p must be >= 1 (or inf), got {p}"
+        )));
     }
     if rows == 0 {
         return Err(CoreError::value("f_a must hold at least one row"));
@@ -100,7 +107,13 @@ pub fn feature_distance(
         } else if p == 1.0 {
             total += diff.iter().map(|d| d.abs()).sum::<f32>();
             for k in 0..dim {
-                g[k] = if diff[k] > 0.0 { inv_n } else if diff[k] < 0.0 { -inv_n } else { 0.0 };
+                g[k] = if diff[k] > 0.0 {
+                    inv_n
+                } else if diff[k] < 0.0 {
+                    -inv_n
+                } else {
+                    0.0
+                };
             }
         } else if p.is_infinite() {
             let norm = diff.iter().fold(0.0f32, |m, d| m.max(d.abs()));
@@ -146,14 +159,33 @@ pub fn bce_with_logits(
     check_len("grad_logits", grad_logits.len(), n, 1)?;
     check_len("grad_targets", grad_targets.len(), n, 1)?;
     let inv_n = 1.0 / n as f32;
-    let mut total = 0.0f32;
-    for i in 0..n {
+    let mut acc = [0.0f32; 8];
+    for (((x, y), gx), gy) in logits
+        .iter()
+        .zip(targets)
+        .zip(grad_logits.iter_mut())
+        .zip(grad_targets.iter_mut())
+    {
+        let (x, y) = (*x, *y);
+        let e = fast_exp(-x.abs());
+        let inv = 1.0 / (1.0 + e);
+        let sig = if x >= 0.0 { inv } else { e * inv };
+        *gx = (sig - y) * inv_n;
+        *gy = -x * inv_n;
+    }
+    // The loss in a second, separately vectorized pass with 8 partial sums.
+    let mut chunks = logits.chunks_exact(8).zip(targets.chunks_exact(8));
+    for (xs, ys) in &mut chunks {
+        for k in 0..8 {
+            let (x, y) = (xs[k], ys[k]);
+            acc[k] += x.max(0.0) - x * y + fast_ln1p_unit(fast_exp(-x.abs()));
+        }
+    }
+    let tail = n - n % 8;
+    let mut total: f32 = acc.iter().sum();
+    for i in tail..n {
         let (x, y) = (logits[i], targets[i]);
-        let e = (-x.abs()).exp();
-        total += x.max(0.0) - x * y + e.ln_1p();
-        let sig = if x >= 0.0 { 1.0 / (1.0 + e) } else { e / (1.0 + e) };
-        grad_logits[i] = (sig - y) * inv_n;
-        grad_targets[i] = -x * inv_n;
+        total += x.max(0.0) - x * y + fast_ln1p_unit(fast_exp(-x.abs()));
     }
     Ok(total * inv_n)
 }
@@ -184,10 +216,13 @@ mod tests {
         // pair 0: cos 1 → −1; pair 1: cos −1 → −1
         let c2 = (-0.3 * 0.4 + 0.2 * 0.9) / ((0.13f32).sqrt() * (0.97f32).sqrt());
         assert!((loss - (-1.0 - 1.0 - c2) / 3.0).abs() < 1e-6);
-        let num = numeric_grad(|zz| {
-            let mut gg = [0.0; 6];
-            contrastive_cosine(zz, &o, &same, 2, 1e-8, &mut gg).unwrap()
-        }, &z);
+        let num = numeric_grad(
+            |zz| {
+                let mut gg = [0.0; 6];
+                contrastive_cosine(zz, &o, &same, 2, 1e-8, &mut gg).unwrap()
+            },
+            &z,
+        );
         for (a, b) in g.iter().zip(&num) {
             assert!((a - b).abs() < 1e-3, "{g:?} {num:?}");
         }

@@ -3,6 +3,7 @@
 //! with `W` stored `(out, in)` row-major as torch stores it.
 
 use crate::error::{CoreError, CoreResult};
+use crate::fastmath::fast_tanh;
 
 /// Elementwise activation after a layer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -70,49 +71,85 @@ pub fn check_layers(layers: &[Dense<'_>]) -> CoreResult<()> {
     Ok(())
 }
 
-#[inline]
-fn dot(a: &[f32], b: &[f32]) -> f32 {
-    let mut acc = [0.0f32; 8];
-    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
-    let (ra, rb) = (ca.remainder(), cb.remainder());
-    for (x, y) in ca.zip(cb) {
-        for k in 0..8 {
-            acc[k] += x[k] * y[k];
+/// `a·b + c`, fused when the caller is compiled with FMA.
+#[inline(always)]
+fn madd<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
+    if FMA {
+        a.mul_add(b, c)
+    } else {
+        a * b + c
+    }
+}
+
+#[inline(always)]
+fn hsum(a: [f32; 8]) -> f32 {
+    ((a[0] + a[4]) + (a[1] + a[5])) + ((a[2] + a[6]) + (a[3] + a[7]))
+}
+
+/// `y = x Wᵀ + b` for `rows` rows, four input rows per pass over each weight row so that
+/// every weight load feeds four multiply-adds.
+#[inline(always)]
+fn dense<const FMA: bool>(l: &Dense<'_>, x: &[f32], rows: usize, y: &mut [f32]) {
+    let (n_in, n_out) = (l.n_in, l.n_out);
+    let split = n_in - n_in % 8;
+    let mut i = 0;
+    while i + 4 <= rows {
+        let x0 = &x[i * n_in..(i + 1) * n_in];
+        let x1 = &x[(i + 1) * n_in..(i + 2) * n_in];
+        let x2 = &x[(i + 2) * n_in..(i + 3) * n_in];
+        let x3 = &x[(i + 3) * n_in..(i + 4) * n_in];
+        for o in 0..n_out {
+            let wr = &l.weight[o * n_in..(o + 1) * n_in];
+            let (mut a0, mut a1, mut a2, mut a3) =
+                ([0.0f32; 8], [0.0f32; 8], [0.0f32; 8], [0.0f32; 8]);
+            for ((((wv, v0), v1), v2), v3) in wr[..split]
+                .chunks_exact(8)
+                .zip(x0[..split].chunks_exact(8))
+                .zip(x1[..split].chunks_exact(8))
+                .zip(x2[..split].chunks_exact(8))
+                .zip(x3[..split].chunks_exact(8))
+            {
+                for k in 0..8 {
+                    a0[k] = madd::<FMA>(v0[k], wv[k], a0[k]);
+                    a1[k] = madd::<FMA>(v1[k], wv[k], a1[k]);
+                    a2[k] = madd::<FMA>(v2[k], wv[k], a2[k]);
+                    a3[k] = madd::<FMA>(v3[k], wv[k], a3[k]);
+                }
+            }
+            let mut s = [hsum(a0), hsum(a1), hsum(a2), hsum(a3)];
+            for k in split..n_in {
+                s[0] = madd::<FMA>(x0[k], wr[k], s[0]);
+                s[1] = madd::<FMA>(x1[k], wr[k], s[1]);
+                s[2] = madd::<FMA>(x2[k], wr[k], s[2]);
+                s[3] = madd::<FMA>(x3[k], wr[k], s[3]);
+            }
+            let bias = l.bias.map_or(0.0, |b| b[o]);
+            for (r, v) in s.iter().enumerate() {
+                y[(i + r) * n_out + o] = v + bias;
+            }
+        }
+        i += 4;
+    }
+    for i in i..rows {
+        let xr = &x[i * n_in..(i + 1) * n_in];
+        for o in 0..n_out {
+            let wr = &l.weight[o * n_in..(o + 1) * n_in];
+            let mut a = [0.0f32; 8];
+            for (wv, v) in wr[..split].chunks_exact(8).zip(xr[..split].chunks_exact(8)) {
+                for k in 0..8 {
+                    a[k] = madd::<FMA>(v[k], wv[k], a[k]);
+                }
+            }
+            let mut s = hsum(a);
+            for k in split..n_in {
+                s = madd::<FMA>(xr[k], wr[k], s);
+            }
+            y[i * n_out + o] = s + l.bias.map_or(0.0, |b| b[o]);
         }
     }
-    let mut s = (acc[0] + acc[4]) + (acc[1] + acc[5]) + (acc[2] + acc[6]) + (acc[3] + acc[7]);
-    for (x, y) in ra.iter().zip(rb) {
-        s += x * y;
-    }
-    s
 }
 
-/// exp(x) for x in [−88, 88] through 2^k · p(r), |r| ≤ ln2 / 2, relative error < 2e-7.
-/// Branch-free so that loops over it vectorize.
-#[inline]
-fn fast_exp(x: f32) -> f32 {
-    let x = x.clamp(-87.0, 87.0);
-    let y = x * std::f32::consts::LOG2_E;
-    // round to nearest through the 1.5·2^23 trick (no SSE4.1 needed)
-    let kf = (y + 12_582_912.0) - 12_582_912.0;
-    let r = x - kf * std::f32::consts::LN_2;
-    // Taylor polynomial of degree 6 on |r| ≤ 0.347
-    let p = 1.0
-        + r * (1.0
-            + r * (0.5
-                + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0))))));
-    let scale = f32::from_bits(((kf as i32 + 127) as u32) << 23);
-    p * scale
-}
-
-/// tanh through 1 − 2 / (exp(2x) + 1); absolute error below 1e-6.
-#[inline]
-pub fn fast_tanh(x: f32) -> f32 {
-    let a = x.abs().min(9.0);
-    let t = 1.0 - 2.0 / (fast_exp(2.0 * a) + 1.0);
-    t.copysign(x)
-}
-
+#[inline(always)]
 fn apply(activation: Activation, v: &mut [f32]) {
     match activation {
         Activation::Identity => {}
@@ -139,23 +176,203 @@ pub fn forward(layers: &[Dense<'_>], x: &[f32], rows: usize, out: &mut [f32]) ->
             out.len()
         )));
     }
-    // Layer by layer over the whole batch: each weight row is reused by every input row.
-    let mut current: Vec<f32> = x.to_vec();
-    for l in layers {
-        let mut next = vec![0.0f32; rows * l.n_out];
-        for (src, dst) in current.chunks_exact(l.n_in).zip(next.chunks_exact_mut(l.n_out)) {
-            for (o, d) in dst.iter_mut().enumerate() {
-                *d = dot(src, &l.weight[o * l.n_in..(o + 1) * l.n_in]);
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU supports the features the function is compiled for.
+            unsafe { forward_avx2_fma(layers, x, rows, out) };
+            return Ok(());
+        }
+    }
+    forward_impl::<false>(layers, x, rows, out);
+    Ok(())
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn forward_avx2_fma(layers: &[Dense<'_>], x: &[f32], rows: usize, out: &mut [f32]) {
+    let last = layers.len() - 1;
+    let mut current: Vec<f32> = Vec::new();
+    for (k, l) in layers.iter().enumerate() {
+        let input: &[f32] = if k == 0 { x } else { &current };
+        if k == last {
+            avx2::dense(l, input, rows, out);
+            avx2::activate(l.activation, out);
+        } else {
+            let mut next = vec![0.0f32; rows * l.n_out];
+            avx2::dense(l, input, rows, &mut next);
+            avx2::activate(l.activation, &mut next);
+            current = next;
+        }
+    }
+}
+
+/// Explicit AVX2 + FMA kernels (selected at run time when the CPU has them).
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::{Activation, Dense};
+    use crate::fastmath::fast_tanh;
+    use std::arch::x86_64::*;
+
+    /// Lane masks for loading the last `n % 8` values of a row.
+    const TAIL: [i32; 16] = [-1, -1, -1, -1, -1, -1, -1, -1, 0, 0, 0, 0, 0, 0, 0, 0];
+
+    /// Sums of four 8-lane accumulators, as the four lanes of one 4-lane vector.
+    #[inline(always)]
+    unsafe fn hsum4(a0: __m256, a1: __m256, a2: __m256, a3: __m256) -> __m128 {
+        let t0 = _mm256_hadd_ps(a0, a1);
+        let t1 = _mm256_hadd_ps(a2, a3);
+        let t2 = _mm256_hadd_ps(t0, t1);
+        _mm_add_ps(_mm256_castps256_ps128(t2), _mm256_extractf128_ps(t2, 1))
+    }
+
+    /// `y = x Wᵀ + b`, four rows of `x` per pass over each weight row.
+    ///
+    /// SAFETY: the caller checked the shapes (`x` rows × n_in, `y` rows × n_out) and that
+    /// the CPU has AVX2 and FMA.
+    #[target_feature(enable = "avx2,fma")]
+    pub unsafe fn dense(l: &Dense<'_>, x: &[f32], rows: usize, y: &mut [f32]) {
+        let (n_in, n_out) = (l.n_in, l.n_out);
+        let full = n_in / 8 * 8;
+        let rem = n_in - full;
+        let mask = _mm256_loadu_si256(TAIL.as_ptr().add(8 - rem) as *const __m256i);
+        let w = l.weight.as_ptr();
+        let xp = x.as_ptr();
+        let yp = y.as_mut_ptr();
+        let mut i = 0;
+        while i + 4 <= rows {
+            let (x0, x1, x2, x3) = (
+                xp.add(i * n_in),
+                xp.add((i + 1) * n_in),
+                xp.add((i + 2) * n_in),
+                xp.add((i + 3) * n_in),
+            );
+            for o in 0..n_out {
+                let wr = w.add(o * n_in);
+                let (mut a0, mut a1, mut a2, mut a3) = (
+                    _mm256_setzero_ps(),
+                    _mm256_setzero_ps(),
+                    _mm256_setzero_ps(),
+                    _mm256_setzero_ps(),
+                );
+                let mut k = 0;
+                while k < full {
+                    let wv = _mm256_loadu_ps(wr.add(k));
+                    a0 = _mm256_fmadd_ps(_mm256_loadu_ps(x0.add(k)), wv, a0);
+                    a1 = _mm256_fmadd_ps(_mm256_loadu_ps(x1.add(k)), wv, a1);
+                    a2 = _mm256_fmadd_ps(_mm256_loadu_ps(x2.add(k)), wv, a2);
+                    a3 = _mm256_fmadd_ps(_mm256_loadu_ps(x3.add(k)), wv, a3);
+                    k += 8;
+                }
+                if rem > 0 {
+                    let wv = _mm256_maskload_ps(wr.add(k), mask);
+                    a0 = _mm256_fmadd_ps(_mm256_maskload_ps(x0.add(k), mask), wv, a0);
+                    a1 = _mm256_fmadd_ps(_mm256_maskload_ps(x1.add(k), mask), wv, a1);
+                    a2 = _mm256_fmadd_ps(_mm256_maskload_ps(x2.add(k), mask), wv, a2);
+                    a3 = _mm256_fmadd_ps(_mm256_maskload_ps(x3.add(k), mask), wv, a3);
+                }
+                let mut s = [0.0f32; 4];
+                _mm_storeu_ps(s.as_mut_ptr(), hsum4(a0, a1, a2, a3));
+                let bias = l.bias.map_or(0.0, |b| b[o]);
+                for (r, v) in s.iter().enumerate() {
+                    *yp.add((i + r) * n_out + o) = v + bias;
+                }
             }
-            if let Some(bias) = l.bias {
-                dst.iter_mut().zip(bias).for_each(|(d, b)| *d += b);
+            i += 4;
+        }
+        while i < rows {
+            let xr = xp.add(i * n_in);
+            for o in 0..n_out {
+                let wr = w.add(o * n_in);
+                let mut a = _mm256_setzero_ps();
+                let mut k = 0;
+                while k < full {
+                    a = _mm256_fmadd_ps(_mm256_loadu_ps(xr.add(k)), _mm256_loadu_ps(wr.add(k)), a);
+                    k += 8;
+                }
+                if rem > 0 {
+                    a = _mm256_fmadd_ps(
+                        _mm256_maskload_ps(xr.add(k), mask),
+                        _mm256_maskload_ps(wr.add(k), mask),
+                        a,
+                    );
+                }
+                let z = _mm256_setzero_ps();
+                let s = _mm_cvtss_f32(hsum4(a, z, z, z));
+                *yp.add(i * n_out + o) = s + l.bias.map_or(0.0, |b| b[o]);
+            }
+            i += 1;
+        }
+    }
+
+    /// tanh of 8 lanes, the same formula as [`fast_tanh`].
+    #[inline(always)]
+    unsafe fn tanh8(x: __m256) -> __m256 {
+        let sign = _mm256_set1_ps(-0.0);
+        let a = _mm256_min_ps(_mm256_andnot_ps(sign, x), _mm256_set1_ps(9.0));
+        let two_a = _mm256_add_ps(a, a);
+        let y = _mm256_mul_ps(two_a, _mm256_set1_ps(std::f32::consts::LOG2_E));
+        let magic = _mm256_set1_ps(12_582_912.0);
+        let shifted = _mm256_add_ps(y, magic);
+        let kf = _mm256_sub_ps(shifted, magic);
+        let r = _mm256_fnmadd_ps(kf, _mm256_set1_ps(std::f32::consts::LN_2), two_a);
+        let mut p = _mm256_set1_ps(1.0 / 720.0);
+        for c in [1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0] {
+            p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(c));
+        }
+        let k = _mm256_add_epi32(
+            _mm256_sub_epi32(_mm256_castps_si256(shifted), _mm256_set1_epi32(0x4B40_0000)),
+            _mm256_set1_epi32(127),
+        );
+        let e = _mm256_mul_ps(p, _mm256_castsi256_ps(_mm256_slli_epi32(k, 23)));
+        let one = _mm256_set1_ps(1.0);
+        let t = _mm256_sub_ps(
+            one,
+            _mm256_div_ps(_mm256_set1_ps(2.0), _mm256_add_ps(e, one)),
+        );
+        _mm256_or_ps(t, _mm256_and_ps(x, sign))
+    }
+
+    /// Applies `activation` in place.
+    ///
+    /// SAFETY: the CPU has AVX2 and FMA.
+    #[target_feature(enable = "avx2,fma")]
+    pub unsafe fn activate(activation: Activation, v: &mut [f32]) {
+        match activation {
+            Activation::Identity => {}
+            Activation::Relu => v.iter_mut().for_each(|x| *x = x.max(0.0)),
+            Activation::Tanh => {
+                let mut chunks = v.chunks_exact_mut(8);
+                for c in &mut chunks {
+                    _mm256_storeu_ps(c.as_mut_ptr(), tanh8(_mm256_loadu_ps(c.as_ptr())));
+                }
+                chunks
+                    .into_remainder()
+                    .iter_mut()
+                    .for_each(|x| *x = fast_tanh(*x));
             }
         }
-        apply(l.activation, &mut next);
-        current = next;
     }
-    out.copy_from_slice(&current);
-    Ok(())
+}
+
+/// Layer by layer over the whole batch (shapes already checked).
+#[inline(always)]
+fn forward_impl<const FMA: bool>(layers: &[Dense<'_>], x: &[f32], rows: usize, out: &mut [f32]) {
+    let last = layers.len() - 1;
+    let mut current: Vec<f32> = Vec::new();
+    for (k, l) in layers.iter().enumerate() {
+        let input: &[f32] = if k == 0 { x } else { &current };
+        if k == last {
+            dense::<FMA>(l, input, rows, out);
+            apply(l.activation, out);
+        } else {
+            let mut next = vec![0.0f32; rows * l.n_out];
+            dense::<FMA>(l, input, rows, &mut next);
+            apply(l.activation, &mut next);
+            current = next;
+        }
+    }
 }
 
 #[cfg(test)]
@@ -163,15 +380,105 @@ mod tests {
     use super::*;
 
     #[test]
-    fn fast_tanh_is_accurate() {
-        let mut worst = 0.0f32;
-        let mut x = -12.0f32;
-        while x < 12.0 {
-            worst = worst.max((fast_tanh(x) - x.tanh()).abs());
-            x += 0.001;
+    #[ignore = "timing probe: cargo test --release -- --ignored --nocapture"]
+    fn timing_probe() {
+        let (n_in, h, rows) = (39usize, 64usize, 64usize);
+        let w1: Vec<f32> = (0..n_in * h)
+            .map(|i| ((i * 37 % 101) as f32 - 50.0) / 500.0)
+            .collect();
+        let w2: Vec<f32> = (0..h * h)
+            .map(|i| ((i * 41 % 103) as f32 - 51.0) / 500.0)
+            .collect();
+        let w3: Vec<f32> = (0..h * 4)
+            .map(|i| ((i * 43 % 107) as f32 - 53.0) / 500.0)
+            .collect();
+        let b = vec![0.1f32; h];
+        let layers = [
+            Dense {
+                weight: &w1,
+                bias: Some(&b),
+                n_in,
+                n_out: h,
+                activation: Activation::Tanh,
+            },
+            Dense {
+                weight: &w2,
+                bias: Some(&b),
+                n_in: h,
+                n_out: h,
+                activation: Activation::Tanh,
+            },
+            Dense {
+                weight: &w3,
+                bias: None,
+                n_in: h,
+                n_out: 4,
+                activation: Activation::Identity,
+            },
+        ];
+        let x: Vec<f32> = (0..rows * n_in).map(|i| (i % 13) as f32 / 13.0).collect();
+        let mut out = vec![0.0f32; rows * 4];
+        let t0 = std::time::Instant::now();
+        for _ in 0..1000 {
+            forward(&layers, &x, rows, &mut out).unwrap();
         }
-        assert!(worst < 1e-6, "{worst}");
-        assert_eq!(fast_tanh(0.0), 0.0);
+        println!("forward {rows} rows: {:?}", t0.elapsed() / 1000);
+        let mut v: Vec<f32> = (0..rows * 128)
+            .map(|i| (i % 17) as f32 / 4.0 - 2.0)
+            .collect();
+        let t0 = std::time::Instant::now();
+        for _ in 0..1000 {
+            apply(Activation::Tanh, &mut v);
+        }
+        println!("tanh x{}: {:?}", rows * 128, t0.elapsed() / 1000);
+        let mut y = vec![0.0f32; rows * h];
+        let t0 = std::time::Instant::now();
+        for _ in 0..1000 {
+            dense::<false>(&layers[1], &v[..rows * h], rows, &mut y);
+        }
+        println!("dense 64x64 generic: {:?}", t0.elapsed() / 1000);
+    }
+
+    #[test]
+    fn dispatched_kernel_matches_generic_on_odd_sizes() {
+        for (n_in, n_out, rows) in [
+            (39usize, 13usize, 7usize),
+            (8, 8, 4),
+            (3, 5, 1),
+            (17, 64, 9),
+        ] {
+            let w: Vec<f32> = (0..n_in * n_out)
+                .map(|i| ((i * 37 % 101) as f32 - 50.0) / 50.0)
+                .collect();
+            let b: Vec<f32> = (0..n_out).map(|i| i as f32 / 10.0).collect();
+            let layers = [Dense {
+                weight: &w,
+                bias: Some(&b),
+                n_in,
+                n_out,
+                activation: Activation::Tanh,
+            }];
+            let x: Vec<f32> = (0..rows * n_in)
+                .map(|i| ((i * 7 % 23) as f32 - 11.0) / 7.0)
+                .collect();
+            let mut fast = vec![0.0f32; rows * n_out];
+            forward(&layers, &x, rows, &mut fast).unwrap();
+            let mut slow = vec![0.0f32; rows * n_out];
+            forward_impl::<false>(&layers, &x, rows, &mut slow);
+            for i in 0..rows {
+                for o in 0..n_out {
+                    let naive: f32 = (0..n_in)
+                        .map(|k| x[i * n_in + k] * w[o * n_in + k])
+                        .sum::<f32>()
+                        + b[o];
+                    assert!((slow[i * n_out + o] - naive.tanh()).abs() < 1e-5);
+                    assert!(
+                        (fast[i * n_out + o] - naive.tanh()).abs() < 1e-5,
+                        "{n_in} {n_out} {rows}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]
@@ -181,8 +488,20 @@ mod tests {
         let b1 = [0.0, 1.0];
         let w2 = [2.0, 1.0];
         let layers = [
-            Dense { weight: &w1, bias: Some(&b1), n_in: 2, n_out: 2, activation: Activation::Relu },
-            Dense { weight: &w2, bias: None, n_in: 2, n_out: 1, activation: Activation::Identity },
+            Dense {
+                weight: &w1,
+                bias: Some(&b1),
+                n_in: 2,
+                n_out: 2,
+                activation: Activation::Relu,
+            },
+            Dense {
+                weight: &w2,
+                bias: None,
+                n_in: 2,
+                n_out: 1,
+                activation: Activation::Identity,
+            },
         ];
         let x = [1.0, 3.0, 2.0, 0.0];
         let mut out = [0.0; 2];

@@ -16,7 +16,11 @@ impl RunningMeanStd {
         if dim == 0 {
             return Err(CoreError::value("shape must have at least one element"));
         }
-        Ok(RunningMeanStd { mean: vec![0.0; dim], var: vec![0.0; dim], count: 0.0 })
+        Ok(RunningMeanStd {
+            mean: vec![0.0; dim],
+            var: vec![0.0; dim],
+            count: 0.0,
+        })
     }
 
     /// Restores statistics from their parts.
@@ -29,7 +33,9 @@ impl RunningMeanStd {
             )));
         }
         if !(count >= 0.0) || !count.is_finite() {
-            return Err(CoreError::value(format!("count must be a finite number >= 0, got {count}")));
+            return Err(CoreError::value(format!(
+                "count must be a finite number >= 0, got {count}"
+            )));
         }
         if var.iter().any(|v| !(*v >= 0.0)) {
             return Err(CoreError::value("var must be >= 0 everywhere"));
@@ -103,7 +109,9 @@ impl RunningMeanStd {
         let tot = self.count + bcount;
         for j in 0..self.dim() {
             let delta = bmean[j] - self.mean[j];
-            let m2 = self.var[j] * self.count + bvar[j] * bcount + delta * delta * self.count * bcount / tot;
+            let m2 = self.var[j] * self.count
+                + bvar[j] * bcount
+                + delta * delta * self.count * bcount / tot;
             self.mean[j] += delta * bcount / tot;
             self.var[j] = m2 / tot;
         }
@@ -112,11 +120,20 @@ impl RunningMeanStd {
 
     /// `1 / sqrt(var + eps)` per dimension, as float32.
     pub fn inv_std(&self, eps: f64) -> Vec<f32> {
-        self.var.iter().map(|v| (1.0 / (v + eps).sqrt()) as f32).collect()
+        self.var
+            .iter()
+            .map(|v| (1.0 / (v + eps).sqrt()) as f32)
+            .collect()
     }
 
     /// Writes `(x − mean) / sqrt(var + eps)`, clipped to ±clip when given, into `out`.
-    pub fn normalize(&self, x: &[f32], out: &mut [f32], eps: f64, clip: Option<f32>) -> CoreResult<()> {
+    pub fn normalize(
+        &self,
+        x: &[f32],
+        out: &mut [f32],
+        eps: f64,
+        clip: Option<f32>,
+    ) -> CoreResult<()> {
         let d = self.dim();
         if x.len() % d != 0 || out.len() != x.len() {
             return Err(CoreError::value(format!(

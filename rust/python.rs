@@ -4,15 +4,15 @@
 //! mismatch), shape and contiguity, converts kernel errors into Python exceptions, and
 //! releases the GIL around loops that take more than a few microseconds.
 
-use numpy::ndarray::{Array2, ArrayD, ArrayView1, ArrayView2, IxDyn};
+use numpy::ndarray::{arr0, Array2, ArrayD, ArrayView1, ArrayView2, IxDyn};
 use numpy::npyffi::NPY_ARRAY_WRITEABLE;
 use numpy::{
-    Element, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArray, PyReadonlyArray1,
-    PyReadonlyArray2, PyReadonlyArrayDyn, PyUntypedArrayMethods,
+    Element, PyArray0, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArray,
+    PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArrayDyn, PyUntypedArrayMethods,
 };
 use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyTuple;
+use pyo3::types::{PyFloat, PyInt, PyTuple};
 
 use crate::buffer::{ReplayStorage, Rows, RowsMut, Selector};
 use crate::error::CoreError;
@@ -27,7 +27,10 @@ impl From<CoreError> for PyErr {
         match e {
             CoreError::Value(m) => PyValueError::new_err(m),
             CoreError::Type(m) => PyTypeError::new_err(m),
-            CoreError::Io { message, not_found: true } => PyFileNotFoundError::new_err(message),
+            CoreError::Io {
+                message,
+                not_found: true,
+            } => PyFileNotFoundError::new_err(message),
             CoreError::Io { message, .. } => PyOSError::new_err(message),
         }
     }
@@ -71,8 +74,77 @@ pub struct PyReplayBuffer {
 
 type Sample<'py> = Bound<'py, PyTuple>;
 
+fn column<T: Element + Copy>(
+    a: &Bound<'_, numpy::PyArray1<T>>,
+    name: &str,
+    n: usize,
+) -> PyResult<Vec<T>> {
+    let ro = a
+        .try_readonly()
+        .map_err(|_| PyValueError::new_err(format!("{name} is mutably borrowed")))?;
+    if ro.len() != n {
+        return Err(PyValueError::new_err(format!(
+            "{name} must have shape ({n},) to match obs, got ({},)",
+            ro.len()
+        )));
+    }
+    Ok(contiguous(&ro, name)?.to_vec())
+}
+
+/// A float32 column of `n` values from a (n,) float32 array or one number for every row.
+fn f32_column(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<f32>> {
+    if obj.is_instance_of::<PyFloat>() || obj.is_instance_of::<PyInt>() {
+        return Ok(vec![obj.extract::<f32>()?; n]);
+    }
+    if let Ok(a) = obj.cast::<PyArray1<f32>>() {
+        return column(a, name, n);
+    }
+    match obj.extract::<f32>() {
+        Ok(v) if !obj.hasattr("shape")? || obj.getattr("ndim")?.extract::<usize>()? == 0 => {
+            Ok(vec![v; n])
+        }
+        _ => Err(PyTypeError::new_err(format!(
+            "{name} must be a float32 array of shape ({n},) or a number"
+        ))),
+    }
+}
+
+/// An int64 column of `n` values from a (n,) int64 array or one int for every row.
+fn i64_column(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<i64>> {
+    if obj.is_instance_of::<PyInt>() {
+        return Ok(vec![obj.extract::<i64>()?; n]);
+    }
+    if let Ok(a) = obj.cast::<PyArray1<i64>>() {
+        return column(a, name, n);
+    }
+    match obj.extract::<i64>() {
+        Ok(v) if !obj.hasattr("shape")? || obj.getattr("ndim")?.extract::<usize>()? == 0 => {
+            Ok(vec![v; n])
+        }
+        _ => Err(PyTypeError::new_err(format!(
+            "{name} must be an int64 array of shape ({n},) or an int"
+        ))),
+    }
+}
+
+/// Rows of a (n, width) array or of a single (width,) row.
+fn rows_of(name: &str, shape: &[usize], width: usize) -> PyResult<usize> {
+    match shape {
+        [w] if *w == width => Ok(1),
+        [n, w] if *w == width => Ok(*n),
+        _ => Err(PyValueError::new_err(format!(
+            "{name} must have shape (n, {width}) or ({width},), got {shape:?}"
+        ))),
+    }
+}
+
 impl PyReplayBuffer {
-    fn sample_with<'py>(&mut self, py: Python<'py>, n: usize, selector: Selector) -> PyResult<Sample<'py>> {
+    fn sample_with<'py>(
+        &mut self,
+        py: Python<'py>,
+        n: usize,
+        selector: Selector,
+    ) -> PyResult<Sample<'py>> {
         let (od, ad) = (self.inner.obs_dim(), self.inner.act_dim());
         let idx = self.inner.sample_indices(n, selector)?;
         // SAFETY: the arrays are freshly allocated, C-contiguous and fully written by
@@ -88,14 +160,29 @@ impl PyReplayBuffer {
             let task = PyArray1::<i64>::new(py, [n], false);
             {
                 let mut out = RowsMut {
-                    obs: obs.as_slice_mut().map_err(|_| PyValueError::new_err("alloc"))?,
-                    act: act.as_slice_mut().map_err(|_| PyValueError::new_err("alloc"))?,
-                    rew: rew.as_slice_mut().map_err(|_| PyValueError::new_err("alloc"))?,
-                    next_obs: next_obs.as_slice_mut().map_err(|_| PyValueError::new_err("alloc"))?,
-                    done: done.as_slice_mut().map_err(|_| PyValueError::new_err("alloc"))?,
-                    episode: episode.as_slice_mut().map_err(|_| PyValueError::new_err("alloc"))?,
-                    t: t.as_slice_mut().map_err(|_| PyValueError::new_err("alloc"))?,
-                    task: task.as_slice_mut().map_err(|_| PyValueError::new_err("alloc"))?,
+                    obs: obs
+                        .as_slice_mut()
+                        .map_err(|_| PyValueError::new_err("alloc"))?,
+                    act: act
+                        .as_slice_mut()
+                        .map_err(|_| PyValueError::new_err("alloc"))?,
+                    rew: rew
+                        .as_slice_mut()
+                        .map_err(|_| PyValueError::new_err("alloc"))?,
+                    next_obs: next_obs
+                        .as_slice_mut()
+                        .map_err(|_| PyValueError::new_err("alloc"))?,
+                    done: done
+                        .as_slice_mut()
+                        .map_err(|_| PyValueError::new_err("alloc"))?,
+                    episode: episode
+                        .as_slice_mut()
+                        .map_err(|_| PyValueError::new_err("alloc"))?,
+                    t: t.as_slice_mut()
+                        .map_err(|_| PyValueError::new_err("alloc"))?,
+                    task: task
+                        .as_slice_mut()
+                        .map_err(|_| PyValueError::new_err("alloc"))?,
                 };
                 let inner = &self.inner;
                 if n * (2 * od + ad) > RELEASE_GIL_ABOVE {
@@ -128,7 +215,9 @@ impl PyReplayBuffer {
     fn new(capacity: i64, obs_dim: i64, act_dim: i64, seed: u64) -> PyResult<Self> {
         let positive = |name: &str, v: i64| -> PyResult<usize> {
             if v <= 0 {
-                return Err(PyValueError::new_err(format!("{name} must be positive, got {v}")));
+                return Err(PyValueError::new_err(format!(
+                    "{name} must be positive, got {v}"
+                )));
             }
             Ok(v as usize)
         };
@@ -176,37 +265,49 @@ impl PyReplayBuffer {
         Ok(self.inner.set_rng_state(state)?)
     }
 
+    /// Appends n rows. `obs`, `act`, `next_obs`: float32 (n, dim) or one (dim,) row;
+    /// `rew`, `done`: float32 (n,) or a number; `episode`, `t`, `task`: int64 (n,) or an int.
     #[allow(clippy::too_many_arguments)]
     #[pyo3(signature = (obs, act, rew, next_obs, done, episode, t, task))]
     fn add(
         &mut self,
-        obs: PyReadonlyArray2<'_, f32>,
-        act: PyReadonlyArray2<'_, f32>,
-        rew: PyReadonlyArray1<'_, f32>,
-        next_obs: PyReadonlyArray2<'_, f32>,
-        done: PyReadonlyArray1<'_, f32>,
-        episode: PyReadonlyArray1<'_, i64>,
-        t: PyReadonlyArray1<'_, i64>,
-        task: PyReadonlyArray1<'_, i64>,
+        obs: PyReadonlyArrayDyn<'_, f32>,
+        act: PyReadonlyArrayDyn<'_, f32>,
+        rew: &Bound<'_, PyAny>,
+        next_obs: PyReadonlyArrayDyn<'_, f32>,
+        done: &Bound<'_, PyAny>,
+        episode: &Bound<'_, PyAny>,
+        t: &Bound<'_, PyAny>,
+        task: &Bound<'_, PyAny>,
     ) -> PyResult<()> {
-        let n = rew.len();
         let (od, ad) = (self.inner.obs_dim(), self.inner.act_dim());
-        expect_shape("obs", obs.shape(), &[n, od])?;
-        expect_shape("act", act.shape(), &[n, ad])?;
-        expect_shape("next_obs", next_obs.shape(), &[n, od])?;
-        expect_shape("done", done.shape(), &[n])?;
-        expect_shape("episode", episode.shape(), &[n])?;
-        expect_shape("t", t.shape(), &[n])?;
-        expect_shape("task", task.shape(), &[n])?;
+        let n = rows_of("obs", obs.shape(), od)?;
+        let want = |name: &str, shape: &[usize], w: usize| -> PyResult<()> {
+            let m = rows_of(name, shape, w)?;
+            if m != n {
+                return Err(PyValueError::new_err(format!(
+                    "{name} has {m} rows but obs has {n}"
+                )));
+            }
+            Ok(())
+        };
+        want("act", act.shape(), ad)?;
+        want("next_obs", next_obs.shape(), od)?;
+        let (rew_v, done_v) = (f32_column(rew, "rew", n)?, f32_column(done, "done", n)?);
+        let (ep_v, t_v, task_v) = (
+            i64_column(episode, "episode", n)?,
+            i64_column(t, "t", n)?,
+            i64_column(task, "task", n)?,
+        );
         let rows = Rows {
             obs: contiguous(&obs, "obs")?,
             act: contiguous(&act, "act")?,
-            rew: contiguous(&rew, "rew")?,
+            rew: &rew_v,
             next_obs: contiguous(&next_obs, "next_obs")?,
-            done: contiguous(&done, "done")?,
-            episode: contiguous(&episode, "episode")?,
-            t: contiguous(&t, "t")?,
-            task: contiguous(&task, "task")?,
+            done: &done_v,
+            episode: &ep_v,
+            t: &t_v,
+            task: &task_v,
         };
         Ok(self.inner.add(&rows)?)
     }
@@ -214,9 +315,16 @@ impl PyReplayBuffer {
     /// Samples `batch_size` rows, of one task when `task` is given. Returns the tuple
     /// (obs, act, rew, next_obs, done, episode, t, task).
     #[pyo3(signature = (batch_size, task=None))]
-    fn sample<'py>(&mut self, py: Python<'py>, batch_size: i64, task: Option<i64>) -> PyResult<Sample<'py>> {
+    fn sample<'py>(
+        &mut self,
+        py: Python<'py>,
+        batch_size: i64,
+        task: Option<i64>,
+    ) -> PyResult<Sample<'py>> {
         if batch_size <= 0 {
-            return Err(PyValueError::new_err(format!("batch_size must be positive, got {batch_size}")));
+            return Err(PyValueError::new_err(format!(
+                "batch_size must be positive, got {batch_size}"
+            )));
         }
         let selector = match task {
             None => Selector::All,
@@ -236,44 +344,48 @@ impl PyReplayBuffer {
         task: Option<i64>,
     ) -> PyResult<Sample<'py>> {
         if batch_size <= 0 {
-            return Err(PyValueError::new_err(format!("batch_size must be positive, got {batch_size}")));
+            return Err(PyValueError::new_err(format!(
+                "batch_size must be positive, got {batch_size}"
+            )));
         }
         self.sample_with(py, batch_size as usize, Selector::Aligned { t, task })
     }
 
-    /// A read-only zero-copy view of the stored rows of `field`, in storage order.
+    /// A read-only zero-copy view of the stored rows of `field`, in storage order
+    /// (strided: rows are records holding every field).
     fn view<'py>(slf: Bound<'py, Self>, field: &str) -> PyResult<Bound<'py, PyAny>> {
+        use numpy::ndarray::ShapeBuilder;
         let this = slf.borrow();
         let len = this.inner.len();
-        let width = this.inner.field_width(field)?;
+        let l = this.inner.field_layout(field)?;
         let container = slf.clone().into_any();
-        let out = match field {
-            "obs" | "act" | "next_obs" => {
-                let data = this.inner.float_field(field)?;
-                let view = ArrayView2::from_shape((len, width), &data[..len * width])
-                    .map_err(|e| PyValueError::new_err(e.to_string()))?;
-                // SAFETY: the storage is allocated once and never reallocated, and the
-                // view keeps the buffer object (its owner) alive.
-                let arr = unsafe { PyArray2::borrow_from_array(&view, container) };
-                read_only(&arr);
-                arr.into_any()
-            }
-            "rew" | "done" => {
-                let data = this.inner.float_field(field)?;
-                let view = ArrayView1::from(&data[..len]);
-                // SAFETY: as above.
-                let arr = unsafe { PyArray1::borrow_from_array(&view, container) };
-                read_only(&arr);
-                arr.into_any()
-            }
-            _ => {
-                let data = this.inner.int_field(field)?;
-                let view = ArrayView1::from(&data[..len]);
-                // SAFETY: as above.
-                let arr = unsafe { PyArray1::borrow_from_array(&view, container) };
-                read_only(&arr);
-                arr.into_any()
-            }
+        let shape_err = |e: numpy::ndarray::ShapeError| PyValueError::new_err(e.to_string());
+        let two_d = matches!(field, "obs" | "act" | "next_obs");
+        let out = if l.is_int {
+            let data = &this.inner.ints()[l.offset..];
+            let view =
+                ArrayView1::from_shape((len,).strides((l.row_stride,)), data).map_err(shape_err)?;
+            // SAFETY: the storage is allocated once and never reallocated, and the view
+            // keeps the buffer object (its owner) alive.
+            let arr = unsafe { PyArray1::borrow_from_array(&view, container) };
+            read_only(&arr);
+            arr.into_any()
+        } else if two_d {
+            let data = &this.inner.floats()[l.offset..];
+            let view = ArrayView2::from_shape((len, l.width).strides((l.row_stride, 1)), data)
+                .map_err(shape_err)?;
+            // SAFETY: as above.
+            let arr = unsafe { PyArray2::borrow_from_array(&view, container) };
+            read_only(&arr);
+            arr.into_any()
+        } else {
+            let data = &this.inner.floats()[l.offset..];
+            let view =
+                ArrayView1::from_shape((len,).strides((l.row_stride,)), data).map_err(shape_err)?;
+            // SAFETY: as above.
+            let arr = unsafe { PyArray1::borrow_from_array(&view, container) };
+            read_only(&arr);
+            arr.into_any()
         };
         Ok(out)
     }
@@ -320,11 +432,16 @@ fn gae<'py>(
         contiguous(&values, "values")?,
         contiguous(&episode_starts, "episode_starts")?,
     );
-    let (lv, ld) = (contiguous(&last_values, "last_values")?, contiguous(&last_dones, "last_dones")?);
+    let (lv, ld) = (
+        contiguous(&last_values, "last_values")?,
+        contiguous(&last_dones, "last_dones")?,
+    );
     let mut adv = vec![0.0f32; n_steps * n_envs];
     let mut ret = vec![0.0f32; n_steps * n_envs];
     let run = |adv: &mut [f32], ret: &mut [f32]| {
-        crate::gae::gae(r, v, s, lv, ld, n_steps, n_envs, gamma, gae_lambda, adv, ret)
+        crate::gae::gae(
+            r, v, s, lv, ld, n_steps, n_envs, gamma, gae_lambda, adv, ret,
+        )
     };
     if n_steps * n_envs > RELEASE_GIL_ABOVE {
         py.detach(|| run(&mut adv, &mut ret))?;
@@ -332,7 +449,8 @@ fn gae<'py>(
         run(&mut adv, &mut ret)?;
     }
     let to_arr = |v: Vec<f32>| -> PyResult<Bound<'py, PyArray2<f32>>> {
-        let a = Array2::from_shape_vec((n_steps, n_envs), v).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let a = Array2::from_shape_vec((n_steps, n_envs), v)
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
         Ok(PyArray2::from_owned_array(py, a))
     };
     Ok((to_arr(adv)?, to_arr(ret)?))
@@ -350,7 +468,8 @@ fn rewards_from_logits<'py>(
     let x = contiguous(&logits, "logits")?;
     let mut out = vec![0.0f32; x.len()];
     rewards::from_logits(x, kind, &mut out)?;
-    let a = ArrayD::from_shape_vec(IxDyn(logits.shape()), out).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let a = ArrayD::from_shape_vec(IxDyn(logits.shape()), out)
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
     Ok(PyArrayDyn::from_owned_array(py, a))
 }
 
@@ -367,12 +486,14 @@ fn contrastive_cosine<'py>(
     z_other: PyReadonlyArray2<'py, f32>,
     same_task: PyReadonlyArray1<'py, bool>,
     eps: f32,
-) -> PyResult<(f32, Bound<'py, PyArray2<f32>>)> {
+) -> PyResult<(Bound<'py, PyArray0<f32>>, Bound<'py, PyArray2<f32>>)> {
     let (b, d, _) = rows_2d("z", &z);
     expect_shape("z_other", z_other.shape(), &[b, d])?;
     expect_shape("same_task", same_task.shape(), &[b])?;
     let mut grad = Array2::<f32>::zeros((b, d));
-    let g = grad.as_slice_mut().ok_or_else(|| PyValueError::new_err("alloc"))?;
+    let g = grad
+        .as_slice_mut()
+        .ok_or_else(|| PyValueError::new_err("alloc"))?;
     let loss = crate::losses::contrastive_cosine(
         contiguous(&z, "z")?,
         contiguous(&z_other, "z_other")?,
@@ -381,7 +502,10 @@ fn contrastive_cosine<'py>(
         eps,
         g,
     )?;
-    Ok((loss, PyArray2::from_owned_array(py, grad)))
+    Ok((
+        PyArray0::from_owned_array(py, arr0(loss)),
+        PyArray2::from_owned_array(py, grad),
+    ))
 }
 
 /// Batch mean of ‖f_a − f_b‖_p and its gradient with respect to `f_a`.
@@ -392,13 +516,25 @@ fn feature_distance<'py>(
     f_a: PyReadonlyArray2<'py, f32>,
     f_b: PyReadonlyArray2<'py, f32>,
     p: f64,
-) -> PyResult<(f32, Bound<'py, PyArray2<f32>>)> {
+) -> PyResult<(Bound<'py, PyArray0<f32>>, Bound<'py, PyArray2<f32>>)> {
     let (b, d, _) = rows_2d("f_a", &f_a);
     expect_shape("f_b", f_b.shape(), &[b, d])?;
     let mut grad = Array2::<f32>::zeros((b, d));
-    let g = grad.as_slice_mut().ok_or_else(|| PyValueError::new_err("alloc"))?;
-    let loss = crate::losses::feature_distance(contiguous(&f_a, "f_a")?, contiguous(&f_b, "f_b")?, b, d, p, g)?;
-    Ok((loss, PyArray2::from_owned_array(py, grad)))
+    let g = grad
+        .as_slice_mut()
+        .ok_or_else(|| PyValueError::new_err("alloc"))?;
+    let loss = crate::losses::feature_distance(
+        contiguous(&f_a, "f_a")?,
+        contiguous(&f_b, "f_b")?,
+        b,
+        d,
+        p,
+        g,
+    )?;
+    Ok((
+        PyArray0::from_owned_array(py, arr0(loss)),
+        PyArray2::from_owned_array(py, grad),
+    ))
 }
 
 /// Mean BCE-with-logits and its gradients with respect to logits and targets.
@@ -409,7 +545,11 @@ fn bce_with_logits<'py>(
     py: Python<'py>,
     logits: PyReadonlyArrayDyn<'py, f32>,
     targets: PyReadonlyArrayDyn<'py, f32>,
-) -> PyResult<(f32, Bound<'py, PyArrayDyn<f32>>, Bound<'py, PyArrayDyn<f32>>)> {
+) -> PyResult<(
+    Bound<'py, PyArray0<f32>>,
+    Bound<'py, PyArrayDyn<f32>>,
+    Bound<'py, PyArrayDyn<f32>>,
+)> {
     expect_shape("targets", targets.shape(), logits.shape())?;
     let shape = IxDyn(logits.shape());
     let mut gx = ArrayD::<f32>::zeros(shape.clone());
@@ -417,10 +557,16 @@ fn bce_with_logits<'py>(
     let loss = crate::losses::bce_with_logits(
         contiguous(&logits, "logits")?,
         contiguous(&targets, "targets")?,
-        gx.as_slice_mut().ok_or_else(|| PyValueError::new_err("alloc"))?,
-        gy.as_slice_mut().ok_or_else(|| PyValueError::new_err("alloc"))?,
+        gx.as_slice_mut()
+            .ok_or_else(|| PyValueError::new_err("alloc"))?,
+        gy.as_slice_mut()
+            .ok_or_else(|| PyValueError::new_err("alloc"))?,
     )?;
-    Ok((loss, PyArrayDyn::from_owned_array(py, gx), PyArrayDyn::from_owned_array(py, gy)))
+    Ok((
+        PyArray0::from_owned_array(py, arr0(loss)),
+        PyArrayDyn::from_owned_array(py, gx),
+        PyArrayDyn::from_owned_array(py, gy),
+    ))
 }
 
 // ---------------------------------------------------------------------------------------
@@ -436,7 +582,9 @@ pub struct PyRunningMeanStd {
 impl PyRunningMeanStd {
     #[new]
     fn new(dim: usize) -> PyResult<Self> {
-        Ok(PyRunningMeanStd { inner: RunningMeanStd::new(dim)? })
+        Ok(PyRunningMeanStd {
+            inner: RunningMeanStd::new(dim)?,
+        })
     }
 
     #[getter]
@@ -458,7 +606,11 @@ impl PyRunningMeanStd {
 
     /// Adds a batch of rows (float64, shape (n, dim)).
     fn update(&mut self, batch: PyReadonlyArray2<'_, f64>) -> PyResult<()> {
-        expect_shape("batch", batch.shape(), &[batch.shape()[0], self.inner.dim()])?;
+        expect_shape(
+            "batch",
+            batch.shape(),
+            &[batch.shape()[0], self.inner.dim()],
+        )?;
         let rows = batch.shape()[0];
         Ok(self.inner.update(contiguous(&batch, "batch")?, rows)?)
     }
@@ -481,7 +633,8 @@ impl PyRunningMeanStd {
         let mut out = Array2::<f32>::zeros((x.shape()[0], self.inner.dim()));
         self.inner.normalize(
             contiguous(&x, "x")?,
-            out.as_slice_mut().ok_or_else(|| PyValueError::new_err("alloc"))?,
+            out.as_slice_mut()
+                .ok_or_else(|| PyValueError::new_err("alloc"))?,
             eps,
             clip,
         )?;
@@ -518,9 +671,15 @@ impl PyFeatureLayout {
     fn new(tasks: Vec<(usize, usize, bool)>, include_action: bool) -> PyResult<Self> {
         let shapes = tasks
             .into_iter()
-            .map(|(obs_dim, act_dim, discrete)| TaskShape { obs_dim, act_dim, discrete })
+            .map(|(obs_dim, act_dim, discrete)| TaskShape {
+                obs_dim,
+                act_dim,
+                discrete,
+            })
             .collect();
-        Ok(PyFeatureLayout { inner: Layout::new(shapes, include_action)? })
+        Ok(PyFeatureLayout {
+            inner: Layout::new(shapes, include_action)?,
+        })
     }
     #[getter]
     fn width(&self) -> usize {
@@ -540,7 +699,11 @@ impl PyFeatureLayout {
     }
     #[getter]
     fn tasks(&self) -> Vec<(usize, usize, bool)> {
-        self.inner.tasks().iter().map(|t| (t.obs_dim, t.act_dim, t.discrete)).collect()
+        self.inner
+            .tasks()
+            .iter()
+            .map(|t| (t.obs_dim, t.act_dim, t.discrete))
+            .collect()
     }
 }
 
@@ -580,13 +743,16 @@ fn build_inputs(
         inv_std: s,
         clip: clip.unwrap_or(f32::INFINITY),
     });
-    let mut out_rw = out.try_readwrite().map_err(|_| PyValueError::new_err("out is already borrowed"))?;
+    let mut out_rw = out
+        .try_readwrite()
+        .map_err(|_| PyValueError::new_err("out is already borrowed"))?;
     let out_s = out_rw
         .as_slice_mut()
         .map_err(|_| PyValueError::new_err("out must be a C-contiguous array"))?;
     let l = &layout.inner;
     let cols = obs.shape()[1];
-    let run = |o: &mut [f32]| features::build_inputs(l, obs_s, cols, act_s, ids, norm.as_ref(), rows, o);
+    let run =
+        |o: &mut [f32]| features::build_inputs(l, obs_s, cols, act_s, ids, norm.as_ref(), rows, o);
     if rows * l.width() > RELEASE_GIL_ABOVE {
         py.detach(|| run(out_s))?;
     } else {
@@ -621,12 +787,17 @@ impl PyMlpPlan {
                 activations.len()
             )));
         }
-        let acts = activations.iter().map(|a| Activation::parse(a)).collect::<Result<Vec<_>, _>>()?;
+        let acts = activations
+            .iter()
+            .map(|a| Activation::parse(a))
+            .collect::<Result<Vec<_>, _>>()?;
         let mut dims = Vec::with_capacity(weights.len());
         for (k, w) in weights.iter().enumerate() {
             let w = w.bind(py);
             if !w.is_c_contiguous() {
-                return Err(PyValueError::new_err(format!("weights[{k}] must be C-contiguous")));
+                return Err(PyValueError::new_err(format!(
+                    "weights[{k}] must be C-contiguous"
+                )));
             }
             let (n_out, n_in) = (w.shape()[0], w.shape()[1]);
             if let Some(b) = &biases[k] {
@@ -639,7 +810,12 @@ impl PyMlpPlan {
             }
             dims.push((n_in, n_out));
         }
-        let plan = PyMlpPlan { weights, biases, activations: acts, dims };
+        let plan = PyMlpPlan {
+            weights,
+            biases,
+            activations: acts,
+            dims,
+        };
         plan.with_layers(py, |layers| mlp::check_layers(layers))?;
         Ok(plan)
     }
@@ -661,13 +837,19 @@ impl PyMlpPlan {
     }
 
     /// The forward pass of float32 rows `x` (n, n_in).
-    fn forward<'py>(&self, py: Python<'py>, x: PyReadonlyArray2<'py, f32>) -> PyResult<Bound<'py, PyArray2<f32>>> {
+    fn forward<'py>(
+        &self,
+        py: Python<'py>,
+        x: PyReadonlyArray2<'py, f32>,
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
         let rows = x.shape()[0];
         expect_shape("x", x.shape(), &[rows, self.n_in()])?;
         let xs = contiguous(&x, "x")?;
         let n_out = self.n_out();
         let mut out = Array2::<f32>::zeros((rows, n_out));
-        let o = out.as_slice_mut().ok_or_else(|| PyValueError::new_err("alloc"))?;
+        let o = out
+            .as_slice_mut()
+            .ok_or_else(|| PyValueError::new_err("alloc"))?;
         let big = rows * self.flops_per_row() > 64 * RELEASE_GIL_ABOVE;
         self.with_layers(py, |layers| {
             if big {
@@ -686,25 +868,35 @@ impl PyMlpPlan {
         py: Python<'_>,
         f: impl FnOnce(&[Dense<'_>]) -> Result<R, CoreError>,
     ) -> PyResult<R> {
-        let ws: Vec<Bound<'_, PyArray2<f32>>> = self.weights.iter().map(|w| w.bind(py).clone()).collect();
-        let bs: Vec<Option<Bound<'_, PyArray1<f32>>>> =
-            self.biases.iter().map(|b| b.as_ref().map(|b| b.bind(py).clone())).collect();
+        let ws: Vec<Bound<'_, PyArray2<f32>>> =
+            self.weights.iter().map(|w| w.bind(py).clone()).collect();
+        let bs: Vec<Option<Bound<'_, PyArray1<f32>>>> = self
+            .biases
+            .iter()
+            .map(|b| b.as_ref().map(|b| b.bind(py).clone()))
+            .collect();
         let mut layers = Vec::with_capacity(ws.len());
         for (k, w) in ws.iter().enumerate() {
             // SAFETY: the plan holds references to the arrays (so they stay alive), their
             // contiguity was checked at construction and numpy arrays cannot be resized while
             // referenced. Only reads are made; the parameters are owned by the caller's model.
-            let weight = unsafe { w.as_slice() }
-                .map_err(|_| PyValueError::new_err(format!("weights[{k}] is no longer contiguous")))?;
+            let weight = unsafe { w.as_slice() }.map_err(|_| {
+                PyValueError::new_err(format!("weights[{k}] is no longer contiguous"))
+            })?;
             let bias = match &bs[k] {
-                Some(b) => Some(
-                    unsafe { b.as_slice() }
-                        .map_err(|_| PyValueError::new_err(format!("biases[{k}] is no longer contiguous")))?,
-                ),
+                Some(b) => Some(unsafe { b.as_slice() }.map_err(|_| {
+                    PyValueError::new_err(format!("biases[{k}] is no longer contiguous"))
+                })?),
                 None => None,
             };
             let (n_in, n_out) = self.dims[k];
-            layers.push(Dense { weight, bias, n_in, n_out, activation: self.activations[k] });
+            layers.push(Dense {
+                weight,
+                bias,
+                n_in,
+                n_out,
+                activation: self.activations[k],
+            });
         }
         Ok(f(&layers)?)
     }
@@ -724,7 +916,9 @@ impl PyBernoulli {
     #[new]
     #[pyo3(signature = (lam, seed))]
     fn new(lam: f64, seed: u64) -> PyResult<Self> {
-        Ok(PyBernoulli { inner: Bernoulli::new(lam, seed)? })
+        Ok(PyBernoulli {
+            inner: Bernoulli::new(lam, seed)?,
+        })
     }
     fn step(&mut self) -> bool {
         self.inner.step()
@@ -763,7 +957,9 @@ impl PyForgettingCurve {
     #[new]
     #[pyo3(signature = (initial_strength, growth, threshold))]
     fn new(initial_strength: f64, growth: f64, threshold: f64) -> PyResult<Self> {
-        Ok(PyForgettingCurve { inner: ForgettingCurve::new(initial_strength, growth, threshold)? })
+        Ok(PyForgettingCurve {
+            inner: ForgettingCurve::new(initial_strength, growth, threshold)?,
+        })
     }
     fn step(&mut self) -> bool {
         self.inner.step()
@@ -812,7 +1008,15 @@ impl PyForgettingCurve {
         steps: u64,
         reviews: u64,
     ) -> PyResult<()> {
-        self.inner = ForgettingCurve::from_parts(initial_strength, growth, threshold, strength, since_review, steps, reviews)?;
+        self.inner = ForgettingCurve::from_parts(
+            initial_strength,
+            growth,
+            threshold,
+            strength,
+            since_review,
+            steps,
+            reviews,
+        )?;
         Ok(())
     }
 }

@@ -16,9 +16,16 @@ pub struct Bernoulli {
 impl Bernoulli {
     pub fn new(lam: f64, seed: u64) -> CoreResult<Self> {
         if !(0.0..=1.0).contains(&lam) {
-            return Err(CoreError::value(format!("lam must lie in [0, 1], got {lam}")));
+            return Err(CoreError::value(format!(
+                "lam must lie in [0, 1], got {lam}"
+            )));
         }
-        Ok(Bernoulli { lam, rng: Rng::seed_from_u64(seed), steps: 0, reviews: 0 })
+        Ok(Bernoulli {
+            lam,
+            rng: Rng::seed_from_u64(seed),
+            steps: 0,
+            reviews: 0,
+        })
     }
 
     /// Restores a schedule from its parts (see the accessors).
@@ -73,10 +80,14 @@ impl ForgettingCurve {
             )));
         }
         if !(growth >= 1.0) || !growth.is_finite() {
-            return Err(CoreError::value(format!("growth must be a finite number >= 1, got {growth}")));
+            return Err(CoreError::value(format!(
+                "growth must be a finite number >= 1, got {growth}"
+            )));
         }
         if !(threshold > 0.0 && threshold < 1.0) {
-            return Err(CoreError::value(format!("threshold must lie in (0, 1), got {threshold}")));
+            return Err(CoreError::value(format!(
+                "threshold must lie in (0, 1), got {threshold}"
+            )));
         }
         Ok(ForgettingCurve {
             initial_strength,
@@ -101,7 +112,9 @@ impl ForgettingCurve {
     ) -> CoreResult<Self> {
         let mut s = ForgettingCurve::new(initial_strength, growth, threshold)?;
         if !(strength > 0.0) || !strength.is_finite() {
-            return Err(CoreError::value(format!("strength must be a finite number > 0, got {strength}")));
+            return Err(CoreError::value(format!(
+                "strength must be a finite number > 0, got {strength}"
+            )));
         }
         s.strength = strength;
         s.since_review = since_review;

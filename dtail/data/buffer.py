@@ -113,6 +113,11 @@ class ReplayBuffer:
         `rew`, `done`, `episode`, `t` and `task` are `(n,)` arrays or scalars broadcast to
         every row.
         """
+        try:  # fast path: inputs already float32 / int64 (or plain numbers)
+            self._core.add(obs, act, rew, next_obs, done, episode, t, task)
+            return
+        except (TypeError, ValueError):
+            pass  # convert below; a second failure is the user's error and propagates
         obs = as_rows(obs, "obs", self._core.obs_dim)
         n = obs.shape[0]
         act = as_rows(act, "act", self._core.act_dim)
