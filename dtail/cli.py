@@ -19,7 +19,7 @@ from omegaconf import DictConfig, OmegaConf
 __all__ = ["JOBS", "config_dir", "main", "run_job"]
 
 JOBS: dict[str, str] = {
-    "benchmark": "dtail._benchmarks:run_benchmark_job",
+    "info": "dtail.cli:run_info",
     "collect": "dtail.experts.jobs:run_collect",
 }
 """Job name → `module:function` taking the composed config and returning a result dict."""
@@ -28,6 +28,20 @@ JOBS: dict[str, str] = {
 def config_dir() -> Path:
     """The folder of dtail's Hydra configs (inside the installed package)."""
     return Path(__file__).resolve().parent / "configs"
+
+
+def experiments() -> list[str]:
+    """Names of the shipped experiment configs."""
+    return sorted(p.stem for p in (config_dir() / "experiment").glob("*.yaml"))
+
+
+def run_info(cfg: DictConfig) -> dict[str, Any]:
+    """The default job: says what can be run."""
+    print("dtail: no experiment chosen. Run one with `dtail experiment=<name>`:")
+    for name in experiments():
+        print(f"  {name}")
+    print("`dtail --help` lists every config group and option.")
+    return {}
 
 
 def run_job(cfg: DictConfig) -> dict[str, Any]:

@@ -190,8 +190,15 @@ class _CompiledMLP:
     """
 
     def __init__(self, module: nn.Module) -> None:
-        self.params: list[torch.Tensor] = list(module.parameters())
-        self.ptrs = [p.data_ptr() for p in self.params]
+        # Every (owner's parameter dict, name, tensor, data pointer): a replaced parameter or
+        # storage (`module.to(...)`, `layer.weight = ...`) makes the plan stale.
+        self.slots = [
+            (m._parameters, name, p, p.data_ptr())
+            for m in module.modules()
+            for name, p in m._parameters.items()
+            if p is not None
+        ]
+        self.params: list[torch.Tensor] = [s[2] for s in self.slots]
         self.plan: _rust.MlpPlan | None = None
         self.arrays: list[np.ndarray] = []
         self.flops_per_row = 0
@@ -240,8 +247,11 @@ class _CompiledMLP:
         self.flops_per_row = self.plan.flops_per_row
 
     def fresh(self) -> bool:
-        """False once a parameter's storage was replaced (e.g. `module.to(...)`)."""
-        return list(map(torch.Tensor.data_ptr, self.params)) == self.ptrs
+        """False once a parameter or its storage was replaced."""
+        for params, name, p, ptr in self.slots:
+            if params.get(name) is not p or p.data_ptr() != ptr:
+                return False
+        return True
 
 
 _PLANS: weakref.WeakKeyDictionary[nn.Module, _CompiledMLP] = weakref.WeakKeyDictionary()
@@ -266,6 +276,8 @@ def mlp_forward(x: Any, module: nn.Module, *, backend: str = "auto") -> Any:
         backend: "auto" (Rust up to `RUST_MLP_MAX_WORK` rows × multiply-adds, torch beyond,
             and torch for modules Rust cannot run), "rust" (TypeError if it cannot) or "torch".
     """
+    if backend != "auto" and backend not in ("rust", "torch"):
+        raise ValueError(f"backend must be 'auto', 'rust' or 'torch', got {backend!r}")
     compiled = _PLANS.get(module)
     if compiled is None or not compiled.fresh():
         compiled = compile_mlp(module)
@@ -280,8 +292,6 @@ def mlp_forward(x: Any, module: nn.Module, *, backend: str = "auto") -> Any:
             return torch.from_numpy(y) if is_tensor else y
     elif backend == "rust":
         raise TypeError(f"the rust backend cannot run this module: {compiled.reason or 'input not on the CPU'}")
-    elif backend not in ("auto", "torch"):
-        raise ValueError(f"backend must be 'auto', 'rust' or 'torch', got {backend!r}")
     with torch.no_grad():
         xt = x if is_tensor else torch.from_numpy(as_f32(x, "x"))
         y = module(xt)

@@ -4,11 +4,11 @@ defaults:
   - expert: ppo
   - agent: dtail_gan
   - schedule: bernoulli
-  - experiment: benchmark
+  - experiment: null
   - _self_
 
 # The job an experiment runs (see dtail/cli.py: JOBS).
-job: benchmark
+job: info
 # Master seed of the run; every component derives its seed from it.
 seed: 0
 # Where results, checkpoints and logs go (Hydra's run folder by default).

@@ -1,0 +1,3 @@
+# Acrobot-v1 (6 / Discrete(3), horizon 500); success: terminated (tip above the line)
+name: acrobot
+physics: null

@@ -1,0 +1,63 @@
+"""Package-level checks: the public API, the type stubs against the built module, the CLI."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import dtail
+
+
+def test_public_api_is_importable() -> None:
+    for name in dtail.__all__:
+        assert hasattr(dtail, name), name
+    assert dtail.__version__ == dtail._rust.__version__
+    assert (Path(dtail.__file__).parent / "py.typed").exists()
+
+
+def test_stubs_match_the_built_module() -> None:
+    pytest.importorskip("mypy")
+    result = subprocess.run(
+        [sys.executable, "-m", "mypy.stubtest", "dtail._rust", "--ignore-missing-stub"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+
+
+def _dtail_cmd() -> list[str]:
+    exe = Path(sys.executable).parent / "dtail"
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "dtail.cli"]
+
+
+def test_cli_help_lists_config_groups_from_any_folder(tmp_path) -> None:
+    result = subprocess.run([*_dtail_cmd(), "--help"], capture_output=True, text=True, cwd=tmp_path, timeout=120, env={**os.environ, "HYDRA_FULL_ERROR": "1"})
+    assert result.returncode == 0, result.stderr
+    out = result.stdout
+    assert "Configuration groups" in out
+    for group in ("env", "agent", "expert", "schedule", "experiment"):
+        assert f"{group}:" in out, out
+
+
+def test_every_experiment_config_composes() -> None:
+    from hydra import compose, initialize_config_dir
+
+    from dtail.cli import JOBS, config_dir
+
+    experiments = sorted(p.stem for p in (config_dir() / "experiment").glob("*.yaml"))
+    assert experiments
+    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+        for name in experiments:
+            cfg = compose(config_name="config", overrides=[f"experiment={name}"])
+            assert cfg.job in JOBS, (name, cfg.job)
+
+
+def test_unknown_experiment_is_a_clear_error(tmp_path) -> None:
+    result = subprocess.run([*_dtail_cmd(), "experiment=nope"], capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    assert result.returncode != 0
+    assert "nope" in result.stderr and "experiment" in result.stderr
