@@ -19,13 +19,15 @@ def test_public_api_is_importable() -> None:
     assert (Path(dtail.__file__).parent / "py.typed").exists()
 
 
-def test_stubs_match_the_built_module() -> None:
+def test_stubs_match_the_built_module(tmp_path) -> None:
     pytest.importorskip("mypy")
+    # run outside the source tree so that the installed package (with its built module) is used
     result = subprocess.run(
         [sys.executable, "-m", "mypy.stubtest", "dtail._rust", "--ignore-missing-stub"],
         capture_output=True,
         text=True,
         timeout=300,
+        cwd=tmp_path,
     )
     assert result.returncode == 0, result.stdout + result.stderr
 
