@@ -22,7 +22,9 @@ def per_call_seconds(fn: Callable[[], object], *, min_time: float = 0.05) -> flo
         n = max(n * 2, int(n * min_time / max(dt, 1e-9)))
 
 
-def compare(candidates: dict[str, Callable[[], object]], *, repeats: int = 5, min_time: float = 0.05) -> dict[str, float]:
+def compare(
+    candidates: dict[str, Callable[[], object]], *, repeats: int = 5, min_time: float = 0.05
+) -> dict[str, float]:
     """Median seconds per call of each candidate, measured interleaved `repeats` times."""
     samples: dict[str, list[float]] = {k: [] for k in candidates}
     for _ in range(repeats):
@@ -40,7 +42,9 @@ def fmt(seconds: float) -> str:
     return f"{seconds:8.2f} s "
 
 
-def report(title: str, times: dict[str, float], ours: str, targets: dict[str, float]) -> list[dict[str, object]]:
+def report(
+    title: str, times: dict[str, float], ours: str, targets: dict[str, float]
+) -> list[dict[str, object]]:
     """Prints each candidate's time and its ratio to `ours` against the target; returns rows."""
     print(f"\n== {title}")
     rows = []
@@ -52,6 +56,15 @@ def report(title: str, times: dict[str, float], ours: str, targets: dict[str, fl
             ok = "" if target is None else ("  OK" if ratio >= target else "  MISSED")
             tgt = "" if target is None else f" (target ≥ {target:g}×)"
             line += f"   {name} / {ours} = {ratio:6.2f}×{tgt}{ok}"
-            rows.append({"benchmark": title, "vs": name, "ratio": ratio, "target": target, "ours_s": times[ours], "theirs_s": t})
+            rows.append(
+                {
+                    "benchmark": title,
+                    "vs": name,
+                    "ratio": ratio,
+                    "target": target,
+                    "ours_s": times[ours],
+                    "theirs_s": t,
+                }
+            )
         print(line)
     return rows

@@ -7,7 +7,6 @@ import warnings
 
 import gymnasium as gym
 import numpy as np
-
 from _timing import compare, report
 
 N, OBS, ACT, BATCH = 100_000, 39, 4, 256
@@ -29,7 +28,16 @@ def run(repeats: int = 5) -> list[dict[str, object]]:
     ours = dtail.ReplayBuffer(N, OBS, ACT, seed=0)
     ours.add(obs, act, rew, nxt, done, episode=np.arange(N) // 500, t=np.arange(N) % 500, task=0)
 
-    cp = cpprb.ReplayBuffer(N, env_dict={"obs": {"shape": OBS}, "act": {"shape": ACT}, "rew": {}, "next_obs": {"shape": OBS}, "done": {}})
+    cp = cpprb.ReplayBuffer(
+        N,
+        env_dict={
+            "obs": {"shape": OBS},
+            "act": {"shape": ACT},
+            "rew": {},
+            "next_obs": {"shape": OBS},
+            "done": {},
+        },
+    )
     cp.add(obs=obs, act=act, rew=rew, next_obs=nxt, done=done)
 
     box_o = gym.spaces.Box(-np.inf, np.inf, (OBS,), np.float32)
@@ -79,7 +87,9 @@ def run(repeats: int = 5) -> list[dict[str, object]]:
         },
         repeats=repeats,
     )
-    rows += report("add of one transition", times, "dtail ReplayBuffer.add", {"sb3 ReplayBuffer.add": 1})
+    rows += report(
+        "add of one transition", times, "dtail ReplayBuffer.add", {"sb3 ReplayBuffer.add": 1}
+    )
     return rows
 
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import torch
 import torch.nn.functional as F
-
 from _timing import compare, report
 
 
@@ -24,8 +23,15 @@ def run(repeats: int = 5) -> list[dict[str, object]]:
         sign = torch.where(same, -1.0, 1.0)
         (sign * F.cosine_similarity(z, zo.detach(), dim=1)).mean().backward()
 
-    times = compare({"dtail contrastive_cosine": ours_c, "torch reference": torch_c}, repeats=repeats)
-    rows = report("contrastive_cosine fwd+bwd, 256 × 64", times, "dtail contrastive_cosine", {"torch reference": 4})
+    times = compare(
+        {"dtail contrastive_cosine": ours_c, "torch reference": torch_c}, repeats=repeats
+    )
+    rows = report(
+        "contrastive_cosine fwd+bwd, 256 × 64",
+        times,
+        "dtail contrastive_cosine",
+        {"torch reference": 4},
+    )
 
     logits = torch.randn(512, requires_grad=True)
     targets = (torch.rand(512) < 0.5).float()
@@ -37,7 +43,9 @@ def run(repeats: int = 5) -> list[dict[str, object]]:
         F.binary_cross_entropy_with_logits(logits, targets).backward()
 
     times = compare({"dtail bce_with_logits": ours_b, "torch reference": torch_b}, repeats=repeats)
-    rows += report("bce_with_logits fwd+bwd, 512", times, "dtail bce_with_logits", {"torch reference": 2})
+    rows += report(
+        "bce_with_logits fwd+bwd, 512", times, "dtail bce_with_logits", {"torch reference": 2}
+    )
     return rows
 
 

@@ -7,9 +7,8 @@ from __future__ import annotations
 import sys
 
 import torch
-from torch import nn
-
 from _timing import compare, fmt, report
+from torch import nn
 
 
 def _torch_forward(m: nn.Module, x: torch.Tensor) -> torch.Tensor:
@@ -21,7 +20,9 @@ def run(repeats: int = 5, sweep: bool = False) -> list[dict[str, object]]:
     import dtail
 
     torch.manual_seed(0)
-    mlp = nn.Sequential(nn.Linear(39, 64), nn.Tanh(), nn.Linear(64, 64), nn.Tanh(), nn.Linear(64, 4))
+    mlp = nn.Sequential(
+        nn.Linear(39, 64), nn.Tanh(), nn.Linear(64, 64), nn.Tanh(), nn.Linear(64, 4)
+    )
     rows = []
     for batch, target in ((8, 3.0), (4096, 1.0)):
         x = torch.randn(batch, 39)
@@ -32,7 +33,12 @@ def run(repeats: int = 5, sweep: bool = False) -> list[dict[str, object]]:
             },
             repeats=repeats,
         )
-        rows += report(f"MLP 39-64-64-4 tanh, batch {batch}", times, "dtail.mlp_forward", {"torch forward (no_grad)": target})
+        rows += report(
+            f"MLP 39-64-64-4 tanh, batch {batch}",
+            times,
+            "dtail.mlp_forward",
+            {"torch forward (no_grad)": target},
+        )
     if sweep:
         print("\n== crossover sweep (rust backend vs torch)")
         for batch in (16, 32, 64, 128, 256, 512, 1024):
@@ -46,7 +52,10 @@ def run(repeats: int = 5, sweep: bool = False) -> list[dict[str, object]]:
                 min_time=0.02,
             )
             work = batch * dtail.features.compile_mlp(mlp).flops_per_row
-            print(f"  batch {batch:5d} (work {work:>9,}): rust {fmt(t['rust'])}  torch {fmt(t['torch'])}  torch/rust {t['torch'] / t['rust']:.2f}×")
+            print(
+                f"  batch {batch:5d} (work {work:>9,}): rust {fmt(t['rust'])}  "
+                f"torch {fmt(t['torch'])}  torch/rust {t['torch'] / t['rust']:.2f}×"
+            )
     return rows
 
 

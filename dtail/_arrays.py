@@ -61,7 +61,9 @@ def as_column(x: Any, name: str, n: int, *, convert: Any = as_f32) -> Any:
     if arr.ndim == 2 and arr.shape[1] == 1:
         arr = arr.reshape(-1)
     if arr.shape != (n,):
-        raise ValueError(f"{name} must have shape ({n},) to match the other fields, got {arr.shape}")
+        raise ValueError(
+            f"{name} must have shape ({n},) to match the other fields, got {arr.shape}"
+        )
     return arr
 
 

@@ -56,7 +56,9 @@ class TaskSpec:
                 raise ValueError(f"{name} must be a positive int, got {v!r}")
 
     @classmethod
-    def from_spaces(cls, observation_space: gym.Space[Any], action_space: gym.Space[Any]) -> TaskSpec:
+    def from_spaces(
+        cls, observation_space: gym.Space[Any], action_space: gym.Space[Any]
+    ) -> TaskSpec:
         """The spec of a Gymnasium env with a flat Box observation space."""
         if not isinstance(observation_space, gym.spaces.Box) or len(observation_space.shape) != 1:
             raise TypeError(f"observation_space must be a 1-D Box, got {observation_space}")
@@ -162,14 +164,17 @@ def build_inputs(
     if obs_rms is not None:
         if obs_rms.shape != (layout.max_obs_dim,):
             raise ValueError(
-                f"obs_rms must have shape ({layout.max_obs_dim},), the padded state size, got {obs_rms.shape}"
+                f"obs_rms must have shape ({layout.max_obs_dim},), the "
+                f"padded state size, got {obs_rms.shape}"
             )
         core_rms = obs_rms._core
     if out is None:
         out = np.empty((n, layout.width), dtype=np.float32)
     elif not (isinstance(out, np.ndarray) and out.dtype == np.float32 and out.flags.c_contiguous):
         raise TypeError("out must be a C-contiguous float32 array")
-    _rust.build_inputs(layout._core, o, a, task_scalar, task_ids, core_rms, float(epsilon), clip, out)
+    _rust.build_inputs(
+        layout._core, o, a, task_scalar, task_ids, core_rms, float(epsilon), clip, out
+    )
     return out
 
 
@@ -179,7 +184,11 @@ RUST_MLP_MAX_WORK = 1_200_000
 """Batch rows × multiply-adds per row up to which `mlp_forward` runs in Rust (larger batches
 go to torch, whose BLAS is faster there). Measured by `benchmarks/bench_mlp.py`."""
 
-_ACTIVATIONS: dict[type[nn.Module], str] = {nn.Tanh: "tanh", nn.ReLU: "relu", nn.Identity: "identity"}
+_ACTIVATIONS: dict[type[nn.Module], str] = {
+    nn.Tanh: "tanh",
+    nn.ReLU: "relu",
+    nn.Identity: "identity",
+}
 
 
 class _CompiledMLP:
@@ -211,11 +220,15 @@ class _CompiledMLP:
     def _build(self, module: nn.Module) -> None:
         if not isinstance(module, nn.Sequential):
             raise TypeError(
-                f"module must be an nn.Sequential of Linear and activation layers, got {type(module).__name__}"
+                "module must be an nn.Sequential of Linear and "
+                f"activation layers, got {type(module).__name__}"
             )
         for p in self.params:
             if p.device.type != "cpu" or p.dtype != torch.float32 or not p.is_contiguous():
-                raise TypeError(f"parameters must be contiguous CPU float32 tensors, got {p.dtype} on {p.device}")
+                raise TypeError(
+                    "parameters must be contiguous CPU float32 "
+                    f"tensors, got {p.dtype} on {p.device}"
+                )
         layers: list[nn.Linear] = []
         acts: list[str] = []
         for i, child in enumerate(module):
@@ -224,14 +237,17 @@ class _CompiledMLP:
                 acts.append("identity")
             elif type(child) in _ACTIVATIONS:
                 if not layers:
-                    raise TypeError(f"layer {i} ({type(child).__name__}) comes before any Linear layer")
+                    raise TypeError(
+                        f"layer {i} ({type(child).__name__}) comes before any Linear layer"
+                    )
                 if _ACTIVATIONS[type(child)] != "identity":
                     if acts[-1] != "identity":
                         raise TypeError(f"layer {i}: two activations after one Linear layer")
                     acts[-1] = _ACTIVATIONS[type(child)]
             else:
                 raise TypeError(
-                    f"layer {i} is {type(child).__name__}; mlp_forward supports Linear, Tanh, ReLU and Identity"
+                    f"layer {i} is {type(child).__name__}; mlp_forward "
+                    "supports Linear, Tanh, ReLU and Identity"
                 )
         if not layers:
             raise TypeError("the module has no Linear layer")
@@ -291,7 +307,9 @@ def mlp_forward(x: Any, module: nn.Module, *, backend: str = "auto") -> Any:
             y = plan.forward(xs)
             return torch.from_numpy(y) if is_tensor else y
     elif backend == "rust":
-        raise TypeError(f"the rust backend cannot run this module: {compiled.reason or 'input not on the CPU'}")
+        raise TypeError(
+            f"the rust backend cannot run this module: {compiled.reason or 'input not on the CPU'}"
+        )
     with torch.no_grad():
         xt = x if is_tensor else torch.from_numpy(as_f32(x, "x"))
         y = module(xt)

@@ -41,7 +41,9 @@ def _check_pair(a: torch.Tensor, b: torch.Tensor, name_a: str, name_b: str) -> N
     if a.ndim != 2:
         raise ValueError(f"{name_a} must have shape (batch, dim), got {tuple(a.shape)}")
     if a.shape != b.shape:
-        raise ValueError(f"{name_b} must have the shape of {name_a} {tuple(a.shape)}, got {tuple(b.shape)}")
+        raise ValueError(
+            f"{name_b} must have the shape of {name_a} {tuple(a.shape)}, got {tuple(b.shape)}"
+        )
     if a.shape[0] == 0:
         raise ValueError(f"{name_a} must hold at least one row")
 
@@ -54,17 +56,19 @@ def contrastive_cosine_reference(
 ) -> torch.Tensor:
     """Pure-torch reference of `contrastive_cosine`."""
     other = z_other.detach()
-    cos = (z * other).sum(dim=1) / (
-        z.norm(dim=1).clamp_min(eps) * other.norm(dim=1).clamp_min(eps)
-    )
+    cos = (z * other).sum(dim=1) / (z.norm(dim=1).clamp_min(eps) * other.norm(dim=1).clamp_min(eps))
     sign = torch.where(same_task.to(torch.bool).to(z.device), -1.0, 1.0).to(z.dtype)
     return (sign * cos).mean()
 
 
 class _ContrastiveCosine(torch.autograd.Function):
     @staticmethod
-    def forward(ctx: Any, z: torch.Tensor, z_other: torch.Tensor, same: np.ndarray, eps: float) -> torch.Tensor:
-        loss, grad = _rust.contrastive_cosine(z.detach().numpy(), z_other.detach().numpy(), same, eps)
+    def forward(
+        ctx: Any, z: torch.Tensor, z_other: torch.Tensor, same: np.ndarray, eps: float
+    ) -> torch.Tensor:
+        loss, grad = _rust.contrastive_cosine(
+            z.detach().numpy(), z_other.detach().numpy(), same, eps
+        )
         ctx.grad = torch.from_numpy(grad)
         return torch.from_numpy(loss)
 
@@ -168,7 +172,8 @@ def bce_with_logits(logits: torch.Tensor, targets: torch.Tensor) -> torch.Tensor
     """Mean binary cross-entropy of `targets` under `sigmoid(logits)` (any equal shapes)."""
     if logits.shape != targets.shape:
         raise ValueError(
-            f"targets must have the shape of logits {tuple(logits.shape)}, got {tuple(targets.shape)}"
+            "targets must have the shape of logits "
+            f"{tuple(logits.shape)}, got {tuple(targets.shape)}"
         )
     if logits.numel() == 0:
         raise ValueError("logits must hold at least one value")

@@ -5,7 +5,7 @@
 /// Branch-free so that loops over it vectorize.
 #[inline(always)]
 pub fn fast_exp(x: f32) -> f32 {
-    let x = x.max(-87.0).min(87.0);
+    let x = x.clamp(-87.0, 87.0);
     let y = x * std::f32::consts::LOG2_E;
     // Round to nearest through the 1.5·2^23 trick: the sum's low mantissa bits hold k.
     let shifted = y + 12_582_912.0;

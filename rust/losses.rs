@@ -77,7 +77,7 @@ pub fn feature_distance(
     p: f64,
     grad_a: &mut [f32],
 ) -> CoreResult<f32> {
-    if !(p >= 1.0) {
+    if p.is_nan() || p < 1.0 {
         return Err(CoreError::value(format!(
             "p must be >= 1 (or inf), got {p}"
         )));

@@ -32,12 +32,12 @@ impl RunningMeanStd {
                 var.len()
             )));
         }
-        if !(count >= 0.0) || !count.is_finite() {
+        if !count.is_finite() || count < 0.0 {
             return Err(CoreError::value(format!(
                 "count must be a finite number >= 0, got {count}"
             )));
         }
-        if var.iter().any(|v| !(*v >= 0.0)) {
+        if var.iter().any(|v| v.is_nan() || *v < 0.0) {
             return Err(CoreError::value("var must be >= 0 everywhere"));
         }
         Ok(RunningMeanStd { mean, var, count })
@@ -135,14 +135,14 @@ impl RunningMeanStd {
         clip: Option<f32>,
     ) -> CoreResult<()> {
         let d = self.dim();
-        if x.len() % d != 0 || out.len() != x.len() {
+        if !x.len().is_multiple_of(d) || out.len() != x.len() {
             return Err(CoreError::value(format!(
                 "x must have rows of {d} values and out the same size, got {} and {}",
                 x.len(),
                 out.len()
             )));
         }
-        if !(eps >= 0.0) {
+        if eps.is_nan() || eps < 0.0 {
             return Err(CoreError::value(format!("epsilon must be >= 0, got {eps}")));
         }
         let mean: Vec<f32> = self.mean.iter().map(|m| *m as f32).collect();

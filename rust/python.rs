@@ -477,6 +477,9 @@ fn rows_2d(name: &str, a: &PyReadonlyArray2<'_, f32>) -> (usize, usize, String) 
     (a.shape()[0], a.shape()[1], name.to_string())
 }
 
+/// A loss value (0-d array) and its gradient.
+type LossAndGrad<'py> = (Bound<'py, PyArray0<f32>>, Bound<'py, PyArray2<f32>>);
+
 /// Contrastive cosine loss and its gradient with respect to `z`.
 #[pyfunction]
 #[pyo3(signature = (z, z_other, same_task, eps=1e-8))]
@@ -486,7 +489,7 @@ fn contrastive_cosine<'py>(
     z_other: PyReadonlyArray2<'py, f32>,
     same_task: PyReadonlyArray1<'py, bool>,
     eps: f32,
-) -> PyResult<(Bound<'py, PyArray0<f32>>, Bound<'py, PyArray2<f32>>)> {
+) -> PyResult<LossAndGrad<'py>> {
     let (b, d, _) = rows_2d("z", &z);
     expect_shape("z_other", z_other.shape(), &[b, d])?;
     expect_shape("same_task", same_task.shape(), &[b])?;
@@ -516,7 +519,7 @@ fn feature_distance<'py>(
     f_a: PyReadonlyArray2<'py, f32>,
     f_b: PyReadonlyArray2<'py, f32>,
     p: f64,
-) -> PyResult<(Bound<'py, PyArray0<f32>>, Bound<'py, PyArray2<f32>>)> {
+) -> PyResult<LossAndGrad<'py>> {
     let (b, d, _) = rows_2d("f_a", &f_a);
     expect_shape("f_b", f_b.shape(), &[b, d])?;
     let mut grad = Array2::<f32>::zeros((b, d));
@@ -816,7 +819,7 @@ impl PyMlpPlan {
             activations: acts,
             dims,
         };
-        plan.with_layers(py, |layers| mlp::check_layers(layers))?;
+        plan.with_layers(py, mlp::check_layers)?;
         Ok(plan)
     }
 

@@ -74,17 +74,17 @@ pub struct ForgettingCurve {
 
 impl ForgettingCurve {
     pub fn new(initial_strength: f64, growth: f64, threshold: f64) -> CoreResult<Self> {
-        if !(initial_strength > 0.0) || !initial_strength.is_finite() {
+        if !initial_strength.is_finite() || initial_strength <= 0.0 {
             return Err(CoreError::value(format!(
                 "initial_strength must be a finite number > 0, got {initial_strength}"
             )));
         }
-        if !(growth >= 1.0) || !growth.is_finite() {
+        if !growth.is_finite() || growth < 1.0 {
             return Err(CoreError::value(format!(
                 "growth must be a finite number >= 1, got {growth}"
             )));
         }
-        if !(threshold > 0.0 && threshold < 1.0) {
+        if threshold.is_nan() || threshold <= 0.0 || threshold >= 1.0 {
             return Err(CoreError::value(format!(
                 "threshold must lie in (0, 1), got {threshold}"
             )));
@@ -111,7 +111,7 @@ impl ForgettingCurve {
         reviews: u64,
     ) -> CoreResult<Self> {
         let mut s = ForgettingCurve::new(initial_strength, growth, threshold)?;
-        if !(strength > 0.0) || !strength.is_finite() {
+        if !strength.is_finite() || strength <= 0.0 {
             return Err(CoreError::value(format!(
                 "strength must be a finite number > 0, got {strength}"
             )));

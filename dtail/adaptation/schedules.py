@@ -77,7 +77,10 @@ class Bernoulli:
     def load_state_dict(self, state: dict[str, Any]) -> None:
         _check_kind(state, "bernoulli")
         self._core.restore(
-            float(state["lam"]), [int(s) for s in state["rng_state"]], int(state["steps"]), int(state["reviews"])
+            float(state["lam"]),
+            [int(s) for s in state["rng_state"]],
+            int(state["steps"]),
+            int(state["reviews"]),
         )
 
     def __repr__(self) -> str:
@@ -93,8 +96,12 @@ class ForgettingCurve:
     iterations: intervals grow geometrically.
     """
 
-    def __init__(self, initial_strength: float = 5.0, growth: float = 1.5, threshold: float = 0.5) -> None:
-        self._core = _rust.ForgettingCurveSchedule(float(initial_strength), float(growth), float(threshold))
+    def __init__(
+        self, initial_strength: float = 5.0, growth: float = 1.5, threshold: float = 0.5
+    ) -> None:
+        self._core = _rust.ForgettingCurveSchedule(
+            float(initial_strength), float(growth), float(threshold)
+        )
 
     @property
     def retention(self) -> float:
@@ -149,7 +156,10 @@ class ForgettingCurve:
 
     def __repr__(self) -> str:
         c = self._core
-        return f"ForgettingCurve(S={c.strength:g}, growth={c.growth}, threshold={c.threshold}, reviews={c.reviews})"
+        return (
+            f"ForgettingCurve(S={c.strength:g}, growth={c.growth}, "
+            f"threshold={c.threshold}, reviews={c.reviews})"
+        )
 
 
 class Never:

@@ -202,5 +202,3 @@ class ReplayBuffer:
     def set_rng_state(self, state: list[int]) -> None:
         """Restores the sampling generator's state."""
         self._core.rng_state = [int(s) for s in state]
-
-

@@ -29,7 +29,16 @@ def rows(n: int, obs_dim: int = 3, act_dim: int = 2, start: int = 0) -> dict[str
 
 
 def add(buf: ReplayBuffer, r: dict[str, np.ndarray]) -> None:
-    buf.add(r["obs"], r["act"], r["rew"], r["next_obs"], r["done"], episode=r["episode"], t=r["t"], task=r["task"])
+    buf.add(
+        r["obs"],
+        r["act"],
+        r["rew"],
+        r["next_obs"],
+        r["done"],
+        episode=r["episode"],
+        t=r["t"],
+        task=r["task"],
+    )
 
 
 @settings(max_examples=40, deadline=None)
@@ -140,7 +149,16 @@ def test_view_survives_buffer_deletion() -> None:
 def test_single_transition_and_scalar_broadcast() -> None:
     buf = ReplayBuffer(5, 3, 2, seed=0)
     buf.add([1, 2, 3], [0.5, 0.5], 1.0, [2, 3, 4], True, episode=3, t=0, task=2)
-    buf.add(np.ones((2, 3)), np.ones((2, 2)), [1, 2], np.ones((2, 3)), [0, 1], episode=[4, 4], t=[0, 1], task=0)
+    buf.add(
+        np.ones((2, 3)),
+        np.ones((2, 2)),
+        [1, 2],
+        np.ones((2, 3)),
+        [0, 1],
+        episode=[4, 4],
+        t=[0, 1],
+        task=0,
+    )
     assert len(buf) == 3
     np.testing.assert_array_equal(buf.obs[0], [1, 2, 3])
     assert buf.done[0] == 1.0 and buf.episode[0] == 3 and buf.task[0] == 2

@@ -109,7 +109,9 @@ def make_mlp(sizes: list[int], act: type[nn.Module], seed: int) -> nn.Sequential
     act=st.sampled_from([nn.Tanh, nn.ReLU, nn.Identity]),
     seed=st.integers(0, 1000),
 )
-def test_mlp_forward_matches_torch(sizes: list[int], batch: int, act: type[nn.Module], seed: int) -> None:
+def test_mlp_forward_matches_torch(
+    sizes: list[int], batch: int, act: type[nn.Module], seed: int
+) -> None:
     m = make_mlp(sizes, act, seed)
     x = torch.randn(batch, sizes[0]) * 2
     with torch.no_grad():
@@ -117,7 +119,9 @@ def test_mlp_forward_matches_torch(sizes: list[int], batch: int, act: type[nn.Mo
     out = mlp_forward(x, m, backend="rust")
     assert isinstance(out, torch.Tensor)
     torch.testing.assert_close(out, ref, atol=1e-5, rtol=1e-5)
-    np.testing.assert_allclose(mlp_forward(x.numpy(), m, backend="rust"), ref.numpy(), atol=1e-5, rtol=1e-5)
+    np.testing.assert_allclose(
+        mlp_forward(x.numpy(), m, backend="rust"), ref.numpy(), atol=1e-5, rtol=1e-5
+    )
 
 
 def test_mlp_sees_optimizer_steps_without_copying() -> None:

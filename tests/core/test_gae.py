@@ -15,7 +15,15 @@ from dtail.rl import gae
 
 def sb3_reference(rewards, values, starts, last_values, last_dones, gamma, lam):
     T, n = rewards.shape
-    rb = RolloutBuffer(T, gym.spaces.Box(-1, 1, (1,)), gym.spaces.Box(-1, 1, (1,)), device="cpu", gamma=gamma, gae_lambda=lam, n_envs=n)
+    rb = RolloutBuffer(
+        T,
+        gym.spaces.Box(-1, 1, (1,)),
+        gym.spaces.Box(-1, 1, (1,)),
+        device="cpu",
+        gamma=gamma,
+        gae_lambda=lam,
+        n_envs=n,
+    )
     rb.rewards[:] = rewards
     rb.values[:] = values
     rb.episode_starts[:] = starts
@@ -46,11 +54,20 @@ def test_matches_sb3(T: int, n: int, gamma: float, lam: float, seed: int) -> Non
 
 
 def test_accepts_lists_and_bools() -> None:
-    adv, ret = gae([[1.0], [1.0]], [[0.0], [0.0]], [[1], [0]], [0.0], [True], gamma=1.0, gae_lambda=1.0)
+    _adv, ret = gae(
+        [[1.0], [1.0]], [[0.0], [0.0]], [[1], [0]], [0.0], [True], gamma=1.0, gae_lambda=1.0
+    )
     np.testing.assert_allclose(ret[:, 0], [2.0, 1.0])
 
 
-@pytest.mark.parametrize("name,kw", [("gamma", {"gamma": 1.5, "gae_lambda": 0.9}), ("gae_lambda", {"gamma": 0.9, "gae_lambda": -0.1}), ("gamma", {"gamma": float("nan"), "gae_lambda": 0.9})])
+@pytest.mark.parametrize(
+    "name,kw",
+    [
+        ("gamma", {"gamma": 1.5, "gae_lambda": 0.9}),
+        ("gae_lambda", {"gamma": 0.9, "gae_lambda": -0.1}),
+        ("gamma", {"gamma": float("nan"), "gae_lambda": 0.9}),
+    ],
+)
 def test_rejects_parameters_outside_unit_interval(name: str, kw: dict) -> None:
     z = np.zeros((3, 2), np.float32)
     with pytest.raises(ValueError, match=name):

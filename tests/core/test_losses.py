@@ -17,11 +17,20 @@ TOL = dict(atol=1e-5, rtol=1e-5)
 
 def _pair(seed: int, b: int, d: int, scale: float = 1.0):
     g = torch.Generator().manual_seed(seed)
-    return torch.randn(b, d, generator=g) * scale, torch.randn(b, d, generator=g) * scale, torch.rand(b, generator=g) < 0.5
+    return (
+        torch.randn(b, d, generator=g) * scale,
+        torch.randn(b, d, generator=g) * scale,
+        torch.rand(b, generator=g) < 0.5,
+    )
 
 
 @settings(max_examples=40, deadline=None)
-@given(b=st.integers(1, 64), d=st.integers(1, 80), seed=st.integers(0, 10_000), scale=st.sampled_from([0.1, 1.0, 50.0]))
+@given(
+    b=st.integers(1, 64),
+    d=st.integers(1, 80),
+    seed=st.integers(0, 10_000),
+    scale=st.sampled_from([0.1, 1.0, 50.0]),
+)
 def test_contrastive_matches_reference_and_torch(b: int, d: int, seed: int, scale: float) -> None:
     z, zo, same = _pair(seed, b, d, scale)
     z1 = z.clone().requires_grad_(True)
@@ -67,14 +76,21 @@ def test_reference_path_for_float64_and_noncontiguous() -> None:
     z64 = z.double().requires_grad_(True)
     out = losses.contrastive_cosine(z64, zo.double(), same)
     assert "ContrastiveCosine" not in type(out.grad_fn).__name__
-    assert torch.autograd.gradcheck(lambda a: losses.contrastive_cosine(a, zo.double(), same), (z64,))
+    assert torch.autograd.gradcheck(
+        lambda a: losses.contrastive_cosine(a, zo.double(), same), (z64,)
+    )
     zt = torch.randn(5, 8).t().requires_grad_(True)  # non-contiguous view
     out = losses.contrastive_cosine(zt, zo, same)
     torch.testing.assert_close(out, losses.contrastive_cosine_reference(zt, zo, same), **TOL)
 
 
 @settings(max_examples=40, deadline=None)
-@given(b=st.integers(1, 64), d=st.integers(1, 40), seed=st.integers(0, 10_000), p=st.sampled_from([1.0, 1.5, 2.0, 3.0, float("inf")]))
+@given(
+    b=st.integers(1, 64),
+    d=st.integers(1, 40),
+    seed=st.integers(0, 10_000),
+    p=st.sampled_from([1.0, 1.5, 2.0, 3.0, float("inf")]),
+)
 def test_feature_distance_matches_reference(b: int, d: int, seed: int, p: float) -> None:
     fa, fb, _ = _pair(seed, b, d)
     a1, b1 = fa.clone().requires_grad_(True), fb.clone().requires_grad_(True)
@@ -144,6 +160,8 @@ def test_rust_boundary_errors() -> None:
     with pytest.raises(TypeError, match="z"):
         _rust.contrastive_cosine(np.zeros((2, 2)), np.zeros((2, 2), np.float32), np.zeros(2, bool))
     with pytest.raises(ValueError, match="z_other"):
-        _rust.contrastive_cosine(np.zeros((2, 2), np.float32), np.zeros((3, 2), np.float32), np.zeros(2, bool))
+        _rust.contrastive_cosine(
+            np.zeros((2, 2), np.float32), np.zeros((3, 2), np.float32), np.zeros(2, bool)
+        )
     with pytest.raises(ValueError, match="C-contiguous"):
         _rust.bce_with_logits(np.zeros(8, np.float32)[::2], np.zeros(4, np.float32))

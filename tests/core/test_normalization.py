@@ -11,7 +11,11 @@ from dtail.data import RunningMeanStd
 
 
 @settings(max_examples=40, deadline=None)
-@given(sizes=st.lists(st.integers(1, 50), min_size=1, max_size=6), dim=st.integers(1, 7), seed=st.integers(0, 1000))
+@given(
+    sizes=st.lists(st.integers(1, 50), min_size=1, max_size=6),
+    dim=st.integers(1, 7),
+    seed=st.integers(0, 1000),
+)
 def test_update_and_merge_match_numpy(sizes: list[int], dim: int, seed: int) -> None:
     rng = np.random.default_rng(seed)
     batches = [rng.standard_normal((n, dim)) * 5 + 3 for n in sizes]

@@ -38,7 +38,14 @@ def _dtail_cmd() -> list[str]:
 
 
 def test_cli_help_lists_config_groups_from_any_folder(tmp_path) -> None:
-    result = subprocess.run([*_dtail_cmd(), "--help"], capture_output=True, text=True, cwd=tmp_path, timeout=120, env={**os.environ, "HYDRA_FULL_ERROR": "1"})
+    result = subprocess.run(
+        [*_dtail_cmd(), "--help"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=120,
+        env={**os.environ, "HYDRA_FULL_ERROR": "1"},
+    )
     assert result.returncode == 0, result.stderr
     out = result.stdout
     assert "Configuration groups" in out
@@ -60,6 +67,12 @@ def test_every_experiment_config_composes() -> None:
 
 
 def test_unknown_experiment_is_a_clear_error(tmp_path) -> None:
-    result = subprocess.run([*_dtail_cmd(), "experiment=nope"], capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    result = subprocess.run(
+        [*_dtail_cmd(), "experiment=nope"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=120,
+    )
     assert result.returncode != 0
     assert "nope" in result.stderr and "experiment" in result.stderr

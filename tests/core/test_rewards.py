@@ -40,7 +40,9 @@ def test_airl_is_identity_and_torch_in_torch_out() -> None:
     assert isinstance(out, torch.Tensor)
     torch.testing.assert_close(out, torch.nn.functional.softplus(t))
     t64 = torch.tensor([0.0, 50.0], dtype=torch.float64)
-    torch.testing.assert_close(rewards.from_logits(t64), torch.tensor([np.log(2.0), 50.0], dtype=torch.float64))
+    torch.testing.assert_close(
+        rewards.from_logits(t64), torch.tensor([np.log(2.0), 50.0], dtype=torch.float64)
+    )
 
 
 def test_bad_kind() -> None:

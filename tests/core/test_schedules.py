@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import pytest
@@ -34,7 +35,7 @@ def test_bernoulli_seeded_and_restorable() -> None:
 def test_forgetting_curve_intervals_grow_geometrically() -> None:
     s = ForgettingCurve(initial_strength=4.0, growth=2.0, threshold=0.5)
     reviews = [i for i in range(1, 400) if s.step()]
-    intervals = [reviews[0]] + [b - a for a, b in zip(reviews, reviews[1:], strict=False)]
+    intervals = [reviews[0]] + [b - a for a, b in itertools.pairwise(reviews)]
     expect = [math.floor(4.0 * 2.0**k * math.log(2)) + 1 for k in range(len(intervals))]
     assert intervals == expect
     assert s.retention == pytest.approx(math.exp(-(399 - reviews[-1]) / s.strength))
@@ -56,7 +57,10 @@ def test_never_and_factory() -> None:
     n = Never()
     assert not any(n.step() for _ in range(50))
     assert isinstance(make_schedule("bernoulli", lam=0.2, seed=3), Bernoulli)
-    assert isinstance(make_schedule("forgetting_curve", initial_strength=2.0, growth=1.2, threshold=0.5), ForgettingCurve)
+    assert isinstance(
+        make_schedule("forgetting_curve", initial_strength=2.0, growth=1.2, threshold=0.5),
+        ForgettingCurve,
+    )
     assert isinstance(make_schedule("never"), Never)
     with pytest.raises(ValueError, match="unknown schedule"):
         make_schedule("sometimes")
@@ -72,7 +76,12 @@ def test_bernoulli_rejects_lam_outside_unit_interval(lam: float) -> None:
 
 @pytest.mark.parametrize(
     "kw,name",
-    [({"initial_strength": 0.0}, "initial_strength"), ({"growth": 0.5}, "growth"), ({"threshold": 1.0}, "threshold"), ({"threshold": 0.0}, "threshold")],
+    [
+        ({"initial_strength": 0.0}, "initial_strength"),
+        ({"growth": 0.5}, "growth"),
+        ({"threshold": 1.0}, "threshold"),
+        ({"threshold": 0.0}, "threshold"),
+    ],
 )
 def test_forgetting_curve_rejects_bad_parameters(kw: dict, name: str) -> None:
     args = {"initial_strength": 2.0, "growth": 1.5, "threshold": 0.5, **kw}
