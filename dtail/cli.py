@@ -21,6 +21,7 @@ __all__ = ["JOBS", "config_dir", "main", "run_job"]
 JOBS: dict[str, str] = {
     "info": "dtail.cli:run_info",
     "collect": "dtail.experts.jobs:run_collect",
+    "dtail": "dtail.pipeline:run_dtail_experiment",
 }
 """Job name → `module:function` taking the composed config and returning a result dict."""
 

@@ -208,6 +208,9 @@ class _CompiledMLP:
             if p is not None
         ]
         self.params: list[torch.Tensor] = [s[2] for s in self.slots]
+        # the layer objects themselves: replacing a layer (module[0] = ...) makes it stale too
+        self.module_dict = module._modules
+        self.children = list(module._modules.items())
         self.plan: _rust.MlpPlan | None = None
         self.arrays: list[np.ndarray] = []
         self.flops_per_row = 0
@@ -263,7 +266,12 @@ class _CompiledMLP:
         self.flops_per_row = self.plan.flops_per_row
 
     def fresh(self) -> bool:
-        """False once a parameter or its storage was replaced."""
+        """False once a layer, a parameter or a parameter's storage was replaced."""
+        if len(self.module_dict) != len(self.children):
+            return False
+        for name, child in self.children:
+            if self.module_dict.get(name) is not child:
+                return False
         for params, name, p, ptr in self.slots:
             if params.get(name) is not p or p.data_ptr() != ptr:
                 return False

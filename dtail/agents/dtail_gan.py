@@ -191,6 +191,8 @@ class _Phase:
     env_steps: int = 0
     iterations: int = 0
     wall_time_s: float = 0.0
+    task_iterations: list[int] = field(default_factory=lambda: [0, 0])
+    """Iterations spent on each task (index 0: source, 1: target)."""
 
 
 @dataclass
@@ -534,6 +536,7 @@ class DTAILGAN:
         p = self.counters.phases[phase]
         p.env_steps += ro.n_transitions
         p.iterations += 1
+        p.task_iterations[c] += 1
         return stats
 
     def _aux_steps(self, c: int, *, adapting: bool) -> dict[str, float]:
@@ -767,6 +770,7 @@ class DTAILGAN:
                          "phases": {k: asdict(v) for k, v in self.counters.phases.items()}},
             "history": list(self.history),
             "schedule_state": self.schedule_state,
+            "agent_replays": {c: _buffer_bytes(b) for c, b in self._replays.items()},
         }
 
     def save(self, path: str | os.PathLike[str]) -> Path:
@@ -844,6 +848,7 @@ class DTAILGAN:
         agent.counters.phases = {k: _Phase(**v) for k, v in state["counters"]["phases"].items()}
         agent.history = list(state["history"])
         agent.schedule_state = state["schedule_state"]
+        agent._replays = {int(c): _buffer_from_bytes(b) for c, b in state["agent_replays"].items()}
         return agent
 
     def close(self) -> None:
@@ -860,6 +865,20 @@ class DTAILGAN:
         tasks = " → ".join(s.ref.name for s in self.slots)
         steps = {k: v.env_steps for k, v in self.counters.phases.items()}
         return f"DTAILGAN({tasks}, env_steps={steps})"
+
+
+def _buffer_bytes(buf: ReplayBuffer) -> bytes:
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "buffer.dtrb"
+        buf.save(path)
+        return path.read_bytes()
+
+
+def _buffer_from_bytes(data: bytes) -> ReplayBuffer:
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "buffer.dtrb"
+        path.write_bytes(data)
+        return ReplayBuffer.load(path)
 
 
 def _remap_inputs(seq: nn.Sequential, n_in: int, positions: list[int]) -> None:

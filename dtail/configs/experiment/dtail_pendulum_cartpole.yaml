@@ -1,0 +1,33 @@
+# @package _global_
+# Chapter 5, Pendulum → CartPole (continuous): thesis Tables 5.3–5.6, first column.
+#   dtail experiment=dtail_pendulum_cartpole seed=0
+#   dtail -m experiment=dtail_pendulum_cartpole seed=0,1,2 hydra/launcher=joblib_local
+defaults:
+  - override /agent: dtail_gan
+  - override /schedule: bernoulli
+
+job: dtail
+experiment_name: dtail_pendulum_cartpole
+source: {name: pendulum, physics: null}
+target: {name: cartpole-continuous, physics: null}
+demos:
+  n_source: 30
+  n_target: 15
+  source_expert: {kind: ppo, total_timesteps: null}
+  target_expert: {kind: ppo, total_timesteps: null}
+  cache_dir: null          # default: $DTAIL_CACHE/demos or ~/.cache/dtail/demos
+budget:
+  source_timesteps: 300000
+  adapt_timesteps: 200000
+  ppo_source_timesteps: 200000
+  ppo_target_timesteps: 200000
+methods: ["PPO", "DTAIL-GAN", "DTAIL-GAN + fine-tuning", "PPO + fine-tuning"]
+eval:
+  episodes: 100
+agent:
+  gamma: 0.9
+  lr: 1.0e-3
+  batch_size: 64
+  disc_lr: 1.0e-4
+checkpoint_every: 10
+torch_threads: 1

@@ -1,0 +1,20 @@
+# @package _global_
+# Chapter 5, WindowOpen → WindowClose (Meta-World v3, scripted experts).
+defaults:
+  - dtail_pendulum_cartpole
+  - _self_
+
+experiment_name: dtail_windowopen_windowclose
+source: {name: window-open, physics: null}
+target: {name: window-close, physics: null}
+demos:
+  source_expert: {kind: scripted}
+  target_expert: {kind: scripted}
+budget:
+  source_timesteps: 1000000
+  adapt_timesteps: 500000
+  ppo_source_timesteps: 1000000
+  ppo_target_timesteps: 500000
+methods: ["DTAIL-GAN", "DTAIL-GAN + fine-tuning", "PPO + fine-tuning"]
+agent:
+  gamma: 0.99

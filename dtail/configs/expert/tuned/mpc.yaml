@@ -1,0 +1,16 @@
+# Settings of the MPPI expert (dtail.experts.MPPIExpert) per base task; variants
+# (door-friction4, hammer-mass1) use their base task's. Fields: dtail.experts.MPPIConfig.
+# Measured success and cost: docs/experts.md.
+default:
+  horizon: 16
+  n_samples: 32
+  n_iterations: 1
+  noise_std: 0.3
+  noise_beta: 0.5
+  temperature: 0.1
+  gamma: 1.0
+  reward: shaped
+
+tasks:
+  door: {}
+  hammer: {}

@@ -1,0 +1,148 @@
+"""DTAIL-GAN: networks, padding, one iteration, checkpoints that resume bit-exactly, the
+schedule inside the loop, bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from controllers import collect
+
+from dtail.adaptation import Bernoulli, ForgettingCurve, Never
+from dtail.agents import DTAILGAN, DTAILGANConfig
+
+TINY = dict(n_envs=2, n_steps=32, n_epochs=2, batch_size=32, disc_batch_size=64, aux_batch_size=32,
+            aux_steps=2, eval_every=0)
+
+
+@pytest.fixture(scope="module")
+def demos():
+    return {"pendulum": collect("pendulum", 4, 0), "cartpole-continuous": collect("cartpole-continuous", 3, 100)}
+
+
+def make(demos, **over):
+    return DTAILGAN("pendulum", demos["pendulum"], config=DTAILGANConfig(**{**TINY, **over}), seed=0, verbose=0)
+
+
+def test_networks_and_shapes(demos) -> None:
+    agent = make(demos)
+    assert agent.embedding[-1].out_features == 64
+    assert agent.generator[-1].out_features == 1
+    assert agent.discriminators[0][0].in_features == 3 + 1  # state ⊕ action
+    a, _ = agent.predict(np.zeros(3))
+    assert a.shape == (1,) and -2 <= a[0] <= 2
+    batch, _ = agent.predict(np.zeros((5, 3)))
+    assert batch.shape == (5, 1)
+    z = agent.embed(np.zeros((7, 3)))
+    assert z.shape == (7, 64)
+    action_only = make(demos, disc_input="action")
+    assert action_only.discriminators[0][0].in_features == 1
+
+
+def test_one_iteration_losses_are_finite(demos) -> None:
+    agent = make(demos)
+    stats = agent._iterate(0, "source")
+    for k, v in stats.items():
+        assert np.isfinite(v), k
+    assert agent.counters.phases["source"].env_steps == 64
+    assert 0.0 <= stats["disc/accuracy_expert"] <= 1.0
+    assert stats["reward/mean_learned"] > 0  # softplus rewards
+
+
+def test_padding_growth_keeps_the_source_policy(demos) -> None:
+    agent = make(demos)
+    agent.train(64)
+    obs = np.random.default_rng(0).standard_normal((10, 3)).astype(np.float32)
+    before = agent.predict(obs, task=0)[0]
+    z_before = agent.embed(obs)
+    agent._add_task("cartpole-continuous", demos["cartpole-continuous"])
+    assert agent.max_obs == 4 and agent.max_act == 1
+    np.testing.assert_allclose(agent.predict(obs, task=0)[0], before, atol=1e-5)
+    np.testing.assert_allclose(agent.embed(obs, task=0), z_before, atol=1e-5)
+    a, _ = agent.predict(np.zeros(4), task="cartpole-continuous")
+    assert a.shape == (1,)
+
+
+def _state(agent: DTAILGAN) -> dict[str, torch.Tensor]:
+    out = {f"e.{k}": v for k, v in agent.embedding.state_dict().items()}
+    out.update({f"g.{k}": v for k, v in agent.generator.state_dict().items()})
+    out.update({f"c.{k}": v for k, v in agent.critic.state_dict().items()})
+    for i, d in enumerate(agent.discriminators):
+        out.update({f"d{i}.{k}": v for k, v in d.state_dict().items()})
+    out["log_std"] = agent.log_std.detach()
+    return out
+
+
+def test_checkpoint_resumes_bit_exactly(demos, tmp_path) -> None:
+    straight = make(demos)
+    straight.train(64 * 4)
+    straight.adapt("cartpole-continuous", demos["cartpole-continuous"], schedule=Bernoulli(0.5, seed=1),
+                   total_timesteps=64 * 4)
+    resumed = make(demos)
+    resumed.train(64 * 2)
+    resumed.save(tmp_path / "a.pt")
+    resumed = DTAILGAN.load(tmp_path / "a.pt", verbose=0)
+    resumed.train(64 * 4)
+    resumed.adapt("cartpole-continuous", demos["cartpole-continuous"], schedule=Bernoulli(0.5, seed=1),
+                  total_timesteps=64 * 2)
+    resumed.save(tmp_path / "b.pt")
+    resumed = DTAILGAN.load(tmp_path / "b.pt", verbose=0)
+    resumed.adapt("cartpole-continuous", demos["cartpole-continuous"], schedule=Bernoulli(0.5, seed=1),
+                  total_timesteps=64 * 4)
+    a, b = _state(straight), _state(resumed)
+    assert a.keys() == b.keys()
+    for k in a:
+        assert torch.equal(a[k], b[k]), k
+    assert straight.schedule_state == resumed.schedule_state
+    assert straight.counters.phases["adapt"].task_iterations == resumed.counters.phases["adapt"].task_iterations
+    assert not list(tmp_path.glob("*.tmp"))
+
+
+def test_schedule_decides_the_task_of_each_iteration(demos) -> None:
+    agent = make(demos)
+    agent.train(64)
+    sched = Bernoulli(0.3, seed=5)
+    agent.adapt("cartpole-continuous", demos["cartpole-continuous"], schedule=sched, total_timesteps=64 * 30)
+    phase = agent.counters.phases["adapt"]
+    assert phase.iterations == 30
+    assert phase.task_iterations[0] == sched.reviews  # source reviews = the schedule's reviews
+    assert phase.task_iterations[1] == 30 - sched.reviews
+    ref = Bernoulli(0.3, seed=5)
+    assert sum(ref.step() for _ in range(30)) == sched.reviews
+
+
+def test_forgetting_curve_and_never_in_the_loop(demos) -> None:
+    for sched, expect in ((ForgettingCurve(1.0, 2.0, 0.5), None), (Never(), 0)):
+        agent = make(demos)
+        agent.train(64)
+        agent.adapt("cartpole-continuous", demos["cartpole-continuous"], schedule=sched, total_timesteps=64 * 12)
+        reviews = agent.counters.phases["adapt"].task_iterations[0]
+        assert reviews == (sched.reviews if expect is None else expect)
+
+
+def test_bad_input(demos, tmp_path) -> None:
+    with pytest.raises(ValueError, match=r"obs \(T\+1, 4\).*obs \(T\+1, 3\)"):
+        DTAILGAN("pendulum", demos["cartpole-continuous"], config=DTAILGANConfig(**TINY), seed=0)
+    with pytest.raises(ValueError, match="1-D Box action"):
+        DTAILGAN("cartpole", demos["pendulum"], seed=0)
+    with pytest.raises(ValueError, match="disc_input"):
+        DTAILGANConfig(disc_input="pixels")
+    with pytest.raises(ValueError, match="unknown DTAIL-GAN config keys"):
+        DTAILGANConfig.from_dict({"learning_rate": 1})
+    with pytest.raises(ValueError, match="lam"):
+        Bernoulli(1.2, seed=0)
+    agent = make(demos)
+    with pytest.raises(ValueError, match="total_timesteps"):
+        agent.train(0)
+    with pytest.raises(ValueError, match="unknown task"):
+        agent.predict(np.zeros(3), task="acrobot")
+    with pytest.raises(ValueError, match="3 values"):
+        agent.predict(np.zeros(5))
+    agent.save(tmp_path / "a.pt")
+    with pytest.raises(ValueError, match="another configuration"):
+        DTAILGAN.load(tmp_path / "a.pt", config=DTAILGANConfig(**{**TINY, "lr": 0.5}))
+    with pytest.raises(FileNotFoundError):
+        DTAILGAN.load(tmp_path / "missing.pt")
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(ValueError, match="not a readable"):
+        DTAILGAN.load(tmp_path / "junk.pt")
