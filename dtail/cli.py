@@ -26,6 +26,15 @@ JOBS: dict[str, str] = {
 """Job name → `module:function` taking the composed config and returning a result dict."""
 
 
+def register_configs() -> None:
+    """Registers the structured configs (typed, validated) that the YAML files extend."""
+    from hydra.core.config_store import ConfigStore
+
+    from dtail.agents.dtail_gan import DTAILGANConfig
+
+    ConfigStore.instance().store(group="agent", name="dtail_gan_schema", node=DTAILGANConfig)
+
+
 def config_dir() -> Path:
     """The folder of dtail's Hydra configs (inside the installed package)."""
     return Path(__file__).resolve().parent / "configs"
@@ -56,6 +65,9 @@ def run_job(cfg: DictConfig) -> dict[str, Any]:
     except ImportError as e:
         raise SystemExit(f"dtail: job {job!r} is not available in this installation: {e}") from e
     return fn(cfg)
+
+
+register_configs()
 
 
 @hydra.main(version_base="1.3", config_path="configs", config_name="config")

@@ -207,7 +207,7 @@ def run_dtail_experiment(cfg: DictConfig) -> dict[str, Any]:
     agent.train(int(budget.source_timesteps), checkpoint_path=src_ckpt, checkpoint_every=int(cfg.checkpoint_every))
     src_phase = agent.counters.phases["source"]
     before = stage_eval("dtail/source_before", lambda: evaluate(agent, source, 0))
-    target_zero = stage_eval("dtail/target_before", lambda: _zero_shot(agent, target, demos_t, evaluate))
+    target_zero = stage_eval("dtail/target_before", lambda: _zero_shot(src_ckpt, target, demos_t, evaluate))
     agent.close()
 
     # 3. adaptation: the configured schedule (DTAIL-GAN) and `never` (DTAIL-GAN + fine-tuning)
@@ -274,16 +274,12 @@ def run_dtail_experiment(cfg: DictConfig) -> dict[str, Any]:
     return result
 
 
-def _zero_shot(agent: Any, target: Mapping[str, Any], demos_t: Demonstrations,
+def _zero_shot(checkpoint: Path, target: Mapping[str, Any], demos_t: Demonstrations,
                evaluate: Callable[..., Any]) -> Any:
     """The source-trained agent on the target task before adaptation (a throwaway copy)."""
-    import copy
+    from dtail.agents import DTAILGAN
 
-    probe = copy.deepcopy(agent)
-    probe._envs = {}
-    probe.verbose = 0
-    probe.tensorboard_log = None
-    probe._writer = None
+    probe = DTAILGAN.load(checkpoint, verbose=0)
     probe._add_task(target, demos_t)
     res = evaluate(probe, target, 1)
     probe.close()

@@ -168,12 +168,17 @@ class Never:
     def __init__(self) -> None:
         self.steps = 0
 
+    @property
+    def reviews(self) -> int:
+        """Always 0."""
+        return 0
+
     def step(self) -> bool:
         self.steps += 1
         return False
 
     def state_dict(self) -> dict[str, Any]:
-        return {"kind": "never", "steps": self.steps}
+        return {"kind": "never", "steps": self.steps, "reviews": 0}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         _check_kind(state, "never")

@@ -703,11 +703,11 @@ class DTAILGAN:
         return self
 
     def _evaluate_during_training(self, phase: str) -> None:
-        from dtail.eval import evaluate
+        from dtail.eval import curve_base_seed, evaluate
 
         for s in self.slots:
             res = evaluate(self, s.ref.name, n_episodes=self.config.eval_episodes,
-                           seed=self.seed, physics=dict(s.ref.physics) if s.ref.physics else None, task=s.index)
+                           seed=curve_base_seed(self.seed), physics=dict(s.ref.physics) if s.ref.physics else None, task=s.index)
             self.history.append({
                 "env_steps": self.counters.phases["source"].env_steps + self.counters.phases["adapt"].env_steps,
                 "phase": phase,

@@ -1,6 +1,6 @@
-# DTAIL-GAN (shared/DESIGN.md §4.1). Keys are dtail.agents.DTAILGANConfig fields (documented
-# there); anything not set here takes the dataclass default. Unknown keys are rejected.
-name: dtail_gan
-embedding_dim: 64
-disc_input: state_action
-lr: 3.0e-4
+# DTAIL-GAN (shared/DESIGN.md §4.1). The typed schema is dtail.agents.DTAILGANConfig: every
+# field, its default and its docstring live there; set any of them here or on the command
+# line (e.g. agent.disc_input=action). Values of the wrong type are rejected.
+defaults:
+  - dtail_gan_schema
+  - _self_

@@ -1,0 +1,74 @@
+"""The chapter-5 pipeline end to end on tiny budgets: runs, checkpoints, resumes from its
+stages, writes result.json, results.md and plots; bad configurations fail clearly."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from controllers import collect
+from hydra import compose, initialize_config_dir
+
+from dtail.cli import config_dir
+from dtail.data import save_demos
+from dtail.pipeline import run_dtail_experiment
+
+TINY_AGENT = [
+    "agent.n_envs=2", "agent.n_steps=32", "agent.n_epochs=2", "agent.batch_size=32",
+    "agent.disc_batch_size=64", "agent.aux_batch_size=32", "agent.aux_steps=1", "agent.eval_every=2",
+    "agent.eval_episodes=1",
+]
+
+
+def compose_tiny(tmp_path, *extra: str):
+    src = save_demos(collect("pendulum", 3, 0), tmp_path / "pendulum.npz")
+    tgt = save_demos(collect("cartpole-continuous", 2, 50), tmp_path / "cartpole.npz")
+    overrides = [
+        "experiment=dtail_pendulum_cartpole",
+        f"output_dir={tmp_path / 'run'}",
+        f"+demos.source_expert.path={src}", "demos.source_expert.kind=file",
+        f"+demos.target_expert.path={tgt}", "demos.target_expert.kind=file",
+        "budget.source_timesteps=128", "budget.adapt_timesteps=128",
+        "eval.episodes=2",
+        'methods=["DTAIL-GAN","DTAIL-GAN + fine-tuning"]',
+        *TINY_AGENT,
+        *extra,
+    ]
+    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+        return compose(config_name="config", overrides=overrides)
+
+
+def test_pipeline_runs_writes_tables_and_resumes(tmp_path) -> None:
+    cfg = compose_tiny(tmp_path)
+    result = run_dtail_experiment(cfg)
+    run = tmp_path / "run"
+    for name in ("result.json", "results.md", "stages.json", "embeddings_tsne.png", "success_curves.png",
+                 "checkpoints/source.pt", "checkpoints/adapt.pt", "checkpoints/finetune.pt"):
+        assert (run / name).exists(), name
+    saved = json.loads((run / "result.json").read_text())
+    methods = saved["metrics"]["methods"]
+    assert set(methods) == {"DTAIL-GAN", "DTAIL-GAN + fine-tuning"}
+    entry = methods["DTAIL-GAN"]
+    assert entry["source_before"]["n_episodes"] == 2 and "deterioration_pp" in entry
+    assert methods["DTAIL-GAN + fine-tuning"]["reviews"] == 0
+    assert saved["versions"]["torch"] and saved["machine"]
+    md = (run / "results.md").read_text()
+    assert "Table 5.3" in md and "Table 5.6" in md and "[100]" in md
+    # a second run with the same folder resumes: every stage is already done
+    stages = json.loads((run / "stages.json").read_text())
+    again = run_dtail_experiment(cfg)
+    assert json.loads((run / "stages.json").read_text()) == stages
+    assert again["methods"]["DTAIL-GAN"]["target_after"] == result["methods"]["DTAIL-GAN"]["target_after"]
+
+
+def test_pipeline_refuses_a_run_folder_of_another_configuration(tmp_path) -> None:
+    run_dtail_experiment(compose_tiny(tmp_path))
+    with pytest.raises(SystemExit, match="another agent configuration"):
+        run_dtail_experiment(compose_tiny(tmp_path, "agent.lr=0.123"))
+
+
+def test_door_hammer_without_demonstrations_says_how_to_get_them(tmp_path) -> None:
+    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=["experiment=dtail_door_hammer", f"output_dir={tmp_path}"])
+    with pytest.raises(SystemExit, match="Minari"):
+        run_dtail_experiment(cfg)
