@@ -1,6 +1,6 @@
 # Settings of the MPPI expert (dtail.experts.MPPIExpert) per base task; variants
-# (door-friction4, hammer-mass1) use their base task's. Fields: dtail.experts.MPPIConfig.
-# Measured success and cost: docs/experts.md.
+# (door-friction4, hammer-mass1) use their base task's. Fields: dtail.experts.MPPIConfig
+# (reward_weights: DoorReward / HammerReward DEFAULT_WEIGHTS). Measured: docs/experts.md.
 default:
   horizon: 16
   n_samples: 32
@@ -10,7 +10,10 @@ default:
   temperature: 0.1
   gamma: 1.0
   reward: shaped
+  reward_weights: null
 
 tasks:
   door: {}
-  hammer: {}
+  hammer:
+    horizon: 24
+    noise_std: 0.5
