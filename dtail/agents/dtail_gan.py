@@ -78,6 +78,12 @@ class DTAILGANConfig:
     """Adam learning rate of E, G, σ and the critic (thesis: 1e-4)."""
     disc_lr: float = 3e-4
     """Adam learning rate of the discriminators."""
+    lr_schedule: str = "constant"
+    """"constant", or "linear": every learning rate decays linearly to 0 over each phase."""
+    select_best: bool = False
+    """At the end of each phase, restore the policy that scored best in the training-time
+    evaluations (held-out curve seeds, never the final evaluation's; score: mean success
+    over the tasks evaluated). Needs eval_every > 0."""
     n_envs: int = 8
     """Parallel envs per task."""
     n_steps: int | None = None
@@ -143,6 +149,7 @@ class DTAILGANConfig:
             "disc_input": ("action", "state_action"),
             "agent_pairs": ("rollout", "generated", "both"),
             "reward_kind": ("gail", "airl"),
+            "lr_schedule": ("constant", "linear"),
             "activation": ("tanh", "relu"),
         }
         for name, allowed in choices.items():
@@ -250,6 +257,7 @@ class DTAILGAN:
         self.counters = _Counters()
         self.history: list[dict[str, Any]] = []
         self.schedule_state: dict[str, Any] | None = None
+        self.best: dict[str, Any] | None = None
         self._envs: dict[int, list[Any]] = {}
         self._replays: dict[int, ReplayBuffer] = {}
         self._refresh_layouts()
@@ -680,11 +688,13 @@ class DTAILGAN:
             while p.env_steps < total:
                 t0 = time.perf_counter()
                 before = p.env_steps
+                self._set_learning_rates(1.0 - p.env_steps / total)
                 c = pick()
                 stats = self._iterate(c, phase)
                 stats["task"] = c
                 if self.config.eval_every and p.iterations % self.config.eval_every == 0:
                     self._evaluate_during_training(phase)
+                    self._track_best(phase)
                 p.wall_time_s += time.perf_counter() - t0
                 self._log(stats, phase)
                 if bar is not None:
@@ -698,9 +708,43 @@ class DTAILGAN:
         finally:
             if bar is not None:
                 bar.close()
+        if p.env_steps >= total and self.config.select_best and self.best is not None:
+            if self.best.get("phase") == phase and not self.best.get("restored"):
+                self._load_policy(self.best["policy"])
+                self.best["restored"] = True
         if checkpoint_path is not None:
             self.save(checkpoint_path)
         return self
+
+    def _set_learning_rates(self, remaining: float) -> None:
+        frac = max(remaining, 0.0) if self.config.lr_schedule == "linear" else 1.0
+        for opt, base in ((self.policy_optimizer, self.config.lr), (self.aux_optimizer, self.config.lr),
+                          *((o, self.config.disc_lr) for o in self.disc_optimizers)):
+            for group in opt.param_groups:
+                group["lr"] = base * frac
+
+    def _policy_state(self) -> dict[str, Any]:
+        clone = lambda sd: {k: v.detach().clone() for k, v in sd.items()}  # noqa: E731
+        return {"embedding": clone(self.embedding.state_dict()), "generator": clone(self.generator.state_dict()),
+                "critic": clone(self.critic.state_dict()), "log_std": self.log_std.detach().clone()}
+
+    def _load_policy(self, state: Mapping[str, Any]) -> None:
+        self.embedding.load_state_dict(state["embedding"])
+        self.generator.load_state_dict(state["generator"])
+        self.critic.load_state_dict(state["critic"])
+        with torch.no_grad():
+            self.log_std.copy_(state["log_std"])
+
+    def _track_best(self, phase: str) -> None:
+        if not self.config.select_best:
+            return
+        latest = [h for h in self.history if h["iteration"] == self.counters.iteration]
+        if not latest:
+            return
+        score = float(np.mean([h["success"] for h in latest]))
+        if self.best is None or self.best.get("phase") != phase or score >= self.best["score"]:
+            self.best = {"phase": phase, "score": score, "iteration": self.counters.iteration,
+                         "policy": self._policy_state(), "restored": False}
 
     def _evaluate_during_training(self, phase: str) -> None:
         from dtail.eval import curve_base_seed, evaluate
@@ -771,6 +815,7 @@ class DTAILGAN:
             "history": list(self.history),
             "schedule_state": self.schedule_state,
             "agent_replays": {c: _buffer_bytes(b) for c, b in self._replays.items()},
+            "best": self.best,
         }
 
     def save(self, path: str | os.PathLike[str]) -> Path:
@@ -849,6 +894,7 @@ class DTAILGAN:
         agent.history = list(state["history"])
         agent.schedule_state = state["schedule_state"]
         agent._replays = {int(c): _buffer_from_bytes(b) for c, b in state["agent_replays"].items()}
+        agent.best = state.get("best")
         return agent
 
     def close(self) -> None:
