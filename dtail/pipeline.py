@@ -299,7 +299,9 @@ def _ppo_finetune(cfg: DictConfig, source: Mapping[str, Any], target: Mapping[st
     if path.exists():
         model = PPOFineTune.load(path)
     else:
-        model = PPOFineTune(source, target, seed=seed, hyperparams=hyper)
+        model = PPOFineTune(str(source["name"]), str(target["name"]), seed=seed, hyperparams=hyper,
+                            source_physics=source.get("physics") or None,
+                            target_physics=target.get("physics") or None)
         model.train_source(int(b.ppo_source_timesteps))
         model.save(path)
     src_before = stage_eval(f"{before_key}/source_before", lambda: evaluate(model, source, 0))
@@ -314,10 +316,10 @@ def _ppo_finetune(cfg: DictConfig, source: Mapping[str, Any], target: Mapping[st
         source_before=src_before,
         source_after=stage_eval(f"{before_key}/source_after", lambda: evaluate(model, source, 0)),
         target_after=stage_eval(f"{before_key}/target_after", lambda: evaluate(model, target, 1)),
-        wall_time_s=float(getattr(model, "target_wall_time_s", 0.0) or 0.0),
-        env_steps=int(getattr(model, "target_env_steps", 0) or 0),
-        source_env_steps=getattr(model, "source_env_steps", None),
-        source_wall_time_s=getattr(model, "source_wall_time_s", None),
+        wall_time_s=float(model.records["target"].wall_time_s),
+        env_steps=int(model.records["target"].env_steps),
+        source_env_steps=int(model.records["source"].env_steps),
+        source_wall_time_s=float(model.records["source"].wall_time_s),
     )
     print(report)
     return method_summary(report)

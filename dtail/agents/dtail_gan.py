@@ -104,7 +104,7 @@ class DTAILGANConfig:
     """Value loss weight."""
     max_grad_norm: float = 0.5
     """Gradient-norm clip of every update."""
-    target_kl: float | None = None
+    target_kl: float | None = 0.02
     """Stop PPO epochs early past 1.5 × this KL (None: never)."""
     log_std_init: float = -0.5
     """Initial log σ of the policy."""
@@ -119,14 +119,16 @@ class DTAILGANConfig:
     """Expert and agent samples per discriminator step."""
     reward_kind: str = "gail"
     """Learner reward: "gail" softplus(ℓ) or "airl" ℓ."""
-    contrastive_weight: float = 0.1
+    contrastive_weight: float = 0.05
     """Weight of the contrastive loss."""
-    sigma_aug: float = 1.0
-    """Std of the positive pairs' state noise ε (thesis: 1)."""
-    sigma_aug_in_demo_std: bool = False
+    sigma_aug: float = 0.1
+    """Std of the positive pairs' state noise ε (thesis: 1 in raw units; measured harmful
+    here, see docs/results.md)."""
+    sigma_aug_in_demo_std: bool = True
     """Measure sigma_aug in units of the demonstrations' per-dimension std (else raw units)."""
-    gen_adv_weight: float = 0.1
-    """Weight of the generator's adversarial loss BCE(ℓ(ŝ, G(E(ŝ))), 1)."""
+    gen_adv_weight: float = 0.0
+    """Weight of the generator's adversarial loss BCE(ℓ(ŝ, G(E(ŝ))), 1) (off by default:
+    every weight tried stopped learning, see docs/results.md)."""
     bc_weight: float = 0.0
     """Weight of an optional behaviour-cloning loss on demo pairs."""
     aux_steps: int = 4

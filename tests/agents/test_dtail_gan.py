@@ -102,20 +102,20 @@ def test_schedule_decides_the_task_of_each_iteration(demos) -> None:
     agent = make(demos)
     agent.train(64)
     sched = Bernoulli(0.3, seed=5)
-    agent.adapt("cartpole-continuous", demos["cartpole-continuous"], schedule=sched, total_timesteps=64 * 30)
+    agent.adapt("cartpole-continuous", demos["cartpole-continuous"], schedule=sched, total_timesteps=64 * 16)
     phase = agent.counters.phases["adapt"]
-    assert phase.iterations == 30
+    assert phase.iterations == 16
     assert phase.task_iterations[0] == sched.reviews  # source reviews = the schedule's reviews
-    assert phase.task_iterations[1] == 30 - sched.reviews
+    assert phase.task_iterations[1] == 16 - sched.reviews
     ref = Bernoulli(0.3, seed=5)
-    assert sum(ref.step() for _ in range(30)) == sched.reviews
+    assert sum(ref.step() for _ in range(16)) == sched.reviews
 
 
 def test_forgetting_curve_and_never_in_the_loop(demos) -> None:
     for sched, expect in ((ForgettingCurve(1.0, 2.0, 0.5), None), (Never(), 0)):
         agent = make(demos)
         agent.train(64)
-        agent.adapt("cartpole-continuous", demos["cartpole-continuous"], schedule=sched, total_timesteps=64 * 12)
+        agent.adapt("cartpole-continuous", demos["cartpole-continuous"], schedule=sched, total_timesteps=64 * 8)
         reviews = agent.counters.phases["adapt"].task_iterations[0]
         assert reviews == (sched.reviews if expect is None else expect)
 

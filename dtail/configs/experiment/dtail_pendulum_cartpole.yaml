@@ -17,10 +17,10 @@ demos:
   target_expert: {kind: ppo, total_timesteps: null}
   cache_dir: null          # default: $DTAIL_CACHE/demos or ~/.cache/dtail/demos
 budget:
-  source_timesteps: 300000
-  adapt_timesteps: 200000
+  source_timesteps: 240000
+  adapt_timesteps: 160000
   ppo_source_timesteps: 200000
-  ppo_target_timesteps: 200000
+  ppo_target_timesteps: 160000
 methods: ["PPO", "DTAIL-GAN", "DTAIL-GAN + fine-tuning", "PPO + fine-tuning"]
 eval:
   episodes: 100
@@ -29,5 +29,8 @@ agent:
   lr: 1.0e-3
   batch_size: 64
   disc_lr: 1.0e-4
+  select_best: true
+  eval_every: 5
+  eval_episodes: 10
 checkpoint_every: 10
 torch_threads: 1
