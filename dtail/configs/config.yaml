@@ -1,11 +1,11 @@
 # dtail's root config. Pick an experiment: `dtail experiment=<name>`; list groups: `dtail --help`.
 defaults:
+  - _self_
   - env: pendulum
   - expert: ppo
   - agent: dtail_gan
   - schedule: bernoulli
   - experiment: null
-  - _self_
 
 # The job an experiment runs (see dtail/cli.py: JOBS).
 job: info

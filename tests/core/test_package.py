@@ -63,7 +63,7 @@ def test_every_experiment_config_composes() -> None:
     with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
         for name in experiments:
             cfg = compose(config_name="config", overrides=[f"experiment={name}"])
-            assert cfg.job in JOBS, (name, cfg.job)
+            assert cfg.job in JOBS and cfg.job != "info", (name, cfg.job)
 
 
 def test_unknown_experiment_is_a_clear_error(tmp_path) -> None:
