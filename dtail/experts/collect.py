@@ -221,7 +221,7 @@ def collect_with_stats(
                 )
                 stats.attempts += 1
                 stats.episode_seconds.append(time.perf_counter() - t0)
-                stats.returns.append(float(np.sum(traj.rews, dtype=np.float64)))
+                stats.returns.append(traj.ret or 0.0)
                 stats.successes_per_attempt.append(traj.success)
                 stats.successes += int(traj.success)
                 if traj.success or not only_successful:
@@ -301,9 +301,9 @@ def _run_episode(
         else np.asarray(actions, dtype=np.float32).reshape(len(actions), -1)
     )
     return Trajectory(
-        obs=np.asarray(observations, dtype=np.float64).reshape(len(observations), -1),
+        obs=np.asarray(observations, dtype=np.float32).reshape(len(observations), -1),
         acts=acts,
-        rews=np.asarray(rewards, dtype=np.float64),
+        rews=np.asarray(rewards, dtype=np.float32),
         infos=tuple(infos),
         terminal=bool(terminated),
         task=task,
@@ -385,8 +385,8 @@ def evaluate_expert(
 
     Returns:
         ``{"episodes", "success_rate", "return_mean", "return_std", "seconds",
-        "seconds_per_episode", "seed"}`` (success rate in [0, 1], returns of the true env
-        reward).
+        "seconds_per_episode", "seed", "episode_success", "episode_returns"}`` (success
+        rate in [0, 1]; returns of the true env reward; the last two per episode).
     """
     demos, stats = collect_with_stats(
         expert,
@@ -407,4 +407,6 @@ def evaluate_expert(
         "seconds": stats.seconds,
         "seconds_per_episode": stats.seconds / max(1, stats.attempts),
         "seed": seed,
+        "episode_success": [bool(x) for x in stats.successes_per_attempt],
+        "episode_returns": [float(x) for x in stats.returns],
     }

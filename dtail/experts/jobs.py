@@ -91,8 +91,8 @@ def _get_expert(
         progress_bar=True,
     )
     info.update(expert_path=str(path), expert_source="trained")
-    info["train_seconds"] = float(model.dtail_train_seconds)
-    info["total_timesteps"] = int(model.dtail_settings["total_timesteps"])
+    info["train_seconds"] = float(getattr(model, "dtail_train_seconds", 0.0))
+    info["total_timesteps"] = int(getattr(model, "dtail_settings", {})["total_timesteps"])
     return model, info
 
 

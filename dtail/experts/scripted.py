@@ -100,4 +100,5 @@ def scripted_expert(name: str) -> ScriptedExpert:
             f"no scripted expert for {name!r}{hint} Scripted experts exist for the Meta-World "
             f"v3 tasks: {', '.join(known)}"
         )
-    return ScriptedExpert(name, ENV_POLICY_MAP[full]())
+    policy_class: Any = ENV_POLICY_MAP[full]
+    return ScriptedExpert(name, policy_class())
