@@ -45,7 +45,13 @@ def _cache_dir(cfg: DictConfig) -> Path:
 
 
 def get_demonstrations(
-    task: Mapping[str, Any], spec: Mapping[str, Any], *, n: int, seed: int, cache_dir: Path, out_dir: Path
+    task: Mapping[str, Any],
+    spec: Mapping[str, Any],
+    *,
+    n: int,
+    seed: int,
+    cache_dir: Path,
+    out_dir: Path,
 ) -> tuple[Demonstrations, dict[str, Any]]:
     """Demonstrations of `task` as `spec` says: a user's file or Minari dataset (`path`), a
     cached collection, or a freshly trained / scripted / MPC expert.
@@ -95,8 +101,13 @@ def get_demonstrations(
         from dtail.experts import train_expert
 
         expert = train_expert(
-            name, algo=kind, total_timesteps=spec.get("total_timesteps"), seed=seed, physics=physics,
-            hyperparams=spec.get("hyperparams") or None, save_path=out_dir / f"expert-{name}.zip",
+            name,
+            algo=kind,
+            total_timesteps=spec.get("total_timesteps"),
+            seed=seed,
+            physics=physics,
+            hyperparams=spec.get("hyperparams") or None,
+            save_path=out_dir / f"expert-{name}.zip",
             progress_bar=True,
         )
         info["expert_path"] = str(out_dir / f"expert-{name}.zip")
@@ -166,8 +177,14 @@ def run_dtail_experiment(cfg: DictConfig) -> dict[str, Any]:
     n_eval = int(cfg.eval.episodes)
 
     def evaluate(policy: Any, task: Mapping[str, Any], index: int | None) -> EvalResult:
-        return run_eval(policy, str(task["name"]), n_episodes=n_eval, seed=seed,
-                        physics=task.get("physics") or None, task=index)
+        return run_eval(
+            policy,
+            str(task["name"]),
+            n_episodes=n_eval,
+            seed=seed,
+            physics=task.get("physics") or None,
+            task=index,
+        )
 
     def stage_eval(key: str, fn: Callable[[], EvalResult]) -> EvalResult:
         if stages.done(key):
@@ -179,17 +196,35 @@ def run_dtail_experiment(cfg: DictConfig) -> dict[str, Any]:
 
     # 1. demonstrations (and experts)
     cache = _cache_dir(cfg)
-    demos_s, info_s = get_demonstrations(source, _plain(cfg.demos.source_expert), n=int(cfg.demos.n_source),
-                                         seed=seed, cache_dir=cache, out_dir=out)
-    demos_t, info_t = get_demonstrations(target, _plain(cfg.demos.target_expert), n=int(cfg.demos.n_target),
-                                         seed=seed + 1, cache_dir=cache, out_dir=out)
+    demos_s, info_s = get_demonstrations(
+        source,
+        _plain(cfg.demos.source_expert),
+        n=int(cfg.demos.n_source),
+        seed=seed,
+        cache_dir=cache,
+        out_dir=out,
+    )
+    demos_t, info_t = get_demonstrations(
+        target,
+        _plain(cfg.demos.target_expert),
+        n=int(cfg.demos.n_target),
+        seed=seed + 1,
+        cache_dir=cache,
+        out_dir=out,
+    )
     results: dict[str, Any] = {}
     meta: dict[str, Any] = {
         "demos": {
-            "source": {"n": len(demos_s), "success_rate": demos_s.success_rate,
-                       **{k: v for k, v in info_s.items() if k != "expert"}},
-            "target": {"n": len(demos_t), "success_rate": demos_t.success_rate,
-                       **{k: v for k, v in info_t.items() if k != "expert"}},
+            "source": {
+                "n": len(demos_s),
+                "success_rate": demos_s.success_rate,
+                **{k: v for k, v in info_s.items() if k != "expert"},
+            },
+            "target": {
+                "n": len(demos_t),
+                "success_rate": demos_t.success_rate,
+                **{k: v for k, v in info_t.items() if k != "expert"},
+            },
         }
     }
     if METHOD_PPO in methods and "expert" in info_s and info_s["kind"] in ("ppo", "trpo", "sac"):
@@ -204,10 +239,16 @@ def run_dtail_experiment(cfg: DictConfig) -> dict[str, Any]:
         agent = DTAILGAN.load(src_ckpt, config=agent_cfg, tensorboard_log=tb)
     else:
         agent = DTAILGAN(source, demos_s, config=agent_cfg, seed=seed, tensorboard_log=tb)
-    agent.train(int(budget.source_timesteps), checkpoint_path=src_ckpt, checkpoint_every=int(cfg.checkpoint_every))
+    agent.train(
+        int(budget.source_timesteps),
+        checkpoint_path=src_ckpt,
+        checkpoint_every=int(cfg.checkpoint_every),
+    )
     src_phase = agent.counters.phases["source"]
     before = stage_eval("dtail/source_before", lambda: evaluate(agent, source, 0))
-    target_zero = stage_eval("dtail/target_before", lambda: _zero_shot(src_ckpt, target, demos_t, evaluate))
+    target_zero = stage_eval(
+        "dtail/target_before", lambda: _zero_shot(src_ckpt, target, demos_t, evaluate)
+    )
     agent.close()
 
     # 3. adaptation: the configured schedule (DTAIL-GAN) and `never` (DTAIL-GAN + fine-tuning)
@@ -220,49 +261,88 @@ def run_dtail_experiment(cfg: DictConfig) -> dict[str, Any]:
     adapted: dict[str, Any] = {}
     for method, key, sched in runs:
         path = ckpt_dir / f"{key}.pt"
-        a = DTAILGAN.load(path if path.exists() else src_ckpt, config=agent_cfg, tensorboard_log=f"{tb}/{key}")
+        a = DTAILGAN.load(
+            path if path.exists() else src_ckpt, config=agent_cfg, tensorboard_log=f"{tb}/{key}"
+        )
         sched_params = {k: v for k, v in sched.items() if k != "name"}
         schedule = make_schedule(str(sched["name"]), seed=seed, **sched_params)
-        a.adapt(target, demos_t, schedule=schedule, total_timesteps=int(budget.adapt_timesteps),
-                checkpoint_path=path, checkpoint_every=int(cfg.checkpoint_every))
+        a.adapt(
+            target,
+            demos_t,
+            schedule=schedule,
+            total_timesteps=int(budget.adapt_timesteps),
+            checkpoint_path=path,
+            checkpoint_every=int(cfg.checkpoint_every),
+        )
         phase = a.counters.phases["adapt"]
         report = AdaptationReport(
-            source_task=str(source["name"]), target_task=str(target["name"]), method=method,
+            source_task=str(source["name"]),
+            target_task=str(target["name"]),
+            method=method,
             source_before=before,
             source_after=stage_eval(f"{key}/source_after", lambda a=a: evaluate(a, source, 0)),
             target_after=stage_eval(f"{key}/target_after", lambda a=a: evaluate(a, target, 1)),
             target_before=target_zero,
-            wall_time_s=phase.wall_time_s, env_steps=phase.env_steps,
-            source_env_steps=src_phase.env_steps, source_wall_time_s=src_phase.wall_time_s,
+            wall_time_s=phase.wall_time_s,
+            env_steps=phase.env_steps,
+            source_env_steps=src_phase.env_steps,
+            source_wall_time_s=src_phase.wall_time_s,
         )
         print(report)
-        results[method] = {**method_summary(report), "schedule": sched,
-                           "reviews": (a.schedule_state or {}).get("reviews")}
+        results[method] = {
+            **method_summary(report),
+            "schedule": sched,
+            "reviews": (a.schedule_state or {}).get("reviews"),
+        }
         adapted[method] = a
 
     # 4. PPO + fine-tuning (true reward, weights carried over)
     if METHOD_PPO_FT in methods:
-        results[METHOD_PPO_FT] = _ppo_finetune(cfg, source, target, seed, ckpt_dir, before_key="ppo_ft",
-                                               stage_eval=stage_eval, evaluate=evaluate)
+        results[METHOD_PPO_FT] = _ppo_finetune(
+            cfg,
+            source,
+            target,
+            seed,
+            ckpt_dir,
+            before_key="ppo_ft",
+            stage_eval=stage_eval,
+            evaluate=evaluate,
+        )
 
     # 5. files: result.json, results.md, plots
     main = adapted.get(METHOD_DTAIL) or next(iter(adapted.values()), None)
     if main is not None:
         history = [h for h in main.history]
         if history:
-            plot_success_curves(history, out / "success_curves.png", title=f"{name}: success over training")
+            plot_success_curves(
+                history, out / "success_curves.png", title=f"{name}: success over training"
+            )
         z_t = main.embed(np.concatenate([t.obs for t in demos_t])[:1000], task=1)
         z_s = main.embed(np.concatenate([t.obs for t in demos_s])[:1000], task=0)
-        plot_embeddings_tsne(z_s, z_t, out / "embeddings_tsne.png", seed=seed,
-                             labels=(str(source["name"]), str(target["name"])))
+        plot_embeddings_tsne(
+            z_s,
+            z_t,
+            out / "embeddings_tsne.png",
+            seed=seed,
+            labels=(str(source["name"]), str(target["name"])),
+        )
         meta["history"] = history
     for a in adapted.values():
         a.close()
     wall = time.perf_counter() - t_start
-    env_steps = sum(int(m.get("env_steps", 0) or 0) for m in results.values() if isinstance(m, dict))
+    env_steps = sum(
+        int(m.get("env_steps", 0) or 0) for m in results.values() if isinstance(m, dict)
+    )
     result = {"experiment": name, "seed": seed, "methods": results, **meta}
-    write_result(out / "result.json", experiment=name, config=_plain(cfg), seeds=seed,
-                 metrics={"methods": results, **meta}, wall_time_s=wall, env_steps=env_steps)
+    write_result(
+        out / "result.json",
+        experiment=name,
+        config=_plain(cfg),
+        seeds=seed,
+        metrics={"methods": results, **meta},
+        wall_time_s=wall,
+        env_steps=env_steps,
+    )
     rows = [_table_row(name, m, r) for m, r in results.items()]
     table = thesis_tables(rows)
     (out / "results.md").write_text(
@@ -274,8 +354,12 @@ def run_dtail_experiment(cfg: DictConfig) -> dict[str, Any]:
     return result
 
 
-def _zero_shot(checkpoint: Path, target: Mapping[str, Any], demos_t: Demonstrations,
-               evaluate: Callable[..., Any]) -> Any:
+def _zero_shot(
+    checkpoint: Path,
+    target: Mapping[str, Any],
+    demos_t: Demonstrations,
+    evaluate: Callable[..., Any],
+) -> Any:
     """The source-trained agent on the target task before adaptation (a throwaway copy)."""
     from dtail.agents import DTAILGAN
 
@@ -286,9 +370,17 @@ def _zero_shot(checkpoint: Path, target: Mapping[str, Any], demos_t: Demonstrati
     return res
 
 
-def _ppo_finetune(cfg: DictConfig, source: Mapping[str, Any], target: Mapping[str, Any], seed: int,
-                  ckpt_dir: Path, *, before_key: str, stage_eval: Callable[..., Any],
-                  evaluate: Callable[..., Any]) -> dict[str, Any]:
+def _ppo_finetune(
+    cfg: DictConfig,
+    source: Mapping[str, Any],
+    target: Mapping[str, Any],
+    seed: int,
+    ckpt_dir: Path,
+    *,
+    before_key: str,
+    stage_eval: Callable[..., Any],
+    evaluate: Callable[..., Any],
+) -> dict[str, Any]:
     from dtail.baselines import PPOFineTune
     from dtail.eval import AdaptationReport, method_summary
 
@@ -299,9 +391,14 @@ def _ppo_finetune(cfg: DictConfig, source: Mapping[str, Any], target: Mapping[st
     if path.exists():
         model = PPOFineTune.load(path)
     else:
-        model = PPOFineTune(str(source["name"]), str(target["name"]), seed=seed, hyperparams=hyper,
-                            source_physics=source.get("physics") or None,
-                            target_physics=target.get("physics") or None)
+        model = PPOFineTune(
+            str(source["name"]),
+            str(target["name"]),
+            seed=seed,
+            hyperparams=hyper,
+            source_physics=source.get("physics") or None,
+            target_physics=target.get("physics") or None,
+        )
         model.train_source(int(b.ppo_source_timesteps))
         model.save(path)
     src_before = stage_eval(f"{before_key}/source_before", lambda: evaluate(model, source, 0))
@@ -312,7 +409,9 @@ def _ppo_finetune(cfg: DictConfig, source: Mapping[str, Any], target: Mapping[st
         model.train_target(int(b.ppo_target_timesteps))
         model.save(t_path)
     report = AdaptationReport(
-        source_task=str(source["name"]), target_task=str(target["name"]), method=METHOD_PPO_FT,
+        source_task=str(source["name"]),
+        target_task=str(target["name"]),
+        method=METHOD_PPO_FT,
         source_before=src_before,
         source_after=stage_eval(f"{before_key}/source_after", lambda: evaluate(model, source, 0)),
         target_after=stage_eval(f"{before_key}/target_after", lambda: evaluate(model, target, 1)),

@@ -9,6 +9,7 @@ Everything on the hot path goes through dtail's Rust core: inputs are built by
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -34,13 +35,15 @@ __all__ = [
 _ACT: dict[str, type[nn.Module]] = {"tanh": nn.Tanh, "relu": nn.ReLU}
 
 
-def build_mlp(n_in: int, hidden: Sequence[int], n_out: int, *, activation: str = "tanh") -> nn.Sequential:
+def build_mlp(
+    n_in: int, hidden: Sequence[int], n_out: int, *, activation: str = "tanh"
+) -> nn.Sequential:
     """Linear–activation stack `n_in → hidden… → n_out` (no activation on the output)."""
     if activation not in _ACT:
         raise ValueError(f"activation must be one of {sorted(_ACT)}, got {activation!r}")
     layers: list[nn.Module] = []
     sizes = [n_in, *hidden]
-    for a, b in zip(sizes[:-1], sizes[1:], strict=True):
+    for a, b in itertools.pairwise(sizes):
         layers += [nn.Linear(a, b), _ACT[activation]()]
     layers.append(nn.Linear(sizes[-1], n_out))
     return nn.Sequential(*layers)
@@ -238,7 +241,9 @@ class PPOStats:
 
 def ppo_update(
     *,
-    evaluate: Callable[[torch.Tensor, torch.Tensor, torch.Tensor], tuple[torch.Tensor, torch.Tensor, torch.Tensor]],
+    evaluate: Callable[
+        [torch.Tensor, torch.Tensor, torch.Tensor], tuple[torch.Tensor, torch.Tensor, torch.Tensor]
+    ],
     parameters: Sequence[nn.Parameter],
     optimizer: torch.optim.Optimizer,
     inputs: torch.Tensor,

@@ -30,11 +30,13 @@ class TaskRef:
         if self.env is None:
             from dtail.envs import make_env
 
-            return make_env(self.name, seed=seed, physics=dict(self.physics) if self.physics else None)
+            return make_env(
+                self.name, seed=seed, physics=dict(self.physics) if self.physics else None
+            )
         if self.env.spec is not None:
             try:
                 return self.env.spec.make()
-            except Exception:  # noqa: BLE001 - fall back to a copy of the user's env
+            except Exception:
                 pass
         return copy.deepcopy(self.env)
 
@@ -68,7 +70,9 @@ def as_task_ref(task: Any) -> TaskRef:
     if isinstance(task, Mapping):
         unknown = set(task) - {"name", "physics"}
         if unknown or "name" not in task:
-            raise ValueError(f"a task mapping needs 'name' (and optional 'physics'), got {dict(task)}")
+            raise ValueError(
+                f"a task mapping needs 'name' (and optional 'physics'), got {dict(task)}"
+            )
         ref = as_task_ref(str(task["name"]))
         physics = task.get("physics") or None
         return TaskRef(ref.name, dict(physics) if physics else None)
@@ -76,7 +80,8 @@ def as_task_ref(task: Any) -> TaskRef:
         name = task.spec.id if task.spec is not None else type(task.unwrapped).__name__
         return TaskRef(name, None, task)
     raise TypeError(
-        f"a task must be a dtail env name, a mapping with 'name', or a gymnasium.Env; got {type(task).__name__}"
+        "a task must be a dtail env name, a mapping with 'name', or a gymnasium.Env; "
+        f"got {type(task).__name__}"
     )
 
 
@@ -103,7 +108,9 @@ class TaskSlot:
     def create(cls, index: int, task: Any, demos: Demonstrations) -> TaskSlot:
         ref = as_task_ref(task)
         if not isinstance(demos, Demonstrations):
-            raise TypeError(f"demonstrations must be a dtail.data.Demonstrations, got {type(demos).__name__}")
+            raise TypeError(
+                f"demonstrations must be a dtail.data.Demonstrations, got {type(demos).__name__}"
+            )
         env = ref.make()
         try:
             obs_space, act_space = env.observation_space, env.action_space
@@ -117,7 +124,9 @@ class TaskSlot:
                 + (" (use 'cartpole-continuous' for CartPole)" if "cartpole" in ref.name else "")
             )
         if not np.all(np.isfinite(act_space.low)) or not np.all(np.isfinite(act_space.high)):
-            raise ValueError(f"task {ref.name!r}: the action space must be bounded, got {act_space}")
+            raise ValueError(
+                f"task {ref.name!r}: the action space must be bounded, got {act_space}"
+            )
         obs_dim, act_dim = int(obs_space.shape[0]), int(act_space.shape[0])
         if len(demos) == 0:
             raise ValueError(f"task {ref.name!r}: the demonstrations are empty")
@@ -128,7 +137,9 @@ class TaskSlot:
                 f"{kind}, but the env has obs (T+1, {obs_dim}) and acts (T, {act_dim})"
             )
         if ref.env is None and demos.task != ref.name:
-            raise ValueError(f"demonstrations are of task {demos.task!r} but {ref.name!r} was expected")
+            raise ValueError(
+                f"demonstrations are of task {demos.task!r} but {ref.name!r} was expected"
+            )
         for i, traj in enumerate(demos):
             if not (np.all(np.isfinite(traj.obs)) and np.all(np.isfinite(traj.acts))):
                 raise ValueError(f"task {ref.name!r}: demonstration {i} contains NaN or inf")

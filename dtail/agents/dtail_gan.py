@@ -157,8 +157,15 @@ class DTAILGANConfig:
         for name, allowed in choices.items():
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
-        positive = ("embedding_dim", "n_envs", "n_epochs", "batch_size", "disc_batch_size",
-                    "aux_batch_size", "eval_episodes")
+        positive = (
+            "embedding_dim",
+            "n_envs",
+            "n_epochs",
+            "batch_size",
+            "disc_batch_size",
+            "aux_batch_size",
+            "eval_episodes",
+        )
         for name in positive:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v <= 0:
@@ -175,8 +182,16 @@ class DTAILGANConfig:
         for name in ("lr", "disc_lr", "clip_range", "max_grad_norm"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
-        for name in ("ent_coef", "vf_coef", "contrastive_weight", "sigma_aug", "gen_adv_weight",
-                     "bc_weight", "obs_norm_epsilon", "obs_clip"):
+        for name in (
+            "ent_coef",
+            "vf_coef",
+            "contrastive_weight",
+            "sigma_aug",
+            "gen_adv_weight",
+            "bc_weight",
+            "obs_norm_epsilon",
+            "obs_clip",
+        ):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
 
@@ -207,7 +222,9 @@ class _Phase:
 @dataclass
 class _Counters:
     iteration: int = 0
-    phases: dict[str, _Phase] = field(default_factory=lambda: {"source": _Phase(), "adapt": _Phase()})
+    phases: dict[str, _Phase] = field(
+        default_factory=lambda: {"source": _Phase(), "adapt": _Phase()}
+    )
 
 
 class DTAILGAN:
@@ -248,8 +265,12 @@ class DTAILGAN:
         self.max_obs = self.slots[0].obs_dim
         self.max_act = self.slots[0].act_dim
         c = self.config
-        self.embedding = build_mlp(self.max_obs, c.embedding_hidden, c.embedding_dim, activation=c.activation)
-        self.generator = build_mlp(c.embedding_dim, c.generator_hidden, self.max_act, activation=c.activation)
+        self.embedding = build_mlp(
+            self.max_obs, c.embedding_hidden, c.embedding_dim, activation=c.activation
+        )
+        self.generator = build_mlp(
+            c.embedding_dim, c.generator_hidden, self.max_act, activation=c.activation
+        )
         self.log_std = nn.Parameter(torch.full((self.max_act,), c.log_std_init))
         self.critic = build_mlp(self.max_obs + 1, c.critic_hidden, 1, activation=c.activation)
         with torch.no_grad():  # small initial actions, as SB3 initializes its action net
@@ -288,7 +309,9 @@ class DTAILGAN:
         """Layouts, normalizers and demo buffers for the current padded sizes."""
         specs = [TaskSpec(s.obs_dim, s.act_dim) for s in self.slots]
         self.state_layout = FeatureLayout(specs, include_action=False)
-        self.action_layout = FeatureLayout([TaskSpec(s.act_dim, 1) for s in self.slots], include_action=False)
+        self.action_layout = FeatureLayout(
+            [TaskSpec(s.act_dim, 1) for s in self.slots], include_action=False
+        )
         for s in self.slots:
             obs = np.concatenate([t.obs for t in s.demos]).astype(np.float32)
             padded = np.zeros((len(obs), self.max_obs), np.float32)
@@ -318,16 +341,28 @@ class DTAILGAN:
         assert s.obs_rms is not None
         std = np.sqrt(s.obs_rms.var[: s.obs_dim] + self.config.obs_norm_epsilon)
         scale = np.zeros(self.max_obs, np.float32)
-        scale[: s.obs_dim] = self.config.sigma_aug if self.config.sigma_aug_in_demo_std else self.config.sigma_aug / std
+        scale[: s.obs_dim] = (
+            self.config.sigma_aug
+            if self.config.sigma_aug_in_demo_std
+            else self.config.sigma_aug / std
+        )
         return scale
 
     def _build_optimizers(self) -> None:
         c = self.config
-        self.policy_params = [*self.embedding.parameters(), *self.generator.parameters(), self.log_std,
-                              *self.critic.parameters()]
+        self.policy_params = [
+            *self.embedding.parameters(),
+            *self.generator.parameters(),
+            self.log_std,
+            *self.critic.parameters(),
+        ]
         self.policy_optimizer = torch.optim.Adam(self.policy_params, lr=c.lr)
-        self.aux_optimizer = torch.optim.Adam([*self.embedding.parameters(), *self.generator.parameters()], lr=c.lr)
-        self.disc_optimizers = [torch.optim.Adam(d.parameters(), lr=c.disc_lr) for d in self.discriminators]
+        self.aux_optimizer = torch.optim.Adam(
+            [*self.embedding.parameters(), *self.generator.parameters()], lr=c.lr
+        )
+        self.disc_optimizers = [
+            torch.optim.Adam(d.parameters(), lr=c.disc_lr) for d in self.discriminators
+        ]
 
     def _add_task(self, task: Any, demos: Demonstrations) -> TaskSlot:
         """Adds a task slot, widening the networks (new inputs zero-weighted, so the source
@@ -344,8 +379,11 @@ class DTAILGAN:
             log_std[:old_act] = self.log_std.detach()
         self.log_std = nn.Parameter(log_std)
         # critic input: state ⊕ one-hot(task)
-        _remap_inputs(self.critic, self.max_obs + old_n + 1,
-                      list(range(old_obs)) + [self.max_obs + k for k in range(old_n)])
+        _remap_inputs(
+            self.critic,
+            self.max_obs + old_n + 1,
+            list(range(old_obs)) + [self.max_obs + k for k in range(old_n)],
+        )
         # discriminators: (state ⊕) action
         if self.config.disc_input == "action":
             positions = list(range(old_act))
@@ -361,21 +399,31 @@ class DTAILGAN:
     def _task_index(self, task: Any) -> int:
         if isinstance(task, int | np.integer) and not isinstance(task, bool):
             if not 0 <= int(task) < len(self.slots):
-                raise ValueError(f"task index {task} out of range: the agent knows {len(self.slots)} task(s)")
+                raise ValueError(
+                    f"task index {task} out of range: the agent knows {len(self.slots)} task(s)"
+                )
             return int(task)
         ref = as_task_ref(task) if not isinstance(task, TaskRef) else task
         for s in self.slots:
             if s.ref == ref or (isinstance(task, str) and s.ref.name == task):
                 return s.index
-        raise ValueError(f"unknown task {task!r}; the agent knows {[s.ref.name for s in self.slots]}")
+        raise ValueError(
+            f"unknown task {task!r}; the agent knows {[s.ref.name for s in self.slots]}"
+        )
 
     # -- encoders and policy --------------------------------------------------------------
 
     def _encode(self, raw: np.ndarray, c: int) -> np.ndarray:
         """Raw states of task c → normalized, zero-padded network inputs (Rust, one pass)."""
         s = self.slots[c]
-        return build_inputs(np.asarray(raw, np.float32), task=c, layout=self.state_layout, obs_rms=s.obs_rms,
-                            epsilon=self.config.obs_norm_epsilon, clip=self.config.obs_clip)
+        return build_inputs(
+            np.asarray(raw, np.float32),
+            task=c,
+            layout=self.state_layout,
+            obs_rms=s.obs_rms,
+            epsilon=self.config.obs_norm_epsilon,
+            clip=self.config.obs_clip,
+        )
 
     def _critic_inputs(self, x: np.ndarray, c: int) -> np.ndarray:
         onehot = np.zeros((len(x), len(self.slots)), np.float32)
@@ -404,16 +452,22 @@ class DTAILGAN:
         noise = self._rng.standard_normal(mean.shape).astype(np.float32)
         a = mean + std * noise
         mask = self._mask(c)
-        log_prob = ((-0.5 * noise**2 - np.log(std) - 0.5 * _LOG_2PI) * mask).sum(axis=1).astype(np.float32)
+        log_prob = (
+            ((-0.5 * noise**2 - np.log(std) - 0.5 * _LOG_2PI) * mask).sum(axis=1).astype(np.float32)
+        )
         return a, log_prob, self._value(x, c)
 
     def _value(self, x: np.ndarray, c: int) -> np.ndarray:
         return mlp_forward(self._critic_inputs(x, c), self.critic).reshape(-1)
 
-    def _evaluate_actions(self, c: int) -> Callable[..., tuple[torch.Tensor, torch.Tensor, torch.Tensor]]:
+    def _evaluate_actions(
+        self, c: int
+    ) -> Callable[..., tuple[torch.Tensor, torch.Tensor, torch.Tensor]]:
         mask = torch.from_numpy(self._mask(c))
 
-        def evaluate(x: torch.Tensor, xc: torch.Tensor, a: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        def evaluate(
+            x: torch.Tensor, xc: torch.Tensor, a: torch.Tensor
+        ) -> tuple[torch.Tensor, ...]:
             mean = self.generator(self.embedding(x))
             log_std = self.log_std
             z = (a - mean) / log_std.exp()
@@ -424,7 +478,13 @@ class DTAILGAN:
         return evaluate
 
     def predict(
-        self, observation: Any, *, task: Any = 0, deterministic: bool = True, state: Any = None, episode_start: Any = None
+        self,
+        observation: Any,
+        *,
+        task: Any = 0,
+        deterministic: bool = True,
+        state: Any = None,
+        episode_start: Any = None,
     ) -> tuple[np.ndarray, None]:
         """Actions for native observations of `task` (name, index or env), SB3-style:
         returns `(action, None)`; one observation gives one action, a batch a batch."""
@@ -433,11 +493,16 @@ class DTAILGAN:
         obs = np.asarray(observation, np.float32)
         single = obs.ndim == 1
         if obs.shape[-1] != s.obs_dim:
-            raise ValueError(f"observation of task {s.ref.name!r} must have {s.obs_dim} values, got shape {obs.shape}")
+            raise ValueError(
+                f"observation of task {s.ref.name!r} must have {s.obs_dim} values, "
+                f"got shape {obs.shape}"
+            )
         x = self._encode(obs.reshape(-1, s.obs_dim), c)
         a = self._mean_actions(x)
         if not deterministic:
-            a = a + np.exp(self.log_std.detach().numpy()) * self._rng.standard_normal(a.shape).astype(np.float32)
+            a = a + np.exp(self.log_std.detach().numpy()) * self._rng.standard_normal(
+                a.shape
+            ).astype(np.float32)
         env_a = s.env_actions(a)
         return (env_a[0] if single else env_a), None
 
@@ -458,7 +523,12 @@ class DTAILGAN:
         """The task's ring buffer of recent agent transitions (for D's negatives)."""
         capacity = max(1, self.config.disc_replay_rollouts) * rollout_size
         buf = self._replays.get(c)
-        if buf is None or buf.capacity != capacity or buf.obs_dim != self.max_obs or buf.act_dim != self.max_act:
+        if (
+            buf is None
+            or buf.capacity != capacity
+            or buf.obs_dim != self.max_obs
+            or buf.act_dim != self.max_act
+        ):
             buf = ReplayBuffer(capacity, self.max_obs, self.max_act, seed=self.seed * 7 + 3 + c)
             self._replays[c] = buf
         return buf
@@ -487,7 +557,16 @@ class DTAILGAN:
         a_flat = ro.flat("actions")
         # 2. discriminator: expert pairs vs agent pairs (recent rollouts)
         replay = self._agent_replay(c, len(x_flat))
-        replay.add(x_flat, a_flat, 0.0, x_flat, 0.0, episode=self.counters.iteration, t=ro.flat("steps"), task=c)
+        replay.add(
+            x_flat,
+            a_flat,
+            0.0,
+            x_flat,
+            0.0,
+            episode=self.counters.iteration,
+            t=ro.flat("steps"),
+            task=c,
+        )
         disc = self.discriminators[c]
         stats: dict[str, float] = {}
         for _ in range(cfg.disc_updates):
@@ -501,14 +580,29 @@ class DTAILGAN:
                 g = slot.buffer.sample(cfg.disc_batch_size)
                 parts.append(self._disc_inputs(g.obs, self._mean_actions(g.obs), c))
             agent_in = torch.from_numpy(np.concatenate(parts))
-            stats = discriminator_step(disc, self.disc_optimizers[c], expert_in, agent_in,
-                                       max_grad_norm=cfg.max_grad_norm, grad_penalty=cfg.disc_grad_penalty)
+            stats = discriminator_step(
+                disc,
+                self.disc_optimizers[c],
+                expert_in,
+                agent_in,
+                max_grad_norm=cfg.max_grad_norm,
+                grad_penalty=cfg.disc_grad_penalty,
+            )
         # 3. learned reward, advantages (Rust GAE), PPO
-        logits = mlp_forward(self._disc_inputs(x_flat, a_flat, c), disc).reshape(ro.inputs.shape[:2])
+        logits = mlp_forward(self._disc_inputs(x_flat, a_flat, c), disc).reshape(
+            ro.inputs.shape[:2]
+        )
         rew = rewards.from_logits(logits, cfg.reward_kind) + cfg.gamma * ro.truncated_value
         last_values = self._value(ro.last_inputs, c)
-        adv, ret = gae(rew, ro.values, ro.episode_starts, last_values, ro.last_done,
-                       gamma=cfg.gamma, gae_lambda=cfg.gae_lambda)
+        adv, ret = gae(
+            rew,
+            ro.values,
+            ro.episode_starts,
+            last_values,
+            ro.last_done,
+            gamma=cfg.gamma,
+            gae_lambda=cfg.gae_lambda,
+        )
         ppo = ppo_update(
             evaluate=self._evaluate_actions(c),
             parameters=self.policy_params,
@@ -530,15 +624,17 @@ class DTAILGAN:
         )
         # 4. contrastive loss, generator's adversarial loss, optional BC
         aux = self._aux_steps(c, adapting=phase == "adapt")
-        stats.update({
-            "reward/mean_learned": float(np.mean(rew)),
-            "ppo/policy_loss": ppo.policy_loss,
-            "ppo/value_loss": ppo.value_loss,
-            "ppo/entropy": ppo.entropy,
-            "ppo/approx_kl": ppo.approx_kl,
-            "ppo/clip_fraction": ppo.clip_fraction,
-            **aux,
-        })
+        stats.update(
+            {
+                "reward/mean_learned": float(np.mean(rew)),
+                "ppo/policy_loss": ppo.policy_loss,
+                "ppo/value_loss": ppo.value_loss,
+                "ppo/entropy": ppo.entropy,
+                "ppo/approx_kl": ppo.approx_kl,
+                "ppo/clip_fraction": ppo.clip_fraction,
+                **aux,
+            }
+        )
         if ro.episode_returns:
             stats["rollout/true_return"] = float(np.mean(ro.episode_returns))
             stats["rollout/success"] = float(np.mean(ro.episode_successes))
@@ -551,7 +647,9 @@ class DTAILGAN:
 
     def _aux_steps(self, c: int, *, adapting: bool) -> dict[str, float]:
         cfg = self.config
-        if cfg.aux_steps == 0 or (cfg.contrastive_weight == 0 and cfg.gen_adv_weight == 0 and cfg.bc_weight == 0):
+        if cfg.aux_steps == 0 or (
+            cfg.contrastive_weight == 0 and cfg.gen_adv_weight == 0 and cfg.bc_weight == 0
+        ):
             return {}
         slot = self.slots[c]
         assert slot.buffer is not None
@@ -572,8 +670,12 @@ class DTAILGAN:
                 for o in others:
                     assert o.buffer is not None
                     with torch.no_grad():
-                        z_neg = self.embedding(torch.from_numpy(o.buffer.sample(cfg.aux_batch_size).obs))
-                    con = con + losses.contrastive_cosine(z, z_neg, torch.zeros(len(z), dtype=torch.bool))
+                        z_neg = self.embedding(
+                            torch.from_numpy(o.buffer.sample(cfg.aux_batch_size).obs)
+                        )
+                    con = con + losses.contrastive_cosine(
+                        z, z_neg, torch.zeros(len(z), dtype=torch.bool)
+                    )
                 loss = loss + cfg.contrastive_weight * con
                 totals["aux/contrastive"] += float(con.detach()) / cfg.aux_steps
             a_gen = self.generator(z)
@@ -591,7 +693,9 @@ class DTAILGAN:
                 totals["aux/bc"] += float(bc.detach()) / cfg.aux_steps
             self.aux_optimizer.zero_grad(set_to_none=True)
             loss.backward()
-            nn.utils.clip_grad_norm_([*self.embedding.parameters(), *self.generator.parameters()], cfg.max_grad_norm)
+            nn.utils.clip_grad_norm_(
+                [*self.embedding.parameters(), *self.generator.parameters()], cfg.max_grad_norm
+            )
             self.aux_optimizer.step()
             for p in disc.parameters():  # D is not trained by the generator's loss
                 p.grad = None
@@ -622,8 +726,12 @@ class DTAILGAN:
         """
         self._check_steps(total_timesteps)
         if self.target is not None:
-            raise RuntimeError("train() is the source phase; this agent is already adapting (use adapt())")
-        return self._loop("source", total_timesteps, lambda: 0, checkpoint_path, checkpoint_every, callback)
+            raise RuntimeError(
+                "train() is the source phase; this agent is already adapting (use adapt())"
+            )
+        return self._loop(
+            "source", total_timesteps, lambda: 0, checkpoint_path, checkpoint_every, callback
+        )
 
     def adapt(
         self,
@@ -645,7 +753,9 @@ class DTAILGAN:
         state is restored into it.
         """
         self._check_steps(total_timesteps)
-        if not isinstance(schedule, Bernoulli | ForgettingCurve | Never) and not isinstance(schedule, Schedule):
+        if not isinstance(schedule, Bernoulli | ForgettingCurve | Never) and not isinstance(
+            schedule, Schedule
+        ):
             raise TypeError(f"schedule must be a dtail schedule, got {type(schedule).__name__}")
         ref = as_task_ref(target_task)
         if self.target is None:
@@ -653,7 +763,9 @@ class DTAILGAN:
                 raise ValueError("the target task is the source task")
             self._add_task(ref, target_demos)
         elif self.target.ref != ref:
-            raise ValueError(f"this agent already adapts to {self.target.ref.name!r}, not {ref.name!r}")
+            raise ValueError(
+                f"this agent already adapts to {self.target.ref.name!r}, not {ref.name!r}"
+            )
         if self.schedule_state is not None:
             schedule.load_state_dict(self.schedule_state)
         self._schedule = schedule
@@ -663,11 +775,17 @@ class DTAILGAN:
             self.schedule_state = schedule.state_dict()
             return 0 if review else 1
 
-        return self._loop("adapt", total_timesteps, pick, checkpoint_path, checkpoint_every, callback)
+        return self._loop(
+            "adapt", total_timesteps, pick, checkpoint_path, checkpoint_every, callback
+        )
 
     @staticmethod
     def _check_steps(total_timesteps: int) -> None:
-        if isinstance(total_timesteps, bool) or not isinstance(total_timesteps, int) or total_timesteps <= 0:
+        if (
+            isinstance(total_timesteps, bool)
+            or not isinstance(total_timesteps, int)
+            or total_timesteps <= 0
+        ):
             raise ValueError(f"total_timesteps must be a positive int, got {total_timesteps!r}")
 
     def _loop(
@@ -684,8 +802,13 @@ class DTAILGAN:
         if self.verbose:
             from tqdm.auto import tqdm
 
-            bar = tqdm(total=total, initial=min(p.env_steps, total), unit="step", desc=f"DTAIL-GAN {phase}",
-                       dynamic_ncols=True)
+            bar = tqdm(
+                total=total,
+                initial=min(p.env_steps, total),
+                unit="step",
+                desc=f"DTAIL-GAN {phase}",
+                dynamic_ncols=True,
+            )
         try:
             while p.env_steps < total:
                 t0 = time.perf_counter()
@@ -702,7 +825,9 @@ class DTAILGAN:
                 if bar is not None:
                     bar.update(min(p.env_steps, total) - min(before, total))
                     if "rollout/success" in stats:
-                        bar.set_postfix(task=self.slots[c].ref.name, success=f"{stats['rollout/success']:.2f}")
+                        bar.set_postfix(
+                            task=self.slots[c].ref.name, success=f"{stats['rollout/success']:.2f}"
+                        )
                 if checkpoint_path is not None and p.iterations % checkpoint_every == 0:
                     self.save(checkpoint_path)
                 if callback is not None and callback(self, stats) is False:
@@ -710,25 +835,37 @@ class DTAILGAN:
         finally:
             if bar is not None:
                 bar.close()
-        if p.env_steps >= total and self.config.select_best and self.best is not None:
-            if self.best.get("phase") == phase and not self.best.get("restored"):
-                self._load_policy(self.best["policy"])
-                self.best["restored"] = True
+        best = self.best if self.config.select_best else None
+        if (
+            p.env_steps >= total
+            and best
+            and best.get("phase") == phase
+            and not best.get("restored")
+        ):
+            self._load_policy(best["policy"])
+            best["restored"] = True
         if checkpoint_path is not None:
             self.save(checkpoint_path)
         return self
 
     def _set_learning_rates(self, remaining: float) -> None:
         frac = max(remaining, 0.0) if self.config.lr_schedule == "linear" else 1.0
-        for opt, base in ((self.policy_optimizer, self.config.lr), (self.aux_optimizer, self.config.lr),
-                          *((o, self.config.disc_lr) for o in self.disc_optimizers)):
+        for opt, base in (
+            (self.policy_optimizer, self.config.lr),
+            (self.aux_optimizer, self.config.lr),
+            *((o, self.config.disc_lr) for o in self.disc_optimizers),
+        ):
             for group in opt.param_groups:
                 group["lr"] = base * frac
 
     def _policy_state(self) -> dict[str, Any]:
         clone = lambda sd: {k: v.detach().clone() for k, v in sd.items()}  # noqa: E731
-        return {"embedding": clone(self.embedding.state_dict()), "generator": clone(self.generator.state_dict()),
-                "critic": clone(self.critic.state_dict()), "log_std": self.log_std.detach().clone()}
+        return {
+            "embedding": clone(self.embedding.state_dict()),
+            "generator": clone(self.generator.state_dict()),
+            "critic": clone(self.critic.state_dict()),
+            "log_std": self.log_std.detach().clone(),
+        }
 
     def _load_policy(self, state: Mapping[str, Any]) -> None:
         self.embedding.load_state_dict(state["embedding"])
@@ -745,24 +882,38 @@ class DTAILGAN:
             return
         score = float(np.mean([h["success"] for h in latest]))
         if self.best is None or self.best.get("phase") != phase or score >= self.best["score"]:
-            self.best = {"phase": phase, "score": score, "iteration": self.counters.iteration,
-                         "policy": self._policy_state(), "restored": False}
+            self.best = {
+                "phase": phase,
+                "score": score,
+                "iteration": self.counters.iteration,
+                "policy": self._policy_state(),
+                "restored": False,
+            }
 
     def _evaluate_during_training(self, phase: str) -> None:
         from dtail.eval import curve_base_seed, evaluate
 
         for s in self.slots:
-            res = evaluate(self, s.ref.name, n_episodes=self.config.eval_episodes,
-                           seed=curve_base_seed(self.seed), physics=dict(s.ref.physics) if s.ref.physics else None, task=s.index)
-            self.history.append({
-                "env_steps": self.counters.phases["source"].env_steps + self.counters.phases["adapt"].env_steps,
-                "phase": phase,
-                "task": s.ref.name,
-                "role": "source" if s.index == 0 else "target",
-                "success": res.success_rate,
-                "return": res.mean_return,
-                "iteration": self.counters.iteration,
-            })
+            res = evaluate(
+                self,
+                s.ref.name,
+                n_episodes=self.config.eval_episodes,
+                seed=curve_base_seed(self.seed),
+                physics=dict(s.ref.physics) if s.ref.physics else None,
+                task=s.index,
+            )
+            self.history.append(
+                {
+                    "env_steps": self.counters.phases["source"].env_steps
+                    + self.counters.phases["adapt"].env_steps,
+                    "phase": phase,
+                    "task": s.ref.name,
+                    "role": "source" if s.index == 0 else "target",
+                    "success": res.success_rate,
+                    "return": res.mean_return,
+                    "iteration": self.counters.iteration,
+                }
+            )
             self._scalar(f"eval/{s.ref.name}/success", res.success_rate)
             self._scalar(f"eval/{s.ref.name}/return", res.mean_return)
 
@@ -794,8 +945,13 @@ class DTAILGAN:
         for s in self.slots:
             with tempfile.TemporaryDirectory() as tmp:
                 path = save_demos(s.demos, Path(tmp) / "demos.npz")
-                tasks.append({"ref": s.ref.to_dict(), "demos": Path(path).read_bytes(),
-                              "buffer_rng": s.buffer.get_rng_state() if s.buffer else None})
+                tasks.append(
+                    {
+                        "ref": s.ref.to_dict(),
+                        "demos": Path(path).read_bytes(),
+                        "buffer_rng": s.buffer.get_rng_state() if s.buffer else None,
+                    }
+                )
         return {
             "format": _FORMAT,
             "format_version": _FORMAT_VERSION,
@@ -812,8 +968,10 @@ class DTAILGAN:
             "disc_optimizers": [o.state_dict() for o in self.disc_optimizers],
             "rng": self._rng.bit_generator.state,
             "torch_rng": torch.get_rng_state(),
-            "counters": {"iteration": self.counters.iteration,
-                         "phases": {k: asdict(v) for k, v in self.counters.phases.items()}},
+            "counters": {
+                "iteration": self.counters.iteration,
+                "phases": {k: asdict(v) for k, v in self.counters.phases.items()},
+            },
             "history": list(self.history),
             "schedule_state": self.schedule_state,
             "agent_replays": {c: _buffer_bytes(b) for c, b in self._replays.items()},
@@ -857,22 +1015,41 @@ class DTAILGAN:
         if not isinstance(state, dict) or state.get("format") != _FORMAT:
             raise ValueError(f"{path} is not a DTAIL-GAN checkpoint")
         if state.get("format_version") != _FORMAT_VERSION:
-            raise ValueError(f"{path} has checkpoint version {state.get('format_version')}, this dtail reads {_FORMAT_VERSION}")
+            raise ValueError(
+                f"{path} has checkpoint version {state.get('format_version')}, "
+                f"this dtail reads {_FORMAT_VERSION}"
+            )
         saved = DTAILGANConfig.from_dict(state["config"])
         if config is not None:
             want = DTAILGANConfig.from_dict(config) if isinstance(config, Mapping) else config
-            diff = {k: (v, getattr(want, k)) for k, v in saved.to_dict().items()
-                    if (list(getattr(want, k)) if isinstance(getattr(want, k), tuple) else getattr(want, k)) != v}
+            diff = {
+                k: (v, getattr(want, k))
+                for k, v in saved.to_dict().items()
+                if (
+                    list(getattr(want, k))
+                    if isinstance(getattr(want, k), tuple)
+                    else getattr(want, k)
+                )
+                != v
+            }
             if diff:
-                raise ValueError(f"{path} is a checkpoint of another configuration: {diff} (saved, given)")
+                raise ValueError(
+                    f"{path} is a checkpoint of another configuration: {diff} (saved, given)"
+                )
         demos = []
         for t in state["tasks"]:
             with tempfile.TemporaryDirectory() as tmp:
                 p = Path(tmp) / "demos.npz"
                 p.write_bytes(t["demos"])
                 demos.append(load_demos(p))
-        agent = cls(state["tasks"][0]["ref"], demos[0], config=saved, seed=state["seed"],
-                    tensorboard_log=tensorboard_log, verbose=verbose)
+        agent = cls(
+            state["tasks"][0]["ref"],
+            demos[0],
+            config=saved,
+            seed=state["seed"],
+            tensorboard_log=tensorboard_log,
+            verbose=verbose,
+        )
         for t, d in zip(state["tasks"][1:], demos[1:], strict=True):
             agent._add_task(t["ref"], d)
         agent.embedding.load_state_dict(state["embedding"])
@@ -943,5 +1120,3 @@ def _remap_inputs(seq: nn.Sequential, n_in: int, positions: list[int]) -> None:
         if lin.bias is not None:
             new.bias.copy_(lin.bias)
     seq[0] = new
-
-

@@ -45,7 +45,17 @@ def collect(task: str, n: int, seed: int) -> Demonstrations:
             infos.append({"is_success": info.get("is_success", False)} if (term or trunc) else {})
             if term or trunc:
                 break
-        trajs.append(Trajectory(obs=np.array(os), acts=np.array(acts), rews=np.array(rews, np.float32), infos=tuple(infos),
-                                terminal=bool(term), task=task, domain=Domain(task), success=bool(info["is_success"])))
+        trajs.append(
+            Trajectory(
+                obs=np.array(os),
+                acts=np.array(acts),
+                rews=np.array(rews, np.float32),
+                infos=tuple(infos),
+                terminal=bool(term),
+                task=task,
+                domain=Domain(task),
+                success=bool(info["is_success"]),
+            )
+        )
     env.close()
     return Demonstrations(trajs, expert="controller", seed=seed)

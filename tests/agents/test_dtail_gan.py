@@ -11,17 +11,30 @@ from controllers import collect
 from dtail.adaptation import Bernoulli, ForgettingCurve, Never
 from dtail.agents import DTAILGAN, DTAILGANConfig
 
-TINY = dict(n_envs=2, n_steps=32, n_epochs=2, batch_size=32, disc_batch_size=64, aux_batch_size=32,
-            aux_steps=2, eval_every=0)
+TINY = dict(
+    n_envs=2,
+    n_steps=32,
+    n_epochs=2,
+    batch_size=32,
+    disc_batch_size=64,
+    aux_batch_size=32,
+    aux_steps=2,
+    eval_every=0,
+)
 
 
 @pytest.fixture(scope="module")
 def demos():
-    return {"pendulum": collect("pendulum", 4, 0), "cartpole-continuous": collect("cartpole-continuous", 3, 100)}
+    return {
+        "pendulum": collect("pendulum", 4, 0),
+        "cartpole-continuous": collect("cartpole-continuous", 3, 100),
+    }
 
 
 def make(demos, **over):
-    return DTAILGAN("pendulum", demos["pendulum"], config=DTAILGANConfig(**{**TINY, **over}), seed=0, verbose=0)
+    return DTAILGAN(
+        "pendulum", demos["pendulum"], config=DTAILGANConfig(**{**TINY, **over}), seed=0, verbose=0
+    )
 
 
 def test_networks_and_shapes(demos) -> None:
@@ -76,25 +89,40 @@ def _state(agent: DTAILGAN) -> dict[str, torch.Tensor]:
 def test_checkpoint_resumes_bit_exactly(demos, tmp_path) -> None:
     straight = make(demos)
     straight.train(64 * 4)
-    straight.adapt("cartpole-continuous", demos["cartpole-continuous"], schedule=Bernoulli(0.5, seed=1),
-                   total_timesteps=64 * 4)
+    straight.adapt(
+        "cartpole-continuous",
+        demos["cartpole-continuous"],
+        schedule=Bernoulli(0.5, seed=1),
+        total_timesteps=64 * 4,
+    )
     resumed = make(demos)
     resumed.train(64 * 2)
     resumed.save(tmp_path / "a.pt")
     resumed = DTAILGAN.load(tmp_path / "a.pt", verbose=0)
     resumed.train(64 * 4)
-    resumed.adapt("cartpole-continuous", demos["cartpole-continuous"], schedule=Bernoulli(0.5, seed=1),
-                  total_timesteps=64 * 2)
+    resumed.adapt(
+        "cartpole-continuous",
+        demos["cartpole-continuous"],
+        schedule=Bernoulli(0.5, seed=1),
+        total_timesteps=64 * 2,
+    )
     resumed.save(tmp_path / "b.pt")
     resumed = DTAILGAN.load(tmp_path / "b.pt", verbose=0)
-    resumed.adapt("cartpole-continuous", demos["cartpole-continuous"], schedule=Bernoulli(0.5, seed=1),
-                  total_timesteps=64 * 4)
+    resumed.adapt(
+        "cartpole-continuous",
+        demos["cartpole-continuous"],
+        schedule=Bernoulli(0.5, seed=1),
+        total_timesteps=64 * 4,
+    )
     a, b = _state(straight), _state(resumed)
     assert a.keys() == b.keys()
     for k in a:
         assert torch.equal(a[k], b[k]), k
     assert straight.schedule_state == resumed.schedule_state
-    assert straight.counters.phases["adapt"].task_iterations == resumed.counters.phases["adapt"].task_iterations
+    assert (
+        straight.counters.phases["adapt"].task_iterations
+        == resumed.counters.phases["adapt"].task_iterations
+    )
     assert not list(tmp_path.glob("*.tmp"))
 
 
@@ -102,7 +130,9 @@ def test_schedule_decides_the_task_of_each_iteration(demos) -> None:
     agent = make(demos)
     agent.train(64)
     sched = Bernoulli(0.3, seed=5)
-    agent.adapt("cartpole-continuous", demos["cartpole-continuous"], schedule=sched, total_timesteps=64 * 16)
+    agent.adapt(
+        "cartpole-continuous", demos["cartpole-continuous"], schedule=sched, total_timesteps=64 * 16
+    )
     phase = agent.counters.phases["adapt"]
     assert phase.iterations == 16
     assert phase.task_iterations[0] == sched.reviews  # source reviews = the schedule's reviews
@@ -115,7 +145,12 @@ def test_forgetting_curve_and_never_in_the_loop(demos) -> None:
     for sched, expect in ((ForgettingCurve(1.0, 2.0, 0.5), None), (Never(), 0)):
         agent = make(demos)
         agent.train(64)
-        agent.adapt("cartpole-continuous", demos["cartpole-continuous"], schedule=sched, total_timesteps=64 * 8)
+        agent.adapt(
+            "cartpole-continuous",
+            demos["cartpole-continuous"],
+            schedule=sched,
+            total_timesteps=64 * 8,
+        )
         reviews = agent.counters.phases["adapt"].task_iterations[0]
         assert reviews == (sched.reviews if expect is None else expect)
 

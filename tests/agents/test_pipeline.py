@@ -14,8 +14,14 @@ from dtail.data import save_demos
 from dtail.pipeline import run_dtail_experiment
 
 TINY_AGENT = [
-    "agent.n_envs=2", "agent.n_steps=32", "agent.n_epochs=2", "agent.batch_size=32",
-    "agent.disc_batch_size=64", "agent.aux_batch_size=32", "agent.aux_steps=1", "agent.eval_every=2",
+    "agent.n_envs=2",
+    "agent.n_steps=32",
+    "agent.n_epochs=2",
+    "agent.batch_size=32",
+    "agent.disc_batch_size=64",
+    "agent.aux_batch_size=32",
+    "agent.aux_steps=1",
+    "agent.eval_every=2",
     "agent.eval_episodes=1",
 ]
 
@@ -26,9 +32,12 @@ def compose_tiny(tmp_path, *extra: str):
     overrides = [
         "experiment=dtail_pendulum_cartpole",
         f"output_dir={tmp_path / 'run'}",
-        f"+demos.source_expert.path={src}", "demos.source_expert.kind=file",
-        f"+demos.target_expert.path={tgt}", "demos.target_expert.kind=file",
-        "budget.source_timesteps=128", "budget.adapt_timesteps=128",
+        f"+demos.source_expert.path={src}",
+        "demos.source_expert.kind=file",
+        f"+demos.target_expert.path={tgt}",
+        "demos.target_expert.kind=file",
+        "budget.source_timesteps=128",
+        "budget.adapt_timesteps=128",
         "eval.episodes=2",
         'methods=["DTAIL-GAN","DTAIL-GAN + fine-tuning"]',
         *TINY_AGENT,
@@ -42,8 +51,16 @@ def test_pipeline_runs_writes_tables_and_resumes(tmp_path) -> None:
     cfg = compose_tiny(tmp_path)
     result = run_dtail_experiment(cfg)
     run = tmp_path / "run"
-    for name in ("result.json", "results.md", "stages.json", "embeddings_tsne.png", "success_curves.png",
-                 "checkpoints/source.pt", "checkpoints/adapt.pt", "checkpoints/finetune.pt"):
+    for name in (
+        "result.json",
+        "results.md",
+        "stages.json",
+        "embeddings_tsne.png",
+        "success_curves.png",
+        "checkpoints/source.pt",
+        "checkpoints/adapt.pt",
+        "checkpoints/finetune.pt",
+    ):
         assert (run / name).exists(), name
     saved = json.loads((run / "result.json").read_text())
     methods = saved["metrics"]["methods"]
@@ -58,7 +75,10 @@ def test_pipeline_runs_writes_tables_and_resumes(tmp_path) -> None:
     stages = json.loads((run / "stages.json").read_text())
     again = run_dtail_experiment(cfg)
     assert json.loads((run / "stages.json").read_text()) == stages
-    assert again["methods"]["DTAIL-GAN"]["target_after"] == result["methods"]["DTAIL-GAN"]["target_after"]
+    assert (
+        again["methods"]["DTAIL-GAN"]["target_after"]
+        == result["methods"]["DTAIL-GAN"]["target_after"]
+    )
 
 
 def test_pipeline_refuses_a_run_folder_of_another_configuration(tmp_path) -> None:
@@ -69,6 +89,9 @@ def test_pipeline_refuses_a_run_folder_of_another_configuration(tmp_path) -> Non
 
 def test_door_hammer_without_demonstrations_says_how_to_get_them(tmp_path) -> None:
     with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=["experiment=dtail_door_hammer", f"output_dir={tmp_path}"])
+        cfg = compose(
+            config_name="config",
+            overrides=["experiment=dtail_door_hammer", f"output_dir={tmp_path}"],
+        )
     with pytest.raises(SystemExit, match="Minari"):
         run_dtail_experiment(cfg)
