@@ -271,7 +271,8 @@ class DTAILGAN:
         self.generator = build_mlp(
             c.embedding_dim, c.generator_hidden, self.max_act, activation=c.activation
         )
-        self.log_std = nn.Parameter(torch.full((self.max_act,), c.log_std_init))
+        # one σ per task: a new task explores from log_std_init, whatever the source converged to
+        self.log_std = nn.Parameter(torch.full((1, self.max_act), c.log_std_init))
         self.critic = build_mlp(self.max_obs + 1, c.critic_hidden, 1, activation=c.activation)
         with torch.no_grad():  # small initial actions, as SB3 initializes its action net
             self.generator[-1].weight.mul_(0.01)
@@ -375,8 +376,8 @@ class DTAILGAN:
         _remap_inputs(self.embedding, self.max_obs, list(range(old_obs)))
         grow_linear_out(self.generator, self.max_act)
         with torch.no_grad():
-            log_std = torch.full((self.max_act,), self.config.log_std_init)
-            log_std[:old_act] = self.log_std.detach()
+            log_std = torch.full((old_n + 1, self.max_act), self.config.log_std_init)
+            log_std[:old_n, :old_act] = self.log_std.detach()
         self.log_std = nn.Parameter(log_std)
         # critic input: state ⊕ one-hot(task)
         _remap_inputs(
@@ -448,7 +449,7 @@ class DTAILGAN:
 
     def _act(self, x: np.ndarray, c: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         mean = self._mean_actions(x)
-        std = np.exp(self.log_std.detach().numpy())
+        std = np.exp(self.log_std.detach().numpy()[c])
         noise = self._rng.standard_normal(mean.shape).astype(np.float32)
         a = mean + std * noise
         mask = self._mask(c)
@@ -469,7 +470,7 @@ class DTAILGAN:
             x: torch.Tensor, xc: torch.Tensor, a: torch.Tensor
         ) -> tuple[torch.Tensor, ...]:
             mean = self.generator(self.embedding(x))
-            log_std = self.log_std
+            log_std = self.log_std[c]
             z = (a - mean) / log_std.exp()
             log_prob = ((-0.5 * z.pow(2) - log_std - 0.5 * _LOG_2PI) * mask).sum(dim=1)
             entropy = ((0.5 + 0.5 * _LOG_2PI + log_std) * mask).sum().expand(len(x))
@@ -500,7 +501,7 @@ class DTAILGAN:
         x = self._encode(obs.reshape(-1, s.obs_dim), c)
         a = self._mean_actions(x)
         if not deterministic:
-            a = a + np.exp(self.log_std.detach().numpy()) * self._rng.standard_normal(
+            a = a + np.exp(self.log_std.detach().numpy()[c]) * self._rng.standard_normal(
                 a.shape
             ).astype(np.float32)
         env_a = s.env_actions(a)
