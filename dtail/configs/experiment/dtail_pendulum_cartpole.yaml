@@ -18,7 +18,7 @@ demos:
   cache_dir: null          # default: $DTAIL_CACHE/demos or ~/.cache/dtail/demos
 budget:
   source_timesteps: 240000
-  adapt_timesteps: 160000
+  adapt_timesteps: 240000
   ppo_source_timesteps: 200000
   ppo_target_timesteps: 160000
 methods: ["PPO", "DTAIL-GAN", "DTAIL-GAN + fine-tuning", "PPO + fine-tuning"]
