@@ -85,6 +85,12 @@ def get_demonstrations(
     cache = cache_dir / f"{name}-{kind}-seed{seed}-n{n}.npz"
     if cache.exists():
         info["cache"] = str(cache)
+        saved = out_dir / f"expert-{name}.zip"
+        if kind in ("ppo", "trpo", "sac") and saved.exists():
+            from dtail.experts import load_expert
+
+            info["expert"] = load_expert(saved)
+            info["expert_path"] = str(saved)
         return load_demos(cache), info
     from dtail.experts import collect_demos
 
@@ -227,7 +233,7 @@ def run_dtail_experiment(cfg: DictConfig) -> dict[str, Any]:
             },
         }
     }
-    if METHOD_PPO in methods and "expert" in info_s and info_s["kind"] in ("ppo", "trpo", "sac"):
+    if METHOD_PPO in methods and ("expert" in info_s or stages.done("ppo/source")):
         ppo_res = stage_eval("ppo/source", lambda: evaluate(info_s["expert"], source, None))
         results[METHOD_PPO] = source_summary(ppo_res)
 
