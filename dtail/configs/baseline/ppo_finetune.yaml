@@ -3,13 +3,14 @@
 # source task with the true reward, then trained on the target task, weights and Adam state
 # carried over. See docs/baselines.md.
 #
-# The hyper-parameters are one set for both tasks of a pair (the model's discount, GAE λ
-# and rollout size are those of a single PPO object). They mix rl-baselines3-zoo's tuned
-# Pendulum-v1 (gSDE, sde_sample_freq 4, lr 1e-3, clip 0.2, ent_coef 0) and CartPole-v1
-# (n_steps 256 per env at 8 envs ≈ their 8 × 32 × many updates, batch 256, 20 epochs)
-# settings, with γ = 0.95 and GAE λ = 0.9 between the two: zoo's Pendulum γ = 0.9 does not
-# learn cartpole-continuous (0 % success after 131k steps), while γ = 0.95 learns both on a
-# 2-core CPU (measurements in docs/baselines.md).
+# One set of hyper-parameters serves both tasks of a pair (discount, GAE λ and rollout size
+# belong to the single PPO object). It mixes rl-baselines3-zoo's tuned Pendulum-v1 (gSDE
+# with sde_sample_freq 4, lr 1e-3, clip 0.2, ent_coef 0) and CartPole-v1 (linear lr and clip
+# decay, batch 256, 20 epochs, short rollouts) settings, with γ = 0.95 and GAE λ = 0.9 in
+# between: zoo's Pendulum γ = 0.9 does not learn cartpole-continuous (0 % after 131k steps)
+# and γ = 0.98 / λ = 0.8 failed to fine-tune to it in 100k steps; a constant lr 1e-3 made the
+# target phase oscillate between 0 and 100 % success. Schedules restart in each phase.
+# Measurements (2-core CPU): docs/baselines.md.
 name: ppo_finetune
 source: pendulum
 target: cartpole-continuous
@@ -17,7 +18,7 @@ n_envs: 8
 one_hot_task: false          # append a one-hot task id to the padded observation
 total_timesteps:             # the budgets of benchmarks/baseline_finetune.py
   source: 100000
-  target: 100000
+  target: 150000
 hyperparams:                 # keyword arguments of stable_baselines3.PPO, plus `normalize`
   policy: MlpPolicy
   n_steps: 256
@@ -25,8 +26,8 @@ hyperparams:                 # keyword arguments of stable_baselines3.PPO, plus 
   n_epochs: 20
   gamma: 0.95
   gae_lambda: 0.9
-  learning_rate: 1.0e-3      # a float, or "lin_<float>" for a linear decay (rl-zoo style)
-  clip_range: 0.2            # a float, or "lin_<float>"
+  learning_rate: lin_1.0e-3  # a float, or "lin_<float>": linear decay to 0 over each phase
+  clip_range: lin_0.2        # a float, or "lin_<float>"
   ent_coef: 0.0
   vf_coef: 0.5
   max_grad_norm: 0.5
