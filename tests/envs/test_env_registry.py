@@ -85,13 +85,14 @@ def test_unknown_name_suggests_close_matches() -> None:
         envs.get_task("zzz")
 
 
-def test_import_is_light() -> None:
+def test_import_is_light(tmp_path) -> None:
     code = (
         "import sys, dtail.envs as e; e.get_task('pendulum'); "
         "heavy = [m for m in ('metaworld', 'mujoco', 'gymnasium_robotics') if m in sys.modules]; "
         "assert not heavy, heavy"
     )
-    subprocess.run([sys.executable, "-c", code], check=True)
+    # run outside the source tree, so the installed package (with its built module) is used
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=tmp_path)
 
 
 def test_env_configs_name_registered_tasks() -> None:
