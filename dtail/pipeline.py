@@ -349,7 +349,8 @@ def run_dtail_experiment(cfg: DictConfig) -> dict[str, Any]:
         wall_time_s=wall,
         env_steps=env_steps,
     )
-    rows = [_table_row(name, m, r) for m, r in results.items()]
+    column = str(cfg.get("table_experiment") or name)  # which thesis-table column this fills
+    rows = [_table_row(column, m, r) for m, r in results.items()]
     table = thesis_tables(rows)
     (out / "results.md").write_text(
         f"# {name} (seed {seed})\n\nWall time {wall:.0f} s on this machine.\n\n{table}\n"

@@ -7,9 +7,10 @@ defaults:
   - _self_
 
 experiment_name: quickstart
+table_experiment: dtail_pendulum_cartpole   # the thesis-table column its numbers go in
 budget:
-  source_timesteps: 160000
-  adapt_timesteps: 80000
+  source_timesteps: 240000
+  adapt_timesteps: 120000
 methods: ["PPO", "DTAIL-GAN"]
 eval:
   episodes: 30
