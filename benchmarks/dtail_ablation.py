@@ -18,17 +18,24 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "agents"))
 
-from controllers import collect  # noqa: E402
+from controllers import collect
 
-from dtail.agents import DTAILGAN, DTAILGANConfig  # noqa: E402
+from dtail.agents import DTAILGAN, DTAILGANConfig
 
 
 def main() -> None:
     torch.set_num_threads(1)
     label, overrides, steps = sys.argv[1], sys.argv[2], int(sys.argv[3])
     seed = int(sys.argv[4]) if len(sys.argv) > 4 else 0
-    over = eval(overrides, {"dict": dict})  # noqa: S307 - a local command-line tool
-    base = dict(gamma=0.9, lr=1e-3, batch_size=64, disc_lr=1e-4, eval_every=10, eval_episodes=10)
+    over = eval(overrides, {"dict": dict})
+    base = {
+        "gamma": 0.9,
+        "lr": 1e-3,
+        "batch_size": 64,
+        "disc_lr": 1e-4,
+        "eval_every": 10,
+        "eval_episodes": 10,
+    }
     agent = DTAILGAN(
         "pendulum",
         collect("pendulum", 30, 0),
