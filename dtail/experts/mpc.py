@@ -155,7 +155,7 @@ class DoorReward(TaskReward):
     the handle, turn the latch, swing the door). Weights: `DEFAULT_WEIGHTS`.
     """
 
-    DEFAULT_WEIGHTS: Mapping[str, float] = {"reach": 1.0, "latch": 1.0, "hinge": 10.0}
+    DEFAULT_WEIGHTS: Mapping[str, float] = {"reach": 3.0, "latch": 1.0, "hinge": 10.0}
 
     def bind(self, model: Any) -> None:
         import mujoco

@@ -121,6 +121,7 @@ def train_expert(
     progress_bar: bool = True,
     verbose: int = 0,
     device: str = "cpu",
+    torch_threads: int | None = 1,
 ) -> BaseAlgorithm:
     """Train an RL expert for task ``name`` on the true env reward.
 
@@ -138,6 +139,10 @@ def train_expert(
         progress_bar: show SB3's tqdm/rich progress bar.
         verbose: SB3 verbosity (0: quiet, 1: training stats).
         device: torch device of the policy (``"cpu"`` is fastest for these small MLPs).
+        torch_threads: torch's intra-op threads during training (restored afterwards);
+            ``None`` leaves torch's setting. One thread is fastest for these small MLPs:
+            measured on the shared 2-core machine, 8k CartPole steps took 2.3 s on one
+            thread and 28.9 s on two (docs/experts.md).
 
     Returns:
         The trained model. ``model.get_vec_normalize_env()`` holds the normalization (or is
@@ -191,12 +196,20 @@ def train_expert(
         "policy": settings.policy,
         "hyperparams": json.loads(json.dumps(settings.hyperparams, default=str)),
     }
+    import torch
+
+    threads_before = torch.get_num_threads()
+    if torch_threads is not None:
+        torch.set_num_threads(int(torch_threads))
     start = time.perf_counter()
-    model.learn(
-        total_timesteps=settings.total_timesteps,
-        progress_bar=progress_bar,
-        tb_log_name=f"{algo}_{name}",
-    )
+    try:
+        model.learn(
+            total_timesteps=settings.total_timesteps,
+            progress_bar=progress_bar,
+            tb_log_name=f"{algo}_{name}",
+        )
+    finally:
+        torch.set_num_threads(threads_before)
     model.dtail_train_seconds = time.perf_counter() - start  # type: ignore[attr-defined]
     if save_path is not None:
         save_expert(model, save_path)
