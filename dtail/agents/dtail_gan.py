@@ -90,6 +90,8 @@ class DTAILGANConfig:
     """Steps per env per iteration; None: the task's horizon (one episode length)."""
     gamma: float = 0.99
     """Discount of the learned reward."""
+    target_gamma: float | None = None
+    """Discount of the target task's iterations (None: gamma); tasks may need their own."""
     gae_lambda: float = 0.95
     """GAE λ."""
     n_epochs: int = 10
@@ -176,6 +178,10 @@ class DTAILGANConfig:
                 raise ValueError(f"{name} must be an int >= 0, got {v!r}")
         if self.n_steps is not None and (not isinstance(self.n_steps, int) or self.n_steps <= 0):
             raise ValueError(f"n_steps must be a positive int or None, got {self.n_steps!r}")
+        if self.target_gamma is not None and not 0.0 <= self.target_gamma <= 1.0:
+            raise ValueError(
+                f"target_gamma must lie in [0, 1] or be None, got {self.target_gamma!r}"
+            )
         for name in ("gamma", "gae_lambda"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must lie in [0, 1], got {getattr(self, name)!r}")
@@ -593,7 +599,8 @@ class DTAILGAN:
         logits = mlp_forward(self._disc_inputs(x_flat, a_flat, c), disc).reshape(
             ro.inputs.shape[:2]
         )
-        rew = rewards.from_logits(logits, cfg.reward_kind) + cfg.gamma * ro.truncated_value
+        gamma = cfg.gamma if c == 0 or cfg.target_gamma is None else cfg.target_gamma
+        rew = rewards.from_logits(logits, cfg.reward_kind) + gamma * ro.truncated_value
         last_values = self._value(ro.last_inputs, c)
         adv, ret = gae(
             rew,
@@ -601,7 +608,7 @@ class DTAILGAN:
             ro.episode_starts,
             last_values,
             ro.last_done,
-            gamma=cfg.gamma,
+            gamma=gamma,
             gae_lambda=cfg.gae_lambda,
         )
         ppo = ppo_update(

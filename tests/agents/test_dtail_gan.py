@@ -160,6 +160,8 @@ def test_bad_input(demos, tmp_path) -> None:
         DTAILGAN("pendulum", demos["cartpole-continuous"], config=DTAILGANConfig(**TINY), seed=0)
     with pytest.raises(ValueError, match="1-D Box action"):
         DTAILGAN("cartpole", demos["pendulum"], seed=0)
+    with pytest.raises(ValueError, match="target_gamma"):
+        DTAILGANConfig(target_gamma=1.5)
     with pytest.raises(ValueError, match="disc_input"):
         DTAILGANConfig(disc_input="pixels")
     with pytest.raises(ValueError, match="unknown DTAIL-GAN config keys"):
