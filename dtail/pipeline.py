@@ -23,6 +23,7 @@ import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+from dtail._io import atomic_write
 from dtail.data import Demonstrations, from_minari, load_demos, save_demos
 
 __all__ = ["get_demonstrations", "run_dtail_experiment"]
@@ -141,9 +142,8 @@ class _Stages:
 
     def put(self, name: str, value: Any) -> None:
         self.data[name] = value
-        tmp = self.path.with_suffix(".tmp")
-        tmp.write_text(json.dumps(self.data, indent=2, default=str))
-        os.replace(tmp, self.path)
+        text = json.dumps(self.data, indent=2, default=str)
+        atomic_write(self.path, lambda f: f.write(text.encode("utf-8")))
 
 
 def run_dtail_experiment(cfg: DictConfig) -> dict[str, Any]:

@@ -34,6 +34,7 @@ import torch
 from torch import nn
 
 from dtail import losses, rewards
+from dtail._io import atomic_write
 from dtail.adaptation.schedules import Bernoulli, ForgettingCurve, Never, Schedule
 from dtail.agents._adversarial import (
     build_mlp,
@@ -990,17 +991,8 @@ class DTAILGAN:
         """Writes a checkpoint to `path` atomically (temporary file + rename)."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as f:
-                torch.save(self.state_dict(), f)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        return path
+        state = self.state_dict()
+        return atomic_write(path, lambda f: torch.save(state, f))
 
     @classmethod
     def load(

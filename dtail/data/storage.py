@@ -9,12 +9,10 @@ written, fsynced and renamed over the target, so a crash never leaves a partial 
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import json
 import math
 import os
-import tempfile
 import warnings
 import zipfile
 import zlib
@@ -25,6 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from dtail._io import atomic_write
 from dtail.data.trajectory import Demonstrations, Domain, Trajectory
 
 __all__ = ["FORMAT_NAME", "FORMAT_VERSION", "load_demos", "save_demos"]
@@ -184,36 +183,8 @@ def save_demos(
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
         raise FileNotFoundError(f"folder {str(folder)!r} of {str(path)!r} does not exist")
-    fd, tmp_name = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            if compress:
-                np.savez_compressed(f, **arrays)  # type: ignore[arg-type]
-            else:
-                np.savez(f, **arrays)  # type: ignore[arg-type]
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp_name, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp_name)
-        raise
-    _fsync_dir(folder)
-    return path
-
-
-def _fsync_dir(folder: Path) -> None:
-    """Makes the rename durable (best effort: not every platform can open a folder)."""
-    try:
-        dir_fd = os.open(folder, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(dir_fd)
-    except OSError:
-        pass
-    finally:
-        os.close(dir_fd)
+    save = np.savez_compressed if compress else np.savez
+    return atomic_write(path, lambda f: save(f, **arrays))  # type: ignore[arg-type]
 
 
 def _bad(path: Path, why: str) -> ValueError:

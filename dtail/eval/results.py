@@ -17,12 +17,13 @@ import numbers
 import os
 import platform
 import sys
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from dtail._io import atomic_write
 
 __all__ = [
     "RESULT_FORMAT",
@@ -203,17 +204,7 @@ def write_result(
     text = json.dumps(payload, indent=2, allow_nan=False, ensure_ascii=False) + "\n"
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return target
+    return atomic_write(target, lambda f: f.write(text.encode("utf-8")))
 
 
 def read_result(path: str | os.PathLike[str]) -> dict[str, Any]:
