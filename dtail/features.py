@@ -302,9 +302,7 @@ def mlp_forward(x: Any, module: nn.Module, *, backend: str = "auto") -> Any:
     """
     if backend != "auto" and backend not in ("rust", "torch"):
         raise ValueError(f"backend must be 'auto', 'rust' or 'torch', got {backend!r}")
-    compiled = _PLANS.get(module)
-    if compiled is None or not compiled.fresh():
-        compiled = compile_mlp(module)
+    compiled = compile_mlp(module)
     plan = compiled.plan
     is_tensor = isinstance(x, torch.Tensor)
     if backend != "torch" and plan is not None and (not is_tensor or x.device.type == "cpu"):

@@ -473,8 +473,8 @@ fn rewards_from_logits<'py>(
     Ok(PyArrayDyn::from_owned_array(py, a))
 }
 
-fn rows_2d(name: &str, a: &PyReadonlyArray2<'_, f32>) -> (usize, usize, String) {
-    (a.shape()[0], a.shape()[1], name.to_string())
+fn rows_2d(a: &PyReadonlyArray2<'_, f32>) -> (usize, usize) {
+    (a.shape()[0], a.shape()[1])
 }
 
 /// A loss value (0-d array) and its gradient.
@@ -490,7 +490,7 @@ fn contrastive_cosine<'py>(
     same_task: PyReadonlyArray1<'py, bool>,
     eps: f32,
 ) -> PyResult<LossAndGrad<'py>> {
-    let (b, d, _) = rows_2d("z", &z);
+    let (b, d) = rows_2d(&z);
     expect_shape("z_other", z_other.shape(), &[b, d])?;
     expect_shape("same_task", same_task.shape(), &[b])?;
     let mut grad = Array2::<f32>::zeros((b, d));
@@ -520,7 +520,7 @@ fn feature_distance<'py>(
     f_b: PyReadonlyArray2<'py, f32>,
     p: f64,
 ) -> PyResult<LossAndGrad<'py>> {
-    let (b, d, _) = rows_2d("f_a", &f_a);
+    let (b, d) = rows_2d(&f_a);
     expect_shape("f_b", f_b.shape(), &[b, d])?;
     let mut grad = Array2::<f32>::zeros((b, d));
     let g = grad

@@ -27,9 +27,9 @@ __all__ = [
     "build_mlp",
     "collect_rollout",
     "discriminator_step",
-    "grow_linear_in",
     "grow_linear_out",
     "ppo_update",
+    "remap_linear_inputs",
 ]
 
 _ACT: dict[str, type[nn.Module]] = {"tanh": nn.Tanh, "relu": nn.ReLU}
@@ -49,19 +49,18 @@ def build_mlp(
     return nn.Sequential(*layers)
 
 
-def grow_linear_in(seq: nn.Sequential, n_in: int) -> None:
-    """Widens the first Linear layer of `seq` to `n_in` inputs; the new columns are zero, so
-    the network computes exactly the same function on zero-padded inputs."""
+def remap_linear_inputs(seq: nn.Sequential, n_in: int, positions: list[int]) -> None:
+    """Re-lays the first Linear layer of `seq` on `n_in` inputs: old input column j moves to
+    `positions[j]`, new columns get zero weights, so the network computes exactly the same
+    function on the zero-padded inputs."""
     lin = seq[0]
-    assert isinstance(lin, nn.Linear)
-    if n_in == lin.in_features:
+    assert isinstance(lin, nn.Linear) and len(positions) == lin.in_features
+    if n_in == lin.in_features and positions == list(range(n_in)):
         return
-    if n_in < lin.in_features:
-        raise ValueError(f"cannot shrink a layer from {lin.in_features} to {n_in} inputs")
     new = nn.Linear(n_in, lin.out_features, bias=lin.bias is not None)
     with torch.no_grad():
         new.weight.zero_()
-        new.weight[:, : lin.in_features] = lin.weight
+        new.weight[:, positions] = lin.weight
         if lin.bias is not None:
             new.bias.copy_(lin.bias)
     seq[0] = new

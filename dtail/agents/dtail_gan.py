@@ -35,15 +35,16 @@ from torch import nn
 
 from dtail import losses, rewards
 from dtail._io import atomic_write
-from dtail.adaptation.schedules import Bernoulli, ForgettingCurve, Never, Schedule
+from dtail.adaptation.schedules import Schedule
 from dtail.agents._adversarial import (
     build_mlp,
     collect_rollout,
     discriminator_step,
     grow_linear_out,
     ppo_update,
+    remap_linear_inputs,
 )
-from dtail.agents._tasks import TaskRef, TaskSlot, as_task_ref
+from dtail.agents._tasks import TaskSlot, as_task_ref
 from dtail.data import Demonstrations, ReplayBuffer, RunningMeanStd, load_demos, save_demos
 from dtail.features import FeatureLayout, TaskSpec, build_inputs, mlp_forward
 from dtail.rl import gae
@@ -380,14 +381,14 @@ class DTAILGAN:
         self.slots.append(slot)
         self.max_obs, self.max_act = max(old_obs, slot.obs_dim), max(old_act, slot.act_dim)
         # E: states grow at the end; G and σ: actions grow at the end.
-        _remap_inputs(self.embedding, self.max_obs, list(range(old_obs)))
+        remap_linear_inputs(self.embedding, self.max_obs, list(range(old_obs)))
         grow_linear_out(self.generator, self.max_act)
         with torch.no_grad():
             log_std = torch.full((old_n + 1, self.max_act), self.config.log_std_init)
             log_std[:old_n, :old_act] = self.log_std.detach()
         self.log_std = nn.Parameter(log_std)
         # critic input: state ⊕ one-hot(task)
-        _remap_inputs(
+        remap_linear_inputs(
             self.critic,
             self.max_obs + old_n + 1,
             list(range(old_obs)) + [self.max_obs + k for k in range(old_n)],
@@ -398,7 +399,7 @@ class DTAILGAN:
         else:
             positions = list(range(old_obs)) + [self.max_obs + k for k in range(old_act)]
         for d in self.discriminators:
-            _remap_inputs(d, self._disc_width(), positions)
+            remap_linear_inputs(d, self._disc_width(), positions)
         self.discriminators.append(self._new_discriminator())
         self._refresh_layouts()
         self._build_optimizers()
@@ -411,7 +412,7 @@ class DTAILGAN:
                     f"task index {task} out of range: the agent knows {len(self.slots)} task(s)"
                 )
             return int(task)
-        ref = as_task_ref(task) if not isinstance(task, TaskRef) else task
+        ref = as_task_ref(task)
         for s in self.slots:
             if s.ref == ref or (isinstance(task, str) and s.ref.name == task):
                 return s.index
@@ -663,7 +664,7 @@ class DTAILGAN:
         slot = self.slots[c]
         assert slot.buffer is not None
         others = [s for s in self.slots if s.index != c] if adapting else []
-        scale = self._aux_scale_cache(c)
+        scale = self._aug_scale(slot)
         disc = self.discriminators[c]
         totals = {"aux/contrastive": 0.0, "aux/generator_adv": 0.0, "aux/bc": 0.0}
         for _ in range(cfg.aux_steps):
@@ -709,9 +710,6 @@ class DTAILGAN:
             for p in disc.parameters():  # D is not trained by the generator's loss
                 p.grad = None
         return totals
-
-    def _aux_scale_cache(self, c: int) -> np.ndarray:
-        return self._aug_scale(self.slots[c])
 
     # -- training loops -------------------------------------------------------------------
 
@@ -762,9 +760,7 @@ class DTAILGAN:
         state is restored into it.
         """
         self._check_steps(total_timesteps)
-        if not isinstance(schedule, Bernoulli | ForgettingCurve | Never) and not isinstance(
-            schedule, Schedule
-        ):
+        if not isinstance(schedule, Schedule):
             raise TypeError(f"schedule must be a dtail schedule, got {type(schedule).__name__}")
         ref = as_task_ref(target_task)
         if self.target is None:
@@ -1104,19 +1100,3 @@ def _buffer_from_bytes(data: bytes) -> ReplayBuffer:
         path = Path(tmp) / "buffer.dtrb"
         path.write_bytes(data)
         return ReplayBuffer.load(path)
-
-
-def _remap_inputs(seq: nn.Sequential, n_in: int, positions: list[int]) -> None:
-    """Re-lays the first Linear layer's input columns: old column j moves to `positions[j]`
-    of `n_in`; new columns get zero weights (same function on zero-padded inputs)."""
-    lin = seq[0]
-    assert isinstance(lin, nn.Linear) and len(positions) == lin.in_features
-    if n_in == lin.in_features and positions == list(range(n_in)):
-        return
-    new = nn.Linear(n_in, lin.out_features, bias=lin.bias is not None)
-    with torch.no_grad():
-        new.weight.zero_()
-        new.weight[:, positions] = lin.weight
-        if lin.bias is not None:
-            new.bias.copy_(lin.bias)
-    seq[0] = new
