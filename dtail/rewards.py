@@ -32,7 +32,7 @@ def from_logits(logits: Any, kind: RewardKind = "gail") -> Any:
         if logits.device.type == "cpu" and logits.dtype == torch.float32:
             x = logits.detach().contiguous().numpy()
             return torch.from_numpy(_rust.rewards_from_logits(x, kind))
-        return F.softplus(logits, threshold=1.0) if kind == "gail" else logits.clone()
+        return F.softplus(logits) if kind == "gail" else logits.clone()
     return _rust.rewards_from_logits(as_f32(logits, "logits"), kind)
 
 
