@@ -6,14 +6,15 @@ import copy
 import functools
 import inspect
 import numbers
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import torch.nn as nn
 import yaml
 from stable_baselines3 import PPO
+
+from dtail.experts.settings import ACTIVATION_NAMES, activation_class, linear_schedule
 
 __all__ = [
     "DEFAULT_CONFIG",
@@ -30,14 +31,6 @@ _EXTRA_KEYS = frozenset({"policy", "normalize"})
 #: PPO arguments that `PPOFineTune` / `train_ppo` set themselves.
 _RESERVED_KEYS = frozenset({"env", "seed", "device", "tensorboard_log", "_init_setup_model"})
 
-_ACTIVATIONS: dict[str, type[nn.Module]] = {
-    "tanh": nn.Tanh,
-    "relu": nn.ReLU,
-    "elu": nn.ELU,
-    "leaky_relu": nn.LeakyReLU,
-    "gelu": nn.GELU,
-    "silu": nn.SiLU,
-}
 
 _VEC_NORMALIZE_KEYS = frozenset(
     {"norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon"}
@@ -69,19 +62,12 @@ def load_config(path: str | Path | None = None) -> dict[str, Any]:
     return data
 
 
-def _linear(initial: float) -> Callable[[float], float]:
-    def schedule(progress_remaining: float) -> float:
-        return progress_remaining * initial
-
-    return schedule
-
-
 def _schedule(value: Any, key: str) -> Any:
     """A float, a callable, or ``"lin_<float>"`` (linear decay to 0 over a phase)."""
     if isinstance(value, str):
         if value.startswith("lin_"):
             try:
-                return _linear(float(value[4:]))
+                return linear_schedule(float(value[4:]))
             except ValueError:
                 pass
         raise ValueError(f"{key} must be a float or 'lin_<float>', got {value!r}")
@@ -100,12 +86,13 @@ def _policy_kwargs(value: Any) -> dict[str, Any]:
     out = dict(value)
     act = out.get("activation_fn")
     if isinstance(act, str):
-        if act.lower() not in _ACTIVATIONS:
+        cls = activation_class(act)
+        if cls is None:
             raise ValueError(
                 f"policy_kwargs.activation_fn {act!r} is unknown; use one of "
-                f"{', '.join(sorted(_ACTIVATIONS))} or a torch.nn.Module class"
+                f"{', '.join(sorted(ACTIVATION_NAMES))} or a torch.nn.Module class"
             )
-        out["activation_fn"] = _ACTIVATIONS[act.lower()]
+        out["activation_fn"] = cls
     if "net_arch" in out and not isinstance(out["net_arch"], list | dict):
         raise ValueError(f"policy_kwargs.net_arch must be a list or dict, got {out['net_arch']!r}")
     if isinstance(out.get("net_arch"), dict):

@@ -33,7 +33,7 @@ __all__ = [
 #: RL algorithms `dtail.experts.train_expert` accepts.
 RL_ALGOS: tuple[str, ...] = ("ppo", "trpo", "sac")
 
-_ACTIVATIONS: tuple[str, ...] = ("tanh", "relu", "elu", "leaky_relu", "gelu", "silu")
+ACTIVATION_NAMES: tuple[str, ...] = ("tanh", "relu", "elu", "leaky_relu", "gelu", "silu")
 _SETTING_KEYS = frozenset({"total_timesteps", "n_envs", "normalize", "policy", "hyperparams"})
 
 
@@ -146,6 +146,21 @@ def tuned_settings(algo: str, task: str) -> TunedSettings:
     return settings
 
 
+def activation_class(name: str) -> Any:
+    """The torch activation class of a config name (`ACTIVATION_NAMES`), or None if unknown."""
+    import torch.nn as nn
+
+    classes = {
+        "tanh": nn.Tanh,
+        "relu": nn.ReLU,
+        "elu": nn.ELU,
+        "leaky_relu": nn.LeakyReLU,
+        "gelu": nn.GELU,
+        "silu": nn.SiLU,
+    }
+    return classes.get(name.lower())
+
+
 def linear_schedule(initial: float) -> Any:
     """A schedule decaying linearly from ``initial`` (start of training) to 0 (its end)."""
     from stable_baselines3.common.utils import LinearSchedule
@@ -174,22 +189,13 @@ def resolve_hyperparams(hyperparams: Mapping[str, Any]) -> dict[str, Any]:
         policy_kwargs = dict(policy_kwargs)
         act = policy_kwargs.get("activation_fn")
         if isinstance(act, str):
-            import torch.nn as nn
-
-            classes = {
-                "tanh": nn.Tanh,
-                "relu": nn.ReLU,
-                "elu": nn.ELU,
-                "leaky_relu": nn.LeakyReLU,
-                "gelu": nn.GELU,
-                "silu": nn.SiLU,
-            }
-            if act.lower() not in classes:
+            cls = activation_class(act)
+            if cls is None:
                 raise ValueError(
                     f"policy_kwargs.activation_fn: unknown activation {act!r}; "
-                    f"expected one of {', '.join(_ACTIVATIONS)}"
+                    f"expected one of {', '.join(ACTIVATION_NAMES)}"
                 )
-            policy_kwargs["activation_fn"] = classes[act.lower()]
+            policy_kwargs["activation_fn"] = cls
         if "net_arch" in policy_kwargs and isinstance(policy_kwargs["net_arch"], Mapping):
             policy_kwargs["net_arch"] = {k: list(v) for k, v in policy_kwargs["net_arch"].items()}
         elif "net_arch" in policy_kwargs and policy_kwargs["net_arch"] is not None:
