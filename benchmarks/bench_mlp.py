@@ -41,7 +41,7 @@ def run(repeats: int = 5, sweep: bool = False) -> list[dict[str, object]]:
         )
     if sweep:
         print("\n== crossover sweep (rust backend vs torch)")
-        for batch in (16, 32, 64, 128, 256, 512, 1024):
+        for batch in (16, 64, 256, 512, 1024, 2048, 4096, 16384):
             x = torch.randn(batch, 39)
             t = compare(
                 {

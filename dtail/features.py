@@ -180,9 +180,12 @@ def build_inputs(
 
 # --- MLP forward ----------------------------------------------------------------------
 
-RUST_MLP_MAX_WORK = 1_200_000
-"""Batch rows × multiply-adds per row up to which `mlp_forward` runs in Rust (larger batches
-go to torch, whose BLAS is faster there). Measured by `benchmarks/bench_mlp.py`."""
+RUST_MLP_MAX_WORK = 120_000_000 if _rust.mlp_kernel() == "avx2+fma" else 1_200_000
+"""Batch rows × multiply-adds per row up to which `mlp_forward` runs in Rust; larger batches
+go to torch. With the AVX2 + FMA kernel Rust measured faster than torch at every batch up to
+16,384 rows of a 39-64-64-4 network (112M multiply-adds), so the bound sits there; the
+portable kernel loses to torch's BLAS beyond about 1.2M. Measured by
+`python benchmarks/bench_mlp.py --sweep`."""
 
 _ACTIVATIONS: dict[type[nn.Module], str] = {
     nn.Tanh: "tanh",

@@ -12,7 +12,6 @@ from typing import Any
 import numpy as np
 import torch
 import torch.nn.functional as F
-from torch.autograd.function import once_differentiable
 
 from dtail import _rust
 
@@ -26,14 +25,31 @@ __all__ = [
 ]
 
 
-def _rust_ok(*tensors: torch.Tensor) -> bool:
-    return all(
-        t.device.type == "cpu" and t.dtype == torch.float32 and t.is_contiguous() for t in tensors
+_F32 = torch.float32
+
+
+def _rust_ok(a: torch.Tensor, b: torch.Tensor) -> bool:
+    return (
+        a.dtype is _F32
+        and b.dtype is _F32
+        and a.is_cpu
+        and b.is_cpu
+        and a.is_contiguous()
+        and b.is_contiguous()
     )
 
 
 def _scaled(grad: torch.Tensor, grad_out: torch.Tensor) -> torch.Tensor:
-    """`grad · grad_out`, skipping the multiplication for the usual upstream gradient of 1."""
+    """`grad · grad_out`, skipping the multiplication for the usual upstream gradient of 1.
+
+    The gradients are constants computed in the forward pass, so a second derivative
+    through them would silently be zero: a double backward is refused instead.
+    """
+    if torch.is_grad_enabled():
+        raise RuntimeError(
+            "dtail.losses run their backward in Rust and support no double backward "
+            "(create_graph=True); use the *_reference functions for higher-order gradients"
+        )
     return grad if grad_out.item() == 1.0 else grad * grad_out
 
 
@@ -73,7 +89,6 @@ class _ContrastiveCosine(torch.autograd.Function):
         return torch.from_numpy(loss)
 
     @staticmethod
-    @once_differentiable
     def backward(ctx: Any, grad_out: torch.Tensor) -> tuple[Any, ...]:
         return _scaled(ctx.grad, grad_out), None, None, None
 
@@ -94,10 +109,9 @@ def contrastive_cosine(
     """
     _check_pair(z, z_other, "z", "z_other")
     if _rust_ok(z, z_other):
-        same = np.ascontiguousarray(
-            same_task.detach().cpu().numpy() if isinstance(same_task, torch.Tensor) else same_task,
-            dtype=np.bool_,
-        )
+        if isinstance(same_task, torch.Tensor):
+            same_task = same_task.detach().cpu().numpy()
+        same = np.ascontiguousarray(same_task, dtype=np.bool_)
         if same.shape != (z.shape[0],):
             raise ValueError(f"same_task must have shape ({z.shape[0]},), got {same.shape}")
         return _ContrastiveCosine.apply(z, z_other, same, float(eps))
@@ -123,7 +137,6 @@ class _FeatureDistance(torch.autograd.Function):
         return torch.from_numpy(loss)
 
     @staticmethod
-    @once_differentiable
     def backward(ctx: Any, grad_out: torch.Tensor) -> tuple[Any, ...]:
         g = _scaled(ctx.grad, grad_out)
         return (
@@ -159,7 +172,6 @@ class _BCEWithLogits(torch.autograd.Function):
         return torch.from_numpy(loss)
 
     @staticmethod
-    @once_differentiable
     def backward(ctx: Any, grad_out: torch.Tensor) -> tuple[Any, ...]:
         gx, gy = ctx.grads
         return (

@@ -9,9 +9,8 @@ use crate::fastmath::{fast_exp, fast_ln1p_unit};
 #[inline]
 fn dot(a: &[f32], b: &[f32]) -> f32 {
     let mut acc = [0.0f32; 8];
-    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
-    let (ra, rb) = (ca.remainder(), cb.remainder());
-    for (x, y) in ca.zip(cb) {
+    let ((ca, ra), (cb, rb)) = (a.as_chunks::<8>(), b.as_chunks::<8>());
+    for (x, y) in ca.iter().zip(cb) {
         for k in 0..8 {
             acc[k] += x[k] * y[k];
         }
@@ -41,30 +40,161 @@ pub fn contrastive_cosine(
     check_len("z", z.len(), b, dim)?;
     check_len("z_other", z_other.len(), b, dim)?;
     check_len("grad_z", grad_z.len(), b, dim)?;
+    if dim == 0 {
+        return Err(CoreError::value("z must have at least one column"));
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU supports the features the function is compiled for.
+            return Ok(unsafe { contrastive_avx2(z, z_other, same_task, dim, eps, grad_z) });
+        }
+    }
+    Ok(contrastive_rows(
+        z, z_other, same_task, dim, eps, grad_z, dot3,
+    ))
+}
+
+/// [`contrastive_rows`] compiled for AVX2 + FMA (the same code, wider vectors).
+///
+/// SAFETY: the CPU has AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn contrastive_avx2(
+    z: &[f32],
+    z_other: &[f32],
+    same_task: &[bool],
+    dim: usize,
+    eps: f32,
+    grad_z: &mut [f32],
+) -> f32 {
+    // SAFETY (of the closure): this function only runs on CPUs with AVX2 and FMA.
+    contrastive_rows(z, z_other, same_task, dim, eps, grad_z, |a, b| unsafe {
+        dot3_avx2(a, b)
+    })
+}
+
+/// [`dot3`] with explicit 8-lane FMA accumulators, two per product.
+///
+/// SAFETY: the CPU has AVX2 and FMA; `z` and `o` have equal lengths.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn dot3_avx2(z: &[f32], o: &[f32]) -> (f32, f32, f32) {
+    use std::arch::x86_64::*;
+    #[inline(always)]
+    unsafe fn hsum(v: __m256) -> f32 {
+        let s = _mm_add_ps(_mm256_castps256_ps128(v), _mm256_extractf128_ps(v, 1));
+        let s = _mm_add_ps(s, _mm_movehl_ps(s, s));
+        _mm_cvtss_f32(_mm_add_ss(s, _mm_movehdup_ps(s)))
+    }
+    let n = z.len().min(o.len());
+    let (zp, op) = (z.as_ptr(), o.as_ptr());
+    let mut acc = [_mm256_setzero_ps(); 6];
+    let mut k = 0;
+    while k + 16 <= n {
+        let (x0, y0) = (_mm256_loadu_ps(zp.add(k)), _mm256_loadu_ps(op.add(k)));
+        let (x1, y1) = (
+            _mm256_loadu_ps(zp.add(k + 8)),
+            _mm256_loadu_ps(op.add(k + 8)),
+        );
+        acc[0] = _mm256_fmadd_ps(x0, x0, acc[0]);
+        acc[1] = _mm256_fmadd_ps(y0, y0, acc[1]);
+        acc[2] = _mm256_fmadd_ps(x0, y0, acc[2]);
+        acc[3] = _mm256_fmadd_ps(x1, x1, acc[3]);
+        acc[4] = _mm256_fmadd_ps(y1, y1, acc[4]);
+        acc[5] = _mm256_fmadd_ps(x1, y1, acc[5]);
+        k += 16;
+    }
+    let mut zz = hsum(_mm256_add_ps(acc[0], acc[3]));
+    let mut oo = hsum(_mm256_add_ps(acc[1], acc[4]));
+    let mut zo = hsum(_mm256_add_ps(acc[2], acc[5]));
+    while k < n {
+        let (x, y) = (*zp.add(k), *op.add(k));
+        zz += x * x;
+        oo += y * y;
+        zo += x * y;
+        k += 1;
+    }
+    (zz, oo, zo)
+}
+
+/// ⟨z, z⟩, ⟨o, o⟩ and ⟨z, o⟩ in one pass with 8 partial sums each.
+#[inline(always)]
+fn dot3(z: &[f32], o: &[f32]) -> (f32, f32, f32) {
+    let (mut zz, mut oo, mut zo) = ([0.0f32; 8], [0.0f32; 8], [0.0f32; 8]);
+    let ((cz, rz), (co, ro)) = (z.as_chunks::<8>(), o.as_chunks::<8>());
+    for (x, y) in cz.iter().zip(co) {
+        for k in 0..8 {
+            zz[k] += x[k] * x[k];
+            oo[k] += y[k] * y[k];
+            zo[k] += x[k] * y[k];
+        }
+    }
+    let (mut a, mut b, mut c) = (
+        zz.iter().sum::<f32>(),
+        oo.iter().sum::<f32>(),
+        zo.iter().sum::<f32>(),
+    );
+    for (x, y) in rz.iter().zip(ro) {
+        a += x * x;
+        b += y * y;
+        c += x * y;
+    }
+    (a, b, c)
+}
+
+/// The loss and its gradient over all rows (lengths already checked), in three passes so
+/// that each vectorizes: the three dot products of every row, then the per-row scalars
+/// (norms, cosines, gradient coefficients) across rows, then the gradient rows.
+#[inline(always)]
+fn contrastive_rows(
+    z: &[f32],
+    z_other: &[f32],
+    same_task: &[bool],
+    dim: usize,
+    eps: f32,
+    grad_z: &mut [f32],
+    dot3: impl Fn(&[f32], &[f32]) -> (f32, f32, f32),
+) -> f32 {
+    let b = same_task.len();
     let inv_b = 1.0 / b as f32;
+    let (mut zz, mut oo, mut zo) = (vec![0.0f32; b], vec![0.0f32; b], vec![0.0f32; b]);
+    for (i, (zi, oi)) in z
+        .chunks_exact(dim)
+        .zip(z_other.chunks_exact(dim))
+        .enumerate()
+    {
+        (zz[i], oo[i], zo[i]) = dot3(zi, oi);
+    }
+    // Per row: coefficient a of o and c of z in the gradient; zz and zo are reused for them.
     let mut total = 0.0f32;
-    for i in 0..b {
-        let (zi, oi) = (&z[i * dim..(i + 1) * dim], &z_other[i * dim..(i + 1) * dim]);
-        let nz_raw = dot(zi, zi).sqrt();
-        let no_raw = dot(oi, oi).sqrt();
+    for (((zz, oo), zo), &same) in zz.iter_mut().zip(&oo).zip(zo.iter_mut()).zip(same_task) {
+        let nz_raw = zz.sqrt();
         let nz = nz_raw.max(eps);
-        let no = no_raw.max(eps);
-        let cos = dot(zi, oi) / (nz * no);
-        let sign = if same_task[i] { -1.0 } else { 1.0 };
+        let r = 1.0 / (nz * oo.sqrt().max(eps));
+        let cos = *zo * r;
+        let sign = if same { -inv_b } else { inv_b };
         total += sign * cos;
         // d cos / d z = o / (|z| |o|) − cos z / |z|²  (the clamp, when active, is constant)
-        let a = sign * inv_b / (nz * no);
-        let c = if nz_raw > eps {
-            sign * inv_b * cos / (nz * nz)
+        *zo = sign * r;
+        *zz = if nz_raw > eps {
+            sign * cos / (nz * nz)
         } else {
             0.0
         };
-        let gi = &mut grad_z[i * dim..(i + 1) * dim];
-        for k in 0..dim {
-            gi[k] = a * oi[k] - c * zi[k];
+    }
+    let rows = z
+        .chunks_exact(dim)
+        .zip(z_other.chunks_exact(dim))
+        .zip(grad_z.chunks_exact_mut(dim))
+        .zip(zo.iter().zip(&zz));
+    for (((zi, oi), gi), (&a, &c)) in rows {
+        for ((g, &o), &x) in gi.iter_mut().zip(oi).zip(zi) {
+            *g = a * o - c * x;
         }
     }
-    Ok(total * inv_b)
+    total
 }
 
 /// Batch mean of the p-norm of `f_a − f_b` (p ≥ 1, or infinity). Writes d loss / d f_a
@@ -158,6 +288,35 @@ pub fn bce_with_logits(
     check_len("targets", targets.len(), n, 1)?;
     check_len("grad_logits", grad_logits.len(), n, 1)?;
     check_len("grad_targets", grad_targets.len(), n, 1)?;
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU supports the features the function is compiled for.
+            return Ok(unsafe { bce_avx2(logits, targets, grad_logits, grad_targets) });
+        }
+    }
+    Ok(bce_values(logits, targets, grad_logits, grad_targets))
+}
+
+/// [`bce_values`] compiled for AVX2 + FMA.
+///
+/// SAFETY: the CPU has AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn bce_avx2(logits: &[f32], targets: &[f32], gx: &mut [f32], gy: &mut [f32]) -> f32 {
+    bce_values(logits, targets, gx, gy)
+}
+
+/// The loss and both gradients (lengths already checked).
+#[inline(always)]
+fn bce_values(
+    logits: &[f32],
+    targets: &[f32],
+    grad_logits: &mut [f32],
+    grad_targets: &mut [f32],
+) -> f32 {
+    let n = logits.len();
     let inv_n = 1.0 / n as f32;
     let mut acc = [0.0f32; 8];
     for (((x, y), gx), gy) in logits
@@ -187,7 +346,7 @@ pub fn bce_with_logits(
         let (x, y) = (logits[i], targets[i]);
         total += x.max(0.0) - x * y + fast_ln1p_unit(fast_exp(-x.abs()));
     }
-    Ok(total * inv_n)
+    total * inv_n
 }
 
 #[cfg(test)]
@@ -256,5 +415,34 @@ mod tests {
         assert!((loss - expect).abs() < 1e-6, "{loss} {expect}");
         assert!((gx[0] - (-0.125)).abs() < 1e-7);
         assert!(gx.iter().all(|g| g.is_finite()));
+    }
+}
+#[cfg(test)]
+mod tmp_probe {
+    #[test]
+    #[ignore]
+    fn probe() {
+        let (b, d) = (256usize, 64usize);
+        let z: Vec<f32> = (0..b * d)
+            .map(|i| ((i * 7919) % 101) as f32 / 50.0 - 1.0)
+            .collect();
+        let o: Vec<f32> = (0..b * d)
+            .map(|i| ((i * 104729) % 97) as f32 / 48.0 - 1.0)
+            .collect();
+        let same: Vec<bool> = (0..b).map(|i| i % 3 == 0).collect();
+        let mut g = vec![0.0f32; b * d];
+        let t = std::time::Instant::now();
+        let mut acc = 0.0;
+        for _ in 0..10000 {
+            acc += super::contrastive_cosine(&z, &o, &same, d, 1e-8, &mut g).unwrap();
+        }
+        println!("kernel only: {:?} {acc}", t.elapsed() / 10000);
+        let t = std::time::Instant::now();
+        for _ in 0..10000 {
+            let mut g2 = vec![0.0f32; b * d];
+            acc += super::contrastive_cosine(&z, &o, &same, d, 1e-8, &mut g2).unwrap();
+            std::hint::black_box(&g2);
+        }
+        println!("with alloc: {:?} {acc}", t.elapsed() / 10000);
     }
 }

@@ -158,6 +158,19 @@ fn apply(activation: Activation, v: &mut [f32]) {
     }
 }
 
+/// The kernel [`forward`] runs on this CPU: `"avx2+fma"` (row-tiled, multithreaded for
+/// large batches) or `"generic"`.
+pub fn kernel() -> &'static str {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            return "avx2+fma";
+        }
+    }
+    "generic"
+}
+
 /// Runs `rows` inputs `x` (`rows × n_in` of the first layer) through `layers` into `out`
 /// (`rows × n_out` of the last layer).
 pub fn forward(layers: &[Dense<'_>], x: &[f32], rows: usize, out: &mut [f32]) -> CoreResult<()> {
@@ -180,8 +193,12 @@ pub fn forward(layers: &[Dense<'_>], x: &[f32], rows: usize, out: &mut [f32]) ->
     {
         if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
         {
-            // SAFETY: the CPU supports the features the function is compiled for.
-            unsafe { forward_avx2_fma(layers, x, rows, out) };
+            if rows >= avx2::TILE {
+                forward_parallel(layers, x, rows, out);
+            } else {
+                // SAFETY: the CPU supports the features the function is compiled for.
+                unsafe { forward_avx2_fma(layers, x, rows, out) };
+            }
             return Ok(());
         }
     }
@@ -206,6 +223,35 @@ unsafe fn forward_avx2_fma(layers: &[Dense<'_>], x: &[f32], rows: usize, out: &m
             current = next;
         }
     }
+}
+
+/// Rows per thread below which one thread does the whole batch (a thread start costs about
+/// as much as this many rows of a 39-64-64-4 network).
+#[cfg(target_arch = "x86_64")]
+const ROWS_PER_THREAD: usize = 512;
+
+/// The row-tiled AVX2 kernel, split over rayon's worker threads by blocks of rows for
+/// large batches. Only called when the CPU has AVX2 and FMA and `rows >= TILE`.
+#[cfg(target_arch = "x86_64")]
+fn forward_parallel(layers: &[Dense<'_>], x: &[f32], rows: usize, out: &mut [f32]) {
+    use rayon::prelude::*;
+    let n_threads = rayon::current_num_threads()
+        .min(rows / ROWS_PER_THREAD)
+        .max(1);
+    let (n_in, n_out) = (layers[0].n_in, layers[layers.len() - 1].n_out);
+    if n_threads == 1 {
+        // SAFETY: the caller checked the CPU features and the shapes.
+        unsafe { avx2::forward_tiled(layers, x, rows, out) };
+        return;
+    }
+    let per = rows.div_ceil(n_threads).div_ceil(avx2::TILE) * avx2::TILE;
+    x.par_chunks(per * n_in)
+        .zip(out.par_chunks_mut(per * n_out))
+        .for_each(|(xs, os)| {
+            let r = os.len() / n_out;
+            // SAFETY: as above; each task writes its own rows of `out`.
+            unsafe { avx2::forward_tiled(layers, xs, r, os) }
+        });
 }
 
 /// Explicit AVX2 + FMA kernels (selected at run time when the CPU has them).
@@ -303,6 +349,101 @@ mod avx2 {
                 *yp.add(i * n_out + o) = s + l.bias.map_or(0.0, |b| b[o]);
             }
             i += 1;
+        }
+    }
+
+    /// Rows per tile of the tiled kernel (two 8-lane vectors).
+    pub const TILE: usize = 16;
+
+    /// Forward pass over tiles of `TILE` rows held feature-major (`tile[k * TILE + r]` is
+    /// feature k of row r), so that each weight is broadcast once per tile and every
+    /// multiply-add is a full vector without horizontal sums.
+    ///
+    /// SAFETY: the caller checked the shapes and that the CPU has AVX2 and FMA.
+    #[target_feature(enable = "avx2,fma")]
+    pub unsafe fn forward_tiled(layers: &[Dense<'_>], x: &[f32], rows: usize, out: &mut [f32]) {
+        let width = layers
+            .iter()
+            .map(|l| l.n_in.max(l.n_out))
+            .max()
+            .unwrap_or(0);
+        let (mut a, mut b) = (vec![0.0f32; width * TILE], vec![0.0f32; width * TILE]);
+        let n_in = layers[0].n_in;
+        let n_out = layers[layers.len() - 1].n_out;
+        let mut r0 = 0;
+        while r0 < rows {
+            let nr = (rows - r0).min(TILE);
+            for (r, row) in x[r0 * n_in..(r0 + nr) * n_in]
+                .chunks_exact(n_in)
+                .enumerate()
+            {
+                for (k, v) in row.iter().enumerate() {
+                    a[k * TILE + r] = *v;
+                }
+            }
+            if nr < TILE {
+                for k in 0..n_in {
+                    a[k * TILE + nr..(k + 1) * TILE].fill(0.0);
+                }
+            }
+            for l in layers {
+                dense_tile(l, &a, &mut b);
+                activate(l.activation, &mut b[..l.n_out * TILE]);
+                std::mem::swap(&mut a, &mut b);
+            }
+            for (r, row) in out[r0 * n_out..(r0 + nr) * n_out]
+                .chunks_exact_mut(n_out)
+                .enumerate()
+            {
+                for (o, v) in row.iter_mut().enumerate() {
+                    *v = a[o * TILE + r];
+                }
+            }
+            r0 += TILE;
+        }
+    }
+
+    /// One layer on a feature-major tile: `y[o] = b[o] + Σ_k W[o, k] x[k]`, four outputs at
+    /// a time (eight accumulators).
+    ///
+    /// SAFETY: `x` holds `n_in × TILE` and `y` `n_out × TILE` values; AVX2 + FMA.
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn dense_tile(l: &Dense<'_>, x: &[f32], y: &mut [f32]) {
+        let (n_in, n_out) = (l.n_in, l.n_out);
+        let (w, xp, yp) = (l.weight.as_ptr(), x.as_ptr(), y.as_mut_ptr());
+        let bias = |o: usize| _mm256_set1_ps(l.bias.map_or(0.0, |b| b[o]));
+        let mut o = 0;
+        while o + 4 <= n_out {
+            let mut acc = [_mm256_setzero_ps(); 8];
+            for j in 0..4 {
+                acc[2 * j] = bias(o + j);
+                acc[2 * j + 1] = acc[2 * j];
+            }
+            for k in 0..n_in {
+                let x0 = _mm256_loadu_ps(xp.add(k * TILE));
+                let x1 = _mm256_loadu_ps(xp.add(k * TILE + 8));
+                for j in 0..4 {
+                    let wv = _mm256_broadcast_ss(&*w.add((o + j) * n_in + k));
+                    acc[2 * j] = _mm256_fmadd_ps(wv, x0, acc[2 * j]);
+                    acc[2 * j + 1] = _mm256_fmadd_ps(wv, x1, acc[2 * j + 1]);
+                }
+            }
+            for j in 0..4 {
+                _mm256_storeu_ps(yp.add((o + j) * TILE), acc[2 * j]);
+                _mm256_storeu_ps(yp.add((o + j) * TILE + 8), acc[2 * j + 1]);
+            }
+            o += 4;
+        }
+        while o < n_out {
+            let (mut a0, mut a1) = (bias(o), bias(o));
+            for k in 0..n_in {
+                let wv = _mm256_broadcast_ss(&*w.add(o * n_in + k));
+                a0 = _mm256_fmadd_ps(wv, _mm256_loadu_ps(xp.add(k * TILE)), a0);
+                a1 = _mm256_fmadd_ps(wv, _mm256_loadu_ps(xp.add(k * TILE + 8)), a1);
+            }
+            _mm256_storeu_ps(yp.add(o * TILE), a0);
+            _mm256_storeu_ps(yp.add(o * TILE + 8), a1);
+            o += 1;
         }
     }
 
@@ -446,6 +587,9 @@ mod tests {
             (8, 8, 4),
             (3, 5, 1),
             (17, 64, 9),
+            (39, 13, 16),
+            (5, 6, 37),
+            (39, 64, 1100),
         ] {
             let w: Vec<f32> = (0..n_in * n_out)
                 .map(|i| ((i * 37 % 101) as f32 - 50.0) / 50.0)
@@ -477,6 +621,53 @@ mod tests {
                         "{n_in} {n_out} {rows}"
                     );
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn tiled_and_threaded_paths_match_generic_on_deep_nets() {
+        // widths that grow and shrink (the tile buffers swap), no bias on the last layer, and
+        // row counts below, at and above a tile and above the threading threshold
+        let sizes = [39usize, 64, 7, 64, 4];
+        let ws: Vec<Vec<f32>> = sizes
+            .windows(2)
+            .enumerate()
+            .map(|(j, p)| {
+                (0..p[0] * p[1])
+                    .map(|i| (((i + j) * 37 % 101) as f32 - 50.0) / 200.0)
+                    .collect()
+            })
+            .collect();
+        let bs: Vec<Vec<f32>> = sizes[1..]
+            .iter()
+            .map(|&n| (0..n).map(|i| i as f32 / 20.0 - 0.5).collect())
+            .collect();
+        let acts = [
+            Activation::Tanh,
+            Activation::Relu,
+            Activation::Tanh,
+            Activation::Identity,
+        ];
+        let layers: Vec<Dense<'_>> = (0..4)
+            .map(|j| Dense {
+                weight: &ws[j],
+                bias: if j == 3 { None } else { Some(&bs[j]) },
+                n_in: sizes[j],
+                n_out: sizes[j + 1],
+                activation: acts[j],
+            })
+            .collect();
+        for rows in [15usize, 16, 33, 1024, 2051] {
+            let x: Vec<f32> = (0..rows * 39)
+                .map(|i| ((i * 7 % 23) as f32 - 11.0) / 7.0)
+                .collect();
+            let mut fast = vec![0.0f32; rows * 4];
+            forward(&layers, &x, rows, &mut fast).unwrap();
+            let mut slow = vec![0.0f32; rows * 4];
+            forward_impl::<false>(&layers, &x, rows, &mut slow);
+            for (a, b) in fast.iter().zip(&slow) {
+                assert!((a - b).abs() < 1e-5, "rows {rows}: {a} vs {b}");
             }
         }
     }

@@ -865,6 +865,12 @@ impl PyMlpPlan {
     }
 }
 
+/// The MLP kernel this CPU runs: "avx2+fma" or "generic".
+#[pyfunction]
+fn mlp_kernel() -> &'static str {
+    mlp::kernel()
+}
+
 impl PyMlpPlan {
     fn with_layers<R>(
         &self,
@@ -1034,6 +1040,7 @@ fn _rust(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyBernoulli>()?;
     m.add_class::<PyForgettingCurve>()?;
     m.add_function(wrap_pyfunction!(gae, m)?)?;
+    m.add_function(wrap_pyfunction!(mlp_kernel, m)?)?;
     m.add_function(wrap_pyfunction!(rewards_from_logits, m)?)?;
     m.add_function(wrap_pyfunction!(contrastive_cosine, m)?)?;
     m.add_function(wrap_pyfunction!(feature_distance, m)?)?;

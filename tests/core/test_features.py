@@ -124,6 +124,16 @@ def test_mlp_forward_matches_torch(
     )
 
 
+@pytest.mark.parametrize("batch", [16, 1023, 2500])
+def test_mlp_forward_large_batches_match_torch(batch: int) -> None:
+    # the row-tiled kernel, and above 1024 rows its multithreaded split with a partial tile
+    m = make_mlp([39, 64, 64, 4], nn.Tanh, 3)
+    x = torch.randn(batch, 39) * 2
+    with torch.no_grad():
+        ref = m(x)
+    torch.testing.assert_close(mlp_forward(x, m, backend="rust"), ref, atol=1e-5, rtol=1e-5)
+
+
 def test_mlp_sees_optimizer_steps_without_copying() -> None:
     m = make_mlp([5, 8, 2], nn.Tanh, 0)
     x = torch.randn(4, 5)

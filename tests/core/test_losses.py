@@ -165,3 +165,16 @@ def test_rust_boundary_errors() -> None:
         )
     with pytest.raises(ValueError, match="C-contiguous"):
         _rust.bce_with_logits(np.zeros(8, np.float32)[::2], np.zeros(4, np.float32))
+
+
+def test_upstream_gradient_scales_and_double_backward_is_refused() -> None:
+    z, zo, same = _pair(1, 8, 5)
+    z1 = z.clone().requires_grad_(True)
+    z2 = z.clone().requires_grad_(True)
+    (3.0 * losses.contrastive_cosine(z1, zo, same)).backward()
+    (3.0 * losses.contrastive_cosine_reference(z2, zo, same)).backward()
+    torch.testing.assert_close(z1.grad, z2.grad, **TOL)
+    x = torch.randn(6, requires_grad=True)
+    loss = losses.bce_with_logits(x, torch.rand(6))
+    with pytest.raises(RuntimeError, match="double backward"):
+        torch.autograd.grad(loss, x, create_graph=True)
