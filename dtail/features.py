@@ -180,11 +180,11 @@ def build_inputs(
 
 # --- MLP forward ----------------------------------------------------------------------
 
-RUST_MLP_MAX_WORK = 120_000_000 if _rust.mlp_kernel() == "avx2+fma" else 1_200_000
+RUST_MLP_MAX_WORK = 4_000_000 if _rust.mlp_kernel() == "avx2+fma" else 1_200_000
 """Batch rows × multiply-adds per row up to which `mlp_forward` runs in Rust; larger batches
-go to torch. With the AVX2 + FMA kernel Rust measured faster than torch at every batch up to
-16,384 rows of a 39-64-64-4 network (112M multiply-adds), so the bound sits there; the
-portable kernel loses to torch's BLAS beyond about 1.2M. Measured by
+go to torch, whose BLAS uses every core. On the 2-core benchmark machine the single-threaded
+AVX2 + FMA kernel beat torch up to 512 rows of a 39-64-64-4 network (3.5M multiply-adds) and
+lost at 1024–2048; the portable kernel loses beyond about 1.2M. Measured by
 `python benchmarks/bench_mlp.py --sweep`."""
 
 _ACTIVATIONS: dict[type[nn.Module], str] = {

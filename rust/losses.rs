@@ -417,32 +417,3 @@ mod tests {
         assert!(gx.iter().all(|g| g.is_finite()));
     }
 }
-#[cfg(test)]
-mod tmp_probe {
-    #[test]
-    #[ignore]
-    fn probe() {
-        let (b, d) = (256usize, 64usize);
-        let z: Vec<f32> = (0..b * d)
-            .map(|i| ((i * 7919) % 101) as f32 / 50.0 - 1.0)
-            .collect();
-        let o: Vec<f32> = (0..b * d)
-            .map(|i| ((i * 104729) % 97) as f32 / 48.0 - 1.0)
-            .collect();
-        let same: Vec<bool> = (0..b).map(|i| i % 3 == 0).collect();
-        let mut g = vec![0.0f32; b * d];
-        let t = std::time::Instant::now();
-        let mut acc = 0.0;
-        for _ in 0..10000 {
-            acc += super::contrastive_cosine(&z, &o, &same, d, 1e-8, &mut g).unwrap();
-        }
-        println!("kernel only: {:?} {acc}", t.elapsed() / 10000);
-        let t = std::time::Instant::now();
-        for _ in 0..10000 {
-            let mut g2 = vec![0.0f32; b * d];
-            acc += super::contrastive_cosine(&z, &o, &same, d, 1e-8, &mut g2).unwrap();
-            std::hint::black_box(&g2);
-        }
-        println!("with alloc: {:?} {acc}", t.elapsed() / 10000);
-    }
-}

@@ -158,8 +158,8 @@ fn apply(activation: Activation, v: &mut [f32]) {
     }
 }
 
-/// The kernel [`forward`] runs on this CPU: `"avx2+fma"` (row-tiled, multithreaded for
-/// large batches) or `"generic"`.
+/// The kernel [`forward`] runs on this CPU: `"avx2+fma"` (row-tiled from 16 rows) or
+/// `"generic"`.
 pub fn kernel() -> &'static str {
     #[cfg(target_arch = "x86_64")]
     {
@@ -193,10 +193,10 @@ pub fn forward(layers: &[Dense<'_>], x: &[f32], rows: usize, out: &mut [f32]) ->
     {
         if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
         {
+            // SAFETY: the CPU supports the features the functions are compiled for.
             if rows >= avx2::TILE {
-                forward_parallel(layers, x, rows, out);
+                unsafe { avx2::forward_tiled(layers, x, rows, out) };
             } else {
-                // SAFETY: the CPU supports the features the function is compiled for.
                 unsafe { forward_avx2_fma(layers, x, rows, out) };
             }
             return Ok(());
@@ -223,35 +223,6 @@ unsafe fn forward_avx2_fma(layers: &[Dense<'_>], x: &[f32], rows: usize, out: &m
             current = next;
         }
     }
-}
-
-/// Rows per thread below which one thread does the whole batch (a thread start costs about
-/// as much as this many rows of a 39-64-64-4 network).
-#[cfg(target_arch = "x86_64")]
-const ROWS_PER_THREAD: usize = 512;
-
-/// The row-tiled AVX2 kernel, split over rayon's worker threads by blocks of rows for
-/// large batches. Only called when the CPU has AVX2 and FMA and `rows >= TILE`.
-#[cfg(target_arch = "x86_64")]
-fn forward_parallel(layers: &[Dense<'_>], x: &[f32], rows: usize, out: &mut [f32]) {
-    use rayon::prelude::*;
-    let n_threads = rayon::current_num_threads()
-        .min(rows / ROWS_PER_THREAD)
-        .max(1);
-    let (n_in, n_out) = (layers[0].n_in, layers[layers.len() - 1].n_out);
-    if n_threads == 1 {
-        // SAFETY: the caller checked the CPU features and the shapes.
-        unsafe { avx2::forward_tiled(layers, x, rows, out) };
-        return;
-    }
-    let per = rows.div_ceil(n_threads).div_ceil(avx2::TILE) * avx2::TILE;
-    x.par_chunks(per * n_in)
-        .zip(out.par_chunks_mut(per * n_out))
-        .for_each(|(xs, os)| {
-            let r = os.len() / n_out;
-            // SAFETY: as above; each task writes its own rows of `out`.
-            unsafe { avx2::forward_tiled(layers, xs, r, os) }
-        });
 }
 
 /// Explicit AVX2 + FMA kernels (selected at run time when the CPU has them).
@@ -523,7 +494,11 @@ mod tests {
     #[test]
     #[ignore = "timing probe: cargo test --release -- --ignored --nocapture"]
     fn timing_probe() {
-        let (n_in, h, rows) = (39usize, 64usize, 64usize);
+        let (n_in, h, rows) = (
+            39usize,
+            64usize,
+            std::env::var("PROBE_ROWS").map_or(64, |v| v.parse().unwrap_or(64)),
+        );
         let w1: Vec<f32> = (0..n_in * h)
             .map(|i| ((i * 37 % 101) as f32 - 50.0) / 500.0)
             .collect();
@@ -572,6 +547,15 @@ mod tests {
             apply(Activation::Tanh, &mut v);
         }
         println!("tanh x{}: {:?}", rows * 128, t0.elapsed() / 1000);
+        #[cfg(target_arch = "x86_64")]
+        {
+            let t0 = std::time::Instant::now();
+            for _ in 0..1000 {
+                // SAFETY: probe on a machine with AVX2 + FMA
+                unsafe { avx2::activate(Activation::Tanh, &mut v) };
+            }
+            println!("tanh8 x{}: {:?}", rows * 128, t0.elapsed() / 1000);
+        }
         let mut y = vec![0.0f32; rows * h];
         let t0 = std::time::Instant::now();
         for _ in 0..1000 {
@@ -628,7 +612,7 @@ mod tests {
     #[test]
     fn tiled_and_threaded_paths_match_generic_on_deep_nets() {
         // widths that grow and shrink (the tile buffers swap), no bias on the last layer, and
-        // row counts below, at and above a tile and above the threading threshold
+        // row counts below, at and above a tile, with partial last tiles
         let sizes = [39usize, 64, 7, 64, 4];
         let ws: Vec<Vec<f32>> = sizes
             .windows(2)

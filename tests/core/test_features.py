@@ -126,7 +126,7 @@ def test_mlp_forward_matches_torch(
 
 @pytest.mark.parametrize("batch", [16, 1023, 2500])
 def test_mlp_forward_large_batches_match_torch(batch: int) -> None:
-    # the row-tiled kernel, and above 1024 rows its multithreaded split with a partial tile
+    # the row-tiled kernel, with and without a partial last tile
     m = make_mlp([39, 64, 64, 4], nn.Tanh, 3)
     x = torch.randn(batch, 39) * 2
     with torch.no_grad():
