@@ -25,10 +25,12 @@ def per_call_seconds(fn: Callable[[], object], *, min_time: float = 0.05) -> flo
 def compare(
     candidates: dict[str, Callable[[], object]], *, repeats: int = 5, min_time: float = 0.05
 ) -> dict[str, float]:
-    """Median seconds per call of each candidate, measured interleaved `repeats` times."""
+    """Median seconds per call of each candidate, measured interleaved `repeats` times; the
+    order of the candidates alternates between repeats so neither always runs first."""
     samples: dict[str, list[float]] = {k: [] for k in candidates}
-    for _ in range(repeats):
-        for name, fn in candidates.items():
+    items = list(candidates.items())
+    for r in range(repeats):
+        for name, fn in items if r % 2 == 0 else reversed(items):
             samples[name].append(per_call_seconds(fn, min_time=min_time))
     return {k: statistics.median(v) for k, v in samples.items()}
 

@@ -3,9 +3,11 @@ contrastive_cosine on 256 × 64, bce_with_logits on 512."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import torch
 import torch.nn.functional as F
-from _timing import compare, report
+from _timing import compare, fmt, report
 
 
 def run(repeats: int = 5) -> list[dict[str, object]]:
@@ -42,11 +44,38 @@ def run(repeats: int = 5) -> list[dict[str, object]]:
     def torch_b() -> None:
         F.binary_cross_entropy_with_logits(logits, targets).backward()
 
-    times = compare({"dtail bce_with_logits": ours_b, "torch reference": torch_b}, repeats=repeats)
+    times = compare(
+        {
+            "dtail bce_with_logits": ours_b,
+            "torch reference": torch_b,
+            "empty autograd.Function": lambda: _Empty.apply(logits).backward(),
+        },
+        repeats=repeats,
+    )
     rows += report(
         "bce_with_logits fwd+bwd, 512", times, "dtail bce_with_logits", {"torch reference": 2}
     )
+    floor = times["empty autograd.Function"]
+    print(
+        f"  floor: an autograd.Function that computes nothing (it allocates its 0-d output "
+        f"and a zero gradient) costs {fmt(floor).strip()} forward + backward; the torch "
+        f"reference costs {times['torch reference'] / floor:.2f}× that, dtail's BCE "
+        f"{times['dtail bce_with_logits'] / floor:.2f}×"
+    )
     return rows
+
+
+class _Empty(torch.autograd.Function):
+    """The cheapest possible custom Function: a precomputed zero gradient, no work."""
+
+    @staticmethod
+    def forward(ctx: Any, x: torch.Tensor) -> torch.Tensor:
+        ctx.grad = torch.zeros_like(x)
+        return x.new_zeros(())
+
+    @staticmethod
+    def backward(ctx: Any, grad_out: torch.Tensor) -> torch.Tensor:
+        return ctx.grad
 
 
 if __name__ == "__main__":

@@ -308,6 +308,13 @@ def mlp_forward(x: Any, module: nn.Module, *, backend: str = "auto") -> Any:
     compiled = compile_mlp(module)
     plan = compiled.plan
     is_tensor = isinstance(x, torch.Tensor)
+    if (
+        backend == "auto"
+        and is_tensor
+        and x.ndim == 2
+        and x.shape[0] * compiled.flops_per_row > RUST_MLP_MAX_WORK
+    ):
+        backend = "torch"  # large batches go straight to torch, without touching the input
     if backend != "torch" and plan is not None and (not is_tensor or x.device.type == "cpu"):
         xs = as_f32(x.detach().numpy() if is_tensor else x, "x")
         if xs.ndim == 1:
