@@ -259,11 +259,13 @@ def ppo_update(
     vf_coef: float,
     max_grad_norm: float,
     target_kl: float | None = None,
+    extra_loss: Callable[[], torch.Tensor] | None = None,
 ) -> PPOStats:
     """The clipped-surrogate PPO update (as stable-baselines3 computes it: advantages
     normalized per minibatch, unclipped value loss).
 
-    `evaluate(inputs, critic_inputs, actions)` returns (log_probs, entropy, values).
+    `evaluate(inputs, critic_inputs, actions)` returns (log_probs, entropy, values);
+    `extra_loss()`, if given, is added to every minibatch's loss (e.g. a distillation term).
     """
     n = inputs.shape[0]
     stats = {"pg": [], "vf": [], "ent": [], "kl": [], "clip": []}
@@ -281,6 +283,8 @@ def ppo_update(
             pg = -torch.min(adv * ratio, adv * ratio.clamp(1 - clip_range, 1 + clip_range)).mean()
             vf = (returns[idx] - v).pow(2).mean()
             loss = pg + vf_coef * vf - ent_coef * ent.mean()
+            if extra_loss is not None:
+                loss = loss + extra_loss()
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             nn.utils.clip_grad_norm_(parameters, max_grad_norm)

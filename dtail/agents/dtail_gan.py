@@ -135,6 +135,13 @@ class DTAILGANConfig:
     every weight tried stopped learning, see docs/results.md)."""
     bc_weight: float = 0.0
     """Weight of an optional behaviour-cloning loss on demo pairs."""
+    distill_weight: float = 0.0
+    """Source retention during adaptation: weight of a distillation term added to every PPO
+    minibatch loss of the adaptation phase (target iterations and reviews alike),
+    w · mean ‖G(E(ŝ)) − a₀(ŝ)‖² over source demonstration states ŝ, where a₀ are the actor's
+    mean actions on those states when adaptation began (0: off, the thesis' algorithm)."""
+    distill_batch_size: int = 256
+    """Source states per PPO minibatch for the distillation term."""
     aux_steps: int = 4
     """Minibatches of step 4 (contrastive / generator / BC) per iteration."""
     aux_batch_size: int = 256
@@ -168,6 +175,7 @@ class DTAILGANConfig:
             "batch_size",
             "disc_batch_size",
             "aux_batch_size",
+            "distill_batch_size",
             "eval_episodes",
         )
         for name in positive:
@@ -197,6 +205,7 @@ class DTAILGANConfig:
             "sigma_aug",
             "gen_adv_weight",
             "bc_weight",
+            "distill_weight",
             "obs_norm_epsilon",
             "obs_clip",
         ):
@@ -290,6 +299,8 @@ class DTAILGAN:
         self.history: list[dict[str, Any]] = []
         self.schedule_state: dict[str, Any] | None = None
         self.best: dict[str, Any] | None = None
+        # source demo inputs and the actor's mean actions on them when adaptation began
+        self.anchor: dict[str, np.ndarray] | None = None
         self._envs: dict[int, list[Any]] = {}
         self._replays: dict[int, ReplayBuffer] = {}
         self._refresh_layouts()
@@ -631,6 +642,7 @@ class DTAILGAN:
             vf_coef=cfg.vf_coef,
             max_grad_norm=cfg.max_grad_norm,
             target_kl=cfg.target_kl,
+            extra_loss=self._distill_loss if phase == "adapt" and self.anchor else None,
         )
         # 4. contrastive loss, generator's adversarial loss, optional BC
         aux = self._aux_steps(c, adapting=phase == "adapt")
@@ -654,6 +666,17 @@ class DTAILGAN:
         p.iterations += 1
         p.task_iterations[c] += 1
         return stats
+
+    def _distill_loss(self) -> torch.Tensor:
+        """The distillation term on a minibatch of source demo states (see `distill_weight`)."""
+        assert self.anchor is not None
+        cfg = self.config
+        idx = self._rng.integers(0, len(self.anchor["obs"]), cfg.distill_batch_size)
+        x = torch.from_numpy(self.anchor["obs"][idx])
+        a0 = torch.from_numpy(self.anchor["act"][idx])
+        mask = torch.from_numpy(self._mask(0))
+        mean = self.generator(self.embedding(x))
+        return cfg.distill_weight * ((mean - a0).pow(2) * mask).sum(1).mean()
 
     def _aux_steps(self, c: int, *, adapting: bool) -> dict[str, float]:
         cfg = self.config
@@ -774,6 +797,11 @@ class DTAILGAN:
         if self.schedule_state is not None:
             schedule.load_state_dict(self.schedule_state)
         self._schedule = schedule
+        if self.config.distill_weight > 0 and self.anchor is None:
+            src = self.source.buffer
+            assert src is not None
+            obs = np.array(src.obs, dtype=np.float32)  # a copy: the view is read-only
+            self.anchor = {"obs": obs, "act": self._mean_actions(obs).astype(np.float32)}
 
         def pick() -> int:
             review = schedule.step()
@@ -981,6 +1009,7 @@ class DTAILGAN:
             "schedule_state": self.schedule_state,
             "agent_replays": {c: _buffer_bytes(b) for c, b in self._replays.items()},
             "best": self.best,
+            "anchor": self.anchor,
         }
 
     def save(self, path: str | os.PathLike[str]) -> Path:
@@ -1070,6 +1099,7 @@ class DTAILGAN:
         agent.schedule_state = state["schedule_state"]
         agent._replays = {int(c): _buffer_from_bytes(b) for c, b in state["agent_replays"].items()}
         agent.best = state.get("best")
+        agent.anchor = state.get("anchor")
         return agent
 
     def close(self) -> None:

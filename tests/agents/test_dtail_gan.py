@@ -155,6 +155,38 @@ def test_forgetting_curve_and_never_in_the_loop(demos) -> None:
         assert reviews == (sched.reviews if expect is None else expect)
 
 
+def test_distillation_holds_the_source_actions(demos, tmp_path) -> None:
+    # the same source agent adapted with and without the distillation term (`never`: no
+    # reviews, so only the distillation can keep the source): its source actions on the
+    # source demo states drift less with it, and the anchor survives a checkpoint
+    def drift(weight: float) -> float:
+        agent = make(demos, distill_weight=weight, lr=3e-3)
+        agent.train(64 * 2)
+        agent.adapt(
+            "cartpole-continuous",
+            demos["cartpole-continuous"],
+            schedule=Never(),
+            total_timesteps=64 * 8,
+        )
+        if weight == 0:
+            assert agent.anchor is None
+            obs = np.array(agent.source.buffer.obs)
+            start = make(demos, lr=3e-3)
+            start.train(64 * 2)
+            start._add_task("cartpole-continuous", demos["cartpole-continuous"])
+            a0 = start._mean_actions(obs)
+        else:
+            assert agent.anchor is not None
+            obs, a0 = agent.anchor["obs"], agent.anchor["act"]
+            agent.save(tmp_path / "d.pt")
+            loaded = DTAILGAN.load(tmp_path / "d.pt", verbose=0)
+            np.testing.assert_array_equal(loaded.anchor["act"], a0)
+        return float(np.mean((agent._mean_actions(obs)[:, :1] - a0[:, :1]) ** 2))
+
+    free, held = drift(0.0), drift(10.0)
+    assert held < 0.5 * free, (held, free)
+
+
 def test_bad_input(demos, tmp_path) -> None:
     with pytest.raises(ValueError, match=r"obs \(T\+1, 4\).*obs \(T\+1, 3\)"):
         DTAILGAN("pendulum", demos["cartpole-continuous"], config=DTAILGANConfig(**TINY), seed=0)
