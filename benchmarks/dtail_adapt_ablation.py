@@ -1,10 +1,10 @@
 """Adaptation ablations of DTAIL-GAN from a saved source checkpoint (docs/results.md).
 
-    python benchmarks/dtail_adapt_ablation.py LABEL RUN_DIR "dict(distill_weight=1.0)" STEPS \
-        [SCHEDULE]
+    python benchmarks/dtail_adapt_ablation.py LABEL RUN_DIR TARGET TARGET_DEMOS.npz \
+        "dict(distill_weight=1.0)" STEPS [SCHEDULE]
 
-Loads `RUN_DIR/checkpoints/source.pt` (written by the `dtail` pipeline job) and the run's
-target demonstrations, overrides DTAILGANConfig fields, adapts for STEPS env steps with the
+Loads `RUN_DIR/checkpoints/source.pt` (written by the `dtail` pipeline job) and the target
+demonstrations (the pipeline caches them under $DTAIL_CACHE/demos), overrides DTAILGANConfig fields, adapts for STEPS env steps with the
 schedule (default `bernoulli`; `never`, `forgetting_curve`) and prints the source and target
 success on the curve seeds during adaptation and, at the end, on 50 curve-seed episodes —
 never on the final evaluation seeds, so nothing is tuned on them.
@@ -27,15 +27,12 @@ from dtail.eval import curve_base_seed, evaluate
 
 def main() -> None:
     torch.set_num_threads(1)
-    label, run_dir, overrides, steps = sys.argv[1], Path(sys.argv[2]), sys.argv[3], sys.argv[4]
-    schedule_name = sys.argv[5] if len(sys.argv) > 5 else "bernoulli"
+    label, run_dir, target, demos_path = sys.argv[1], Path(sys.argv[2]), sys.argv[3], sys.argv[4]
+    overrides, steps = sys.argv[5], sys.argv[6]
+    schedule_name = sys.argv[7] if len(sys.argv) > 7 else "bernoulli"
     agent = DTAILGAN.load(run_dir / "checkpoints" / "source.pt", verbose=0)
     agent.config = dataclasses.replace(agent.config, **eval(overrides, {"dict": dict}))
-    demos = sorted((run_dir / "demos").glob("*target*.npz")) or sorted(
-        (run_dir / "demos").glob("*.npz")
-    )
-    target_demos = load_demos(demos[-1])
-    target = str(target_demos.env_name)
+    target_demos = load_demos(demos_path)
     t0 = time.time()
     agent.adapt(
         target,

@@ -20,6 +20,8 @@ every iteration, whether to review the source task or learn the target task.
 
 from __future__ import annotations
 
+import copy
+
 import math
 import os
 import tempfile
@@ -137,9 +139,11 @@ class DTAILGANConfig:
     """Weight of an optional behaviour-cloning loss on demo pairs."""
     distill_weight: float = 0.0
     """Source retention during adaptation: weight of a distillation term added to every PPO
-    minibatch loss of the adaptation phase (target iterations and reviews alike),
-    w · mean ‖G(E(ŝ)) − a₀(ŝ)‖² over source demonstration states ŝ, where a₀ are the actor's
-    mean actions on those states when adaptation began (0: off, the thesis' algorithm)."""
+    minibatch loss and every step-4 minibatch of the adaptation phase (target iterations and
+    reviews alike), w · mean ‖G(E(x)) − G₀(E₀(x))‖² where E₀, G₀ are the actor frozen when
+    adaptation began and x are source states — the demonstration states and the agent's own
+    last source rollouts — with the contrastive positives' noise σ_aug added (0: off, the
+    thesis' algorithm)."""
     distill_batch_size: int = 256
     """Source states per PPO minibatch for the distillation term."""
     aux_steps: int = 4
@@ -299,8 +303,9 @@ class DTAILGAN:
         self.history: list[dict[str, Any]] = []
         self.schedule_state: dict[str, Any] | None = None
         self.best: dict[str, Any] | None = None
-        # source demo inputs and the actor's mean actions on them when adaptation began
-        self.anchor: dict[str, np.ndarray] | None = None
+        # distillation: source states and the actor frozen when adaptation began
+        self.anchor: dict[str, Any] | None = None
+        self._teacher: nn.Sequential | None = None
         self._envs: dict[int, list[Any]] = {}
         self._replays: dict[int, ReplayBuffer] = {}
         self._refresh_layouts()
@@ -668,20 +673,48 @@ class DTAILGAN:
         return stats
 
     def _distill_loss(self) -> torch.Tensor:
-        """The distillation term on a minibatch of source demo states (see `distill_weight`)."""
+        """The distillation term on a minibatch of source states (see `distill_weight`)."""
         assert self.anchor is not None
         cfg = self.config
-        idx = self._rng.integers(0, len(self.anchor["obs"]), cfg.distill_batch_size)
-        x = torch.from_numpy(self.anchor["obs"][idx])
-        a0 = torch.from_numpy(self.anchor["act"][idx])
+        if self._teacher is None:
+            e0, g0 = copy.deepcopy(self.embedding), copy.deepcopy(self.generator)
+            e0.load_state_dict(self.anchor["embedding"])
+            g0.load_state_dict(self.anchor["generator"])
+            self._teacher = nn.Sequential(e0, g0).requires_grad_(False)
+        pool = self.anchor["obs"]
+        x = pool[self._rng.integers(0, len(pool), cfg.distill_batch_size)]
+        d = self.source.obs_dim
+        noise = self._rng.standard_normal((len(x), d)).astype(np.float32)
+        x[:, :d] += noise * self._aug_scale(self.source)[:d]
+        xt = torch.from_numpy(x)
+        with torch.no_grad():
+            a0 = self._teacher(xt)
         mask = torch.from_numpy(self._mask(0))
-        mean = self.generator(self.embedding(x))
+        mean = self.generator(self.embedding(xt))
         return cfg.distill_weight * ((mean - a0).pow(2) * mask).sum(1).mean()
+
+    def _make_anchor(self, own_states: np.ndarray) -> None:
+        """Freezes the actor and collects the distillation states (demos + own rollouts)."""
+        src = self.source.buffer
+        assert src is not None
+        own = np.zeros((len(own_states), self.max_obs), np.float32)
+        own[:, : own_states.shape[1]] = own_states  # inputs grow at the end when padding
+        clone = lambda m: {k: v.detach().clone() for k, v in m.state_dict().items()}  # noqa: E731
+        self.anchor = {
+            "obs": np.concatenate([np.array(src.obs, dtype=np.float32), own]),
+            "embedding": clone(self.embedding),
+            "generator": clone(self.generator),
+        }
+        self._teacher = None
 
     def _aux_steps(self, c: int, *, adapting: bool) -> dict[str, float]:
         cfg = self.config
+        distill = adapting and self.anchor is not None
         if cfg.aux_steps == 0 or (
-            cfg.contrastive_weight == 0 and cfg.gen_adv_weight == 0 and cfg.bc_weight == 0
+            cfg.contrastive_weight == 0
+            and cfg.gen_adv_weight == 0
+            and cfg.bc_weight == 0
+            and not distill
         ):
             return {}
         slot = self.slots[c]
@@ -724,6 +757,12 @@ class DTAILGAN:
                 bc = ((a_gen - torch.from_numpy(d.act)).pow(2) * m).sum(1).mean()
                 loss = loss + cfg.bc_weight * bc
                 totals["aux/bc"] += float(bc.detach()) / cfg.aux_steps
+            if distill:  # the embedding moves here too: hold the source actions as well
+                dl = self._distill_loss()
+                loss = loss + dl
+                totals["aux/distill"] = (
+                    totals.get("aux/distill", 0.0) + float(dl.detach()) / cfg.aux_steps
+                )
             self.aux_optimizer.zero_grad(set_to_none=True)
             loss.backward()
             nn.utils.clip_grad_norm_(
@@ -789,7 +828,11 @@ class DTAILGAN:
         if self.target is None:
             if ref == self.source.ref:
                 raise ValueError("the target task is the source task")
+            own = self._replays.get(0)
+            own_states = np.array(own.obs) if own is not None else np.zeros((0, self.max_obs))
             self._add_task(ref, target_demos)
+            if self.config.distill_weight > 0:
+                self._make_anchor(own_states.astype(np.float32))
         elif self.target.ref != ref:
             raise ValueError(
                 f"this agent already adapts to {self.target.ref.name!r}, not {ref.name!r}"
@@ -797,11 +840,6 @@ class DTAILGAN:
         if self.schedule_state is not None:
             schedule.load_state_dict(self.schedule_state)
         self._schedule = schedule
-        if self.config.distill_weight > 0 and self.anchor is None:
-            src = self.source.buffer
-            assert src is not None
-            obs = np.array(src.obs, dtype=np.float32)  # a copy: the view is read-only
-            self.anchor = {"obs": obs, "act": self._mean_actions(obs).astype(np.float32)}
 
         def pick() -> int:
             review = schedule.step()

@@ -168,19 +168,20 @@ def test_distillation_holds_the_source_actions(demos, tmp_path) -> None:
             schedule=Never(),
             total_timesteps=64 * 8,
         )
+        start = make(demos, lr=3e-3)
+        start.train(64 * 2)
+        start._add_task("cartpole-continuous", demos["cartpole-continuous"])
+        obs = np.array(start.source.buffer.obs)
+        a0 = start._mean_actions(obs)
         if weight == 0:
             assert agent.anchor is None
-            obs = np.array(agent.source.buffer.obs)
-            start = make(demos, lr=3e-3)
-            start.train(64 * 2)
-            start._add_task("cartpole-continuous", demos["cartpole-continuous"])
-            a0 = start._mean_actions(obs)
         else:
             assert agent.anchor is not None
-            obs, a0 = agent.anchor["obs"], agent.anchor["act"]
+            assert len(agent.anchor["obs"]) == len(obs) + 2 * 64  # demos + own two rollouts
             agent.save(tmp_path / "d.pt")
             loaded = DTAILGAN.load(tmp_path / "d.pt", verbose=0)
-            np.testing.assert_array_equal(loaded.anchor["act"], a0)
+            np.testing.assert_array_equal(loaded.anchor["obs"], agent.anchor["obs"])
+            torch.testing.assert_close(loaded._distill_loss(), agent._distill_loss())
         return float(np.mean((agent._mean_actions(obs)[:, :1] - a0[:, :1]) ** 2))
 
     free, held = drift(0.0), drift(10.0)
