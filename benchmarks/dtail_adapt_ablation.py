@@ -41,7 +41,7 @@ def main() -> None:
         total_timesteps=int(steps),
     )
     curve = [
-        (h["env_steps"], h["role"][0], round(h["success"], 2))
+        (h["env_steps"], h["role"][0], round(h["success"], 2), round(h["return"]))
         for h in agent.history
         if h["phase"] == "adapt"
     ]

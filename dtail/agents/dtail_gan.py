@@ -21,7 +21,6 @@ every iteration, whether to review the source task or learn the target task.
 from __future__ import annotations
 
 import copy
-
 import math
 import os
 import tempfile
@@ -146,6 +145,9 @@ class DTAILGANConfig:
     thesis' algorithm)."""
     distill_batch_size: int = 256
     """Source states per PPO minibatch for the distillation term."""
+    task_heads: bool = False
+    """One generator G per task (a new task's G starts as a copy of the source's) on the
+    shared embedding E, instead of one G for all tasks (the thesis)."""
     aux_steps: int = 4
     """Minibatches of step 4 (contrastive / generator / BC) per iteration."""
     aux_batch_size: int = 256
@@ -289,15 +291,16 @@ class DTAILGAN:
         self.embedding = build_mlp(
             self.max_obs, c.embedding_hidden, c.embedding_dim, activation=c.activation
         )
-        self.generator = build_mlp(
+        generator = build_mlp(
             c.embedding_dim, c.generator_hidden, self.max_act, activation=c.activation
         )
+        self.generators = nn.ModuleList([generator])  # one per task with `task_heads`
         # one σ per task: a new task explores from log_std_init, whatever the source converged to
         self.log_std = nn.Parameter(torch.full((1, self.max_act), c.log_std_init))
         self.critic = build_mlp(self.max_obs + 1, c.critic_hidden, 1, activation=c.activation)
         with torch.no_grad():  # small initial actions, as SB3 initializes its action net
-            self.generator[-1].weight.mul_(0.01)
-            self.generator[-1].bias.zero_()
+            generator[-1].weight.mul_(0.01)
+            generator[-1].bias.zero_()
         self.discriminators = nn.ModuleList([self._new_discriminator()])
         self.counters = _Counters()
         self.history: list[dict[str, Any]] = []
@@ -377,13 +380,13 @@ class DTAILGAN:
         c = self.config
         self.policy_params = [
             *self.embedding.parameters(),
-            *self.generator.parameters(),
+            *self.generators.parameters(),
             self.log_std,
             *self.critic.parameters(),
         ]
         self.policy_optimizer = torch.optim.Adam(self.policy_params, lr=c.lr)
         self.aux_optimizer = torch.optim.Adam(
-            [*self.embedding.parameters(), *self.generator.parameters()], lr=c.lr
+            [*self.embedding.parameters(), *self.generators.parameters()], lr=c.lr
         )
         self.disc_optimizers = [
             torch.optim.Adam(d.parameters(), lr=c.disc_lr) for d in self.discriminators
@@ -398,7 +401,10 @@ class DTAILGAN:
         self.max_obs, self.max_act = max(old_obs, slot.obs_dim), max(old_act, slot.act_dim)
         # E: states grow at the end; G and σ: actions grow at the end.
         remap_linear_inputs(self.embedding, self.max_obs, list(range(old_obs)))
-        grow_linear_out(self.generator, self.max_act)
+        for g in self.generators:
+            grow_linear_out(g, self.max_act)
+        if self.config.task_heads:
+            self.generators.append(copy.deepcopy(self.generators[0]))
         with torch.no_grad():
             log_std = torch.full((old_n + 1, self.max_act), self.config.log_std_init)
             log_std[:old_n, :old_act] = self.log_std.detach()
@@ -463,16 +469,25 @@ class DTAILGAN:
             return act
         return np.concatenate([x, act], axis=1)
 
+    @property
+    def generator(self) -> nn.Sequential:
+        """The source task's generator G (the only one without `task_heads`)."""
+        return self.generators[0]
+
+    def head(self, c: int) -> nn.Sequential:
+        """Task c's generator: its own with `task_heads`, else the shared one."""
+        return self.generators[c] if self.config.task_heads else self.generators[0]
+
     def _mask(self, c: int) -> np.ndarray:
         m = np.zeros(self.max_act, np.float32)
         m[: self.slots[c].act_dim] = 1.0
         return m
 
-    def _mean_actions(self, x: np.ndarray) -> np.ndarray:
-        return mlp_forward(mlp_forward(x, self.embedding), self.generator)
+    def _mean_actions(self, x: np.ndarray, c: int) -> np.ndarray:
+        return mlp_forward(mlp_forward(x, self.embedding), self.head(c))
 
     def _act(self, x: np.ndarray, c: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        mean = self._mean_actions(x)
+        mean = self._mean_actions(x, c)
         std = np.exp(self.log_std.detach().numpy()[c])
         noise = self._rng.standard_normal(mean.shape).astype(np.float32)
         a = mean + std * noise
@@ -493,7 +508,7 @@ class DTAILGAN:
         def evaluate(
             x: torch.Tensor, xc: torch.Tensor, a: torch.Tensor
         ) -> tuple[torch.Tensor, ...]:
-            mean = self.generator(self.embedding(x))
+            mean = self.head(c)(self.embedding(x))
             log_std = self.log_std[c]
             z = (a - mean) / log_std.exp()
             log_prob = ((-0.5 * z.pow(2) - log_std - 0.5 * _LOG_2PI) * mask).sum(dim=1)
@@ -523,7 +538,7 @@ class DTAILGAN:
                 f"got shape {obs.shape}"
             )
         x = self._encode(obs.reshape(-1, s.obs_dim), c)
-        a = self._mean_actions(x)
+        a = self._mean_actions(x, c)
         if not deterministic:
             a = a + np.exp(self.log_std.detach().numpy()[c]) * self._rng.standard_normal(
                 a.shape
@@ -603,7 +618,7 @@ class DTAILGAN:
                 parts.append(self._disc_inputs(r.obs, r.act, c))
             if cfg.agent_pairs in ("generated", "both"):
                 g = slot.buffer.sample(cfg.disc_batch_size)
-                parts.append(self._disc_inputs(g.obs, self._mean_actions(g.obs), c))
+                parts.append(self._disc_inputs(g.obs, self._mean_actions(g.obs, c), c))
             agent_in = torch.from_numpy(np.concatenate(parts))
             stats = discriminator_step(
                 disc,
@@ -677,7 +692,7 @@ class DTAILGAN:
         assert self.anchor is not None
         cfg = self.config
         if self._teacher is None:
-            e0, g0 = copy.deepcopy(self.embedding), copy.deepcopy(self.generator)
+            e0, g0 = copy.deepcopy(self.embedding), copy.deepcopy(self.head(0))
             e0.load_state_dict(self.anchor["embedding"])
             g0.load_state_dict(self.anchor["generator"])
             self._teacher = nn.Sequential(e0, g0).requires_grad_(False)
@@ -690,7 +705,7 @@ class DTAILGAN:
         with torch.no_grad():
             a0 = self._teacher(xt)
         mask = torch.from_numpy(self._mask(0))
-        mean = self.generator(self.embedding(xt))
+        mean = self.head(0)(self.embedding(xt))
         return cfg.distill_weight * ((mean - a0).pow(2) * mask).sum(1).mean()
 
     def _make_anchor(self, own_states: np.ndarray) -> None:
@@ -703,7 +718,7 @@ class DTAILGAN:
         self.anchor = {
             "obs": np.concatenate([np.array(src.obs, dtype=np.float32), own]),
             "embedding": clone(self.embedding),
-            "generator": clone(self.generator),
+            "generator": clone(self.head(0)),
         }
         self._teacher = None
 
@@ -744,7 +759,7 @@ class DTAILGAN:
                     )
                 loss = loss + cfg.contrastive_weight * con
                 totals["aux/contrastive"] += float(con.detach()) / cfg.aux_steps
-            a_gen = self.generator(z)
+            a_gen = self.head(c)(z)
             if cfg.gen_adv_weight > 0:
                 a_clip = a_gen.clamp(-1.0, 1.0) * torch.from_numpy(self._mask(c))
                 d_in = a_clip if cfg.disc_input == "action" else torch.cat([x, a_clip], dim=1)
@@ -766,7 +781,7 @@ class DTAILGAN:
             self.aux_optimizer.zero_grad(set_to_none=True)
             loss.backward()
             nn.utils.clip_grad_norm_(
-                [*self.embedding.parameters(), *self.generator.parameters()], cfg.max_grad_norm
+                [*self.embedding.parameters(), *self.generators.parameters()], cfg.max_grad_norm
             )
             self.aux_optimizer.step()
             for p in disc.parameters():  # D is not trained by the generator's loss
@@ -933,14 +948,14 @@ class DTAILGAN:
         clone = lambda sd: {k: v.detach().clone() for k, v in sd.items()}  # noqa: E731
         return {
             "embedding": clone(self.embedding.state_dict()),
-            "generator": clone(self.generator.state_dict()),
+            "generators": clone(self.generators.state_dict()),
             "critic": clone(self.critic.state_dict()),
             "log_std": self.log_std.detach().clone(),
         }
 
     def _load_policy(self, state: Mapping[str, Any]) -> None:
         self.embedding.load_state_dict(state["embedding"])
-        self.generator.load_state_dict(state["generator"])
+        self.generators.load_state_dict(state["generators"])
         self.critic.load_state_dict(state["critic"])
         with torch.no_grad():
             self.log_std.copy_(state["log_std"])
@@ -1030,7 +1045,7 @@ class DTAILGAN:
             "seed": self.seed,
             "tasks": tasks,
             "embedding": self.embedding.state_dict(),
-            "generator": self.generator.state_dict(),
+            "generators": self.generators.state_dict(),
             "log_std": self.log_std.detach().clone(),
             "critic": self.critic.state_dict(),
             "discriminators": [d.state_dict() for d in self.discriminators],
@@ -1116,7 +1131,10 @@ class DTAILGAN:
         for t, d in zip(state["tasks"][1:], demos[1:], strict=True):
             agent._add_task(t["ref"], d)
         agent.embedding.load_state_dict(state["embedding"])
-        agent.generator.load_state_dict(state["generator"])
+        if "generators" in state:
+            agent.generators.load_state_dict(state["generators"])
+        else:  # checkpoints written before task heads existed
+            agent.generators[0].load_state_dict(state["generator"])
         with torch.no_grad():
             agent.log_std.copy_(state["log_std"])
         agent.critic.load_state_dict(state["critic"])

@@ -172,7 +172,7 @@ def test_distillation_holds_the_source_actions(demos, tmp_path) -> None:
         start.train(64 * 2)
         start._add_task("cartpole-continuous", demos["cartpole-continuous"])
         obs = np.array(start.source.buffer.obs)
-        a0 = start._mean_actions(obs)
+        a0 = start._mean_actions(obs, 0)
         if weight == 0:
             assert agent.anchor is None
         else:
@@ -182,10 +182,30 @@ def test_distillation_holds_the_source_actions(demos, tmp_path) -> None:
             loaded = DTAILGAN.load(tmp_path / "d.pt", verbose=0)
             np.testing.assert_array_equal(loaded.anchor["obs"], agent.anchor["obs"])
             torch.testing.assert_close(loaded._distill_loss(), agent._distill_loss())
-        return float(np.mean((agent._mean_actions(obs)[:, :1] - a0[:, :1]) ** 2))
+        return float(np.mean((agent._mean_actions(obs, 0)[:, :1] - a0[:, :1]) ** 2))
 
     free, held = drift(0.0), drift(10.0)
     assert held < 0.5 * free, (held, free)
+
+
+def test_task_heads(demos, tmp_path) -> None:
+    agent = make(demos, task_heads=True)
+    agent.train(64 * 2)
+    src_head = {k: v.clone() for k, v in agent.generator.state_dict().items()}
+    agent.adapt(
+        "cartpole-continuous",
+        demos["cartpole-continuous"],
+        schedule=Never(),
+        total_timesteps=64 * 4,
+    )
+    assert len(agent.generators) == 2 and agent.head(1) is agent.generators[1]
+    for k, v in agent.generator.state_dict().items():  # target iterations train the target's G
+        assert torch.equal(v, src_head[k]), k
+    assert not torch.equal(agent.generators[1][0].weight, agent.generators[0][0].weight)
+    agent.save(tmp_path / "h.pt")
+    loaded = DTAILGAN.load(tmp_path / "h.pt", verbose=0)
+    obs = np.zeros((3, 4), np.float32)
+    np.testing.assert_array_equal(loaded.predict(obs, task=1)[0], agent.predict(obs, task=1)[0])
 
 
 def test_bad_input(demos, tmp_path) -> None:
