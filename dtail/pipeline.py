@@ -12,6 +12,7 @@ evaluations in `stages.json` and is not run again.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import time
@@ -259,17 +260,21 @@ def run_dtail_experiment(cfg: DictConfig) -> dict[str, Any]:
 
     # 3. adaptation: the configured schedule (DTAIL-GAN) and `never` (DTAIL-GAN + fine-tuning)
     schedule_cfg = _plain(cfg.schedule)
+    # (plain fine-tuning: no reviews and no distillation of the source policy)
     runs = []
     if METHOD_DTAIL in methods:
-        runs.append((METHOD_DTAIL, "adapt", schedule_cfg))
+        runs.append((METHOD_DTAIL, "adapt", schedule_cfg, agent_cfg))
     if METHOD_DTAIL_FT in methods:
-        runs.append((METHOD_DTAIL_FT, "finetune", {"name": "never"}))
+        ft_cfg = dataclasses.replace(agent_cfg, distill_weight=0.0)
+        runs.append((METHOD_DTAIL_FT, "finetune", {"name": "never"}, ft_cfg))
     adapted: dict[str, Any] = {}
-    for method, key, sched in runs:
+    for method, key, sched, run_cfg in runs:
         path = ckpt_dir / f"{key}.pt"
-        a = DTAILGAN.load(
-            path if path.exists() else src_ckpt, config=agent_cfg, tensorboard_log=f"{tb}/{key}"
-        )
+        if path.exists():
+            a = DTAILGAN.load(path, config=run_cfg, tensorboard_log=f"{tb}/{key}")
+        else:
+            a = DTAILGAN.load(src_ckpt, config=agent_cfg, tensorboard_log=f"{tb}/{key}")
+            a.config = run_cfg
         sched_params = {k: v for k, v in sched.items() if k != "name"}
         schedule = make_schedule(str(sched["name"]), seed=seed, **sched_params)
         a.adapt(

@@ -81,6 +81,9 @@ class DTAILGANConfig:
     """Adam learning rate of E, G, σ and the critic (thesis: 1e-4)."""
     disc_lr: float = 3e-4
     """Adam learning rate of the discriminators."""
+    adapt_disc_lr: float | None = None
+    """The discriminators' learning rate during adaptation (None: disc_lr). The target's D
+    starts from scratch with fewer iterations than the source's had."""
     lr_schedule: str = "constant"
     """"constant", or "linear": every learning rate decays linearly to 0 over each phase."""
     select_best: bool = False
@@ -194,6 +197,8 @@ class DTAILGANConfig:
                 raise ValueError(f"{name} must be an int >= 0, got {v!r}")
         if self.n_steps is not None and (not isinstance(self.n_steps, int) or self.n_steps <= 0):
             raise ValueError(f"n_steps must be a positive int or None, got {self.n_steps!r}")
+        if self.adapt_disc_lr is not None and not self.adapt_disc_lr > 0:
+            raise ValueError(f"adapt_disc_lr must be > 0 or None, got {self.adapt_disc_lr!r}")
         if self.target_gamma is not None and not 0.0 <= self.target_gamma <= 1.0:
             raise ValueError(
                 f"target_gamma must lie in [0, 1] or be None, got {self.target_gamma!r}"
@@ -899,7 +904,7 @@ class DTAILGAN:
             while p.env_steps < total:
                 t0 = time.perf_counter()
                 before = p.env_steps
-                self._set_learning_rates(1.0 - p.env_steps / total)
+                self._set_learning_rates(1.0 - p.env_steps / total, phase)
                 c = pick()
                 stats = self._iterate(c, phase)
                 stats["task"] = c
@@ -934,12 +939,14 @@ class DTAILGAN:
             self.save(checkpoint_path)
         return self
 
-    def _set_learning_rates(self, remaining: float) -> None:
-        frac = max(remaining, 0.0) if self.config.lr_schedule == "linear" else 1.0
+    def _set_learning_rates(self, remaining: float, phase: str) -> None:
+        cfg = self.config
+        frac = max(remaining, 0.0) if cfg.lr_schedule == "linear" else 1.0
+        disc_lr = cfg.adapt_disc_lr if phase == "adapt" and cfg.adapt_disc_lr else cfg.disc_lr
         for opt, base in (
-            (self.policy_optimizer, self.config.lr),
-            (self.aux_optimizer, self.config.lr),
-            *((o, self.config.disc_lr) for o in self.disc_optimizers),
+            (self.policy_optimizer, cfg.lr),
+            (self.aux_optimizer, cfg.lr),
+            *((o, disc_lr) for o in self.disc_optimizers),
         ):
             for group in opt.param_groups:
                 group["lr"] = base * frac

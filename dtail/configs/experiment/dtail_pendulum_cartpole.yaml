@@ -17,20 +17,25 @@ demos:
   target_expert: {kind: ppo, total_timesteps: null}
   cache_dir: null          # default: $DTAIL_CACHE/demos or ~/.cache/dtail/demos
 budget:
-  source_timesteps: 240000
-  adapt_timesteps: 240000
+  source_timesteps: 400000
+  adapt_timesteps: 480000
   ppo_source_timesteps: 200000
-  ppo_target_timesteps: 160000
+  ppo_target_timesteps: 480000
 methods: ["PPO", "DTAIL-GAN", "DTAIL-GAN + fine-tuning", "PPO + fine-tuning"]
 eval:
   episodes: 100
 agent:
-  gamma: 0.9
+  gamma: 0.9               # Pendulum's discount ...
+  target_gamma: 0.99       # ... and CartPole's: with 0.9 CartPole is not learnable
+  n_steps: 200
   lr: 1.0e-3
   batch_size: 64
   disc_lr: 1.0e-4
+  adapt_disc_lr: 3.0e-4    # the target's fresh D learns faster
+  distill_weight: 1.0      # source retention (docs/results.md)
+  task_heads: true         # one G per task on the shared embedding
   select_best: true
   eval_every: 5
-  eval_episodes: 10
+  eval_episodes: 20
 checkpoint_every: 10
 torch_threads: 1

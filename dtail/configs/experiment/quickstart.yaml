@@ -10,7 +10,7 @@ experiment_name: quickstart
 table_experiment: dtail_pendulum_cartpole   # the thesis-table column its numbers go in
 budget:
   source_timesteps: 240000
-  adapt_timesteps: 120000
+  adapt_timesteps: 240000
 methods: ["PPO", "DTAIL-GAN"]
 eval:
   episodes: 30
