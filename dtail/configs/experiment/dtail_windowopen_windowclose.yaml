@@ -10,11 +10,13 @@ target: {name: window-close, physics: null}
 demos:
   source_expert: {kind: scripted}
   target_expert: {kind: scripted}
-budget:
-  source_timesteps: 1000000
-  adapt_timesteps: 500000
-  ppo_source_timesteps: 1000000
-  ppo_target_timesteps: 500000
+budget:                    # what 2 CPU cores allow for 3 seeds (docs/results.md)
+  source_timesteps: 300000
+  adapt_timesteps: 300000
+  ppo_source_timesteps: 300000
+  ppo_target_timesteps: 300000
 methods: ["DTAIL-GAN", "DTAIL-GAN + fine-tuning", "PPO + fine-tuning"]
 agent:
   gamma: 0.99
+  eval_every: 10           # 500-step episodes: evaluate less often than on Pendulum
+  eval_episodes: 10
