@@ -172,14 +172,15 @@ fn contrastive_rows(
     for (((zz, oo), zo), &same) in zz.iter_mut().zip(&oo).zip(zo.iter_mut()).zip(same_task) {
         let nz_raw = zz.sqrt();
         let nz = nz_raw.max(eps);
-        let r = 1.0 / (nz * oo.sqrt().max(eps));
-        let cos = *zo * r;
-        let sign = if same { -inv_b } else { inv_b };
+        let norms = nz * oo.sqrt().max(eps);
+        let cos = *zo / norms;
+        let sign = if same { -1.0 } else { 1.0 };
         total += sign * cos;
-        // d cos / d z = o / (|z| |o|) − cos z / |z|²  (the clamp, when active, is constant)
-        *zo = sign * r;
+        // d cos / d z = o / (|z| |o|) − cos z / |z|²  (the clamp, when active, is constant);
+        // divisions rather than reciprocals: the two terms cancel exactly when d = 1
+        *zo = sign * inv_b / norms;
         *zz = if nz_raw > eps {
-            sign * cos / (nz * nz)
+            sign * inv_b * cos / (nz * nz)
         } else {
             0.0
         };
@@ -194,7 +195,7 @@ fn contrastive_rows(
             *g = a * o - c * x;
         }
     }
-    total
+    total * inv_b
 }
 
 /// Batch mean of the p-norm of `f_a − f_b` (p ≥ 1, or infinity). Writes d loss / d f_a

@@ -46,8 +46,12 @@ def test_contrastive_matches_reference_and_torch(b: int, d: int, seed: int, scal
     (ours * 2.5).backward()
     (ref * 2.5).backward()
     (builtin * 2.5).backward()
-    torch.testing.assert_close(z1.grad, z2.grad, **TOL)
-    torch.testing.assert_close(z1.grad, z3.grad, **TOL)
+    # float32 rounding of the gradient's two terms, each of size ~ 1 / (b |z_i|), which
+    # cancel exactly for d = 1: a row with a tiny norm needs a proportionally larger atol
+    cond = float((2.5 / (b * z.norm(dim=1).clamp_min(1e-8))).max())
+    tol = dict(atol=max(1e-5, 2e-6 * cond), rtol=1e-5)
+    torch.testing.assert_close(z1.grad, z2.grad, **tol)
+    torch.testing.assert_close(z1.grad, z3.grad, **tol)
 
 
 def test_contrastive_no_gradient_into_other_and_semantics() -> None:
