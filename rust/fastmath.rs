@@ -1,5 +1,14 @@
 //! Branch-free float32 approximations of exp, ln(1 + x) and tanh that vectorize, with
-//! errors far below the 1e-5 parity tolerance of the kernels that use them.
+//! errors far below the 1e-5 parity tolerance of the kernels that use them, and the CPU
+//! feature check that selects the explicit SIMD kernels.
+
+/// Whether this x86-64 CPU has AVX2 and FMA (the explicit SIMD kernels' requirement);
+/// `std` caches the detection, so this is cheap on every call.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+pub fn has_avx2_fma() -> bool {
+    std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+}
 
 /// exp(x) for x in [−88, 88] through 2^k · p(r), |r| ≤ ln2 / 2, relative error < 2e-7.
 /// Branch-free so that loops over it vectorize.

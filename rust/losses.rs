@@ -45,8 +45,7 @@ pub fn contrastive_cosine(
     }
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
+        if crate::fastmath::has_avx2_fma() {
             // SAFETY: the CPU supports the features the function is compiled for.
             return Ok(unsafe { contrastive_avx2(z, z_other, same_task, dim, eps, grad_z) });
         }
@@ -291,8 +290,7 @@ pub fn bce_with_logits(
     check_len("grad_targets", grad_targets.len(), n, 1)?;
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
+        if crate::fastmath::has_avx2_fma() {
             // SAFETY: the CPU supports the features the function is compiled for.
             return Ok(unsafe { bce_avx2(logits, targets, grad_logits, grad_targets) });
         }

@@ -163,8 +163,7 @@ fn apply(activation: Activation, v: &mut [f32]) {
 pub fn kernel() -> &'static str {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
+        if crate::fastmath::has_avx2_fma() {
             return "avx2+fma";
         }
     }
@@ -191,8 +190,7 @@ pub fn forward(layers: &[Dense<'_>], x: &[f32], rows: usize, out: &mut [f32]) ->
     }
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
+        if crate::fastmath::has_avx2_fma() {
             // SAFETY: the CPU supports the features the functions are compiled for.
             if rows >= avx2::TILE {
                 unsafe { avx2::forward_tiled(layers, x, rows, out) };
