@@ -4,8 +4,9 @@
         "dict(distill_weight=1.0)" STEPS [SCHEDULE]
 
 Loads `RUN_DIR/checkpoints/source.pt` (written by the `dtail` pipeline job) and the target
-demonstrations (the pipeline caches them under $DTAIL_CACHE/demos), overrides DTAILGANConfig fields, adapts for STEPS env steps with the
-schedule (default `bernoulli`; `never`, `forgetting_curve`) and prints the source and target
+demonstrations (the pipeline caches them under $DTAIL_CACHE/demos), overrides
+DTAILGANConfig fields, adapts for STEPS env steps with the schedule (default `bernoulli`;
+`never`, `forgetting_curve`) and prints the source and target
 success on the curve seeds during adaptation and, at the end, on 50 curve-seed episodes —
 never on the final evaluation seeds, so nothing is tuned on them.
 """
