@@ -313,7 +313,8 @@ class DTAILGAN:
         self.best: dict[str, Any] | None = None
         # distillation: source states and the actor frozen when adaptation began
         self.anchor: dict[str, Any] | None = None
-        self._teacher: nn.Sequential | None = None
+        # built from `anchor` on first use: the frozen actor, the noise scale and the mask
+        self._teacher: tuple[nn.Sequential, np.ndarray, torch.Tensor] | None = None
         self._envs: dict[int, list[Any]] = {}
         self._replays: dict[int, ReplayBuffer] = {}
         self._refresh_layouts()
@@ -696,20 +697,23 @@ class DTAILGAN:
         """The distillation term on a minibatch of source states (see `distill_weight`)."""
         assert self.anchor is not None
         cfg = self.config
+        d = self.source.obs_dim
         if self._teacher is None:
             e0, g0 = copy.deepcopy(self.embedding), copy.deepcopy(self.head(0))
             e0.load_state_dict(self.anchor["embedding"])
             g0.load_state_dict(self.anchor["generator"])
-            self._teacher = nn.Sequential(e0, g0).requires_grad_(False)
+            self._teacher = (
+                nn.Sequential(e0, g0).requires_grad_(False),
+                self._aug_scale(self.source)[:d],
+                torch.from_numpy(self._mask(0)),
+            )
+        teacher, scale, mask = self._teacher
         pool = self.anchor["obs"]
         x = pool[self._rng.integers(0, len(pool), cfg.distill_batch_size)]
-        d = self.source.obs_dim
-        noise = self._rng.standard_normal((len(x), d)).astype(np.float32)
-        x[:, :d] += noise * self._aug_scale(self.source)[:d]
+        x[:, :d] += self._rng.standard_normal((len(x), d)).astype(np.float32) * scale
         xt = torch.from_numpy(x)
         with torch.no_grad():
-            a0 = self._teacher(xt)
-        mask = torch.from_numpy(self._mask(0))
+            a0 = teacher(xt)
         mean = self.head(0)(self.embedding(xt))
         return cfg.distill_weight * ((mean - a0).pow(2) * mask).sum(1).mean()
 
@@ -719,11 +723,10 @@ class DTAILGAN:
         assert src is not None
         own = np.zeros((len(own_states), self.max_obs), np.float32)
         own[:, : own_states.shape[1]] = own_states  # inputs grow at the end when padding
-        clone = lambda m: {k: v.detach().clone() for k, v in m.state_dict().items()}  # noqa: E731
         self.anchor = {
             "obs": np.concatenate([np.array(src.obs, dtype=np.float32), own]),
-            "embedding": clone(self.embedding),
-            "generator": clone(self.head(0)),
+            "embedding": _state_copy(self.embedding),
+            "generator": _state_copy(self.head(0)),
         }
         self._teacher = None
 
@@ -848,11 +851,12 @@ class DTAILGAN:
         if self.target is None:
             if ref == self.source.ref:
                 raise ValueError("the target task is the source task")
-            own = self._replays.get(0)
+            distill = self.config.distill_weight > 0
+            own = self._replays.get(0) if distill else None  # the source's last rollouts
             own_states = np.array(own.obs) if own is not None else np.zeros((0, self.max_obs))
             self._add_task(ref, target_demos)
-            if self.config.distill_weight > 0:
-                self._make_anchor(own_states.astype(np.float32))
+            if distill:
+                self._make_anchor(own_states.astype(np.float32, copy=False))
         elif self.target.ref != ref:
             raise ValueError(
                 f"this agent already adapts to {self.target.ref.name!r}, not {ref.name!r}"
@@ -952,11 +956,10 @@ class DTAILGAN:
                 group["lr"] = base * frac
 
     def _policy_state(self) -> dict[str, Any]:
-        clone = lambda sd: {k: v.detach().clone() for k, v in sd.items()}  # noqa: E731
         return {
-            "embedding": clone(self.embedding.state_dict()),
-            "generators": clone(self.generators.state_dict()),
-            "critic": clone(self.critic.state_dict()),
+            "embedding": _state_copy(self.embedding),
+            "generators": _state_copy(self.generators),
+            "critic": _state_copy(self.critic),
             "log_std": self.log_std.detach().clone(),
         }
 
@@ -1179,6 +1182,11 @@ class DTAILGAN:
         tasks = " → ".join(s.ref.name for s in self.slots)
         steps = {k: v.env_steps for k, v in self.counters.phases.items()}
         return f"DTAILGAN({tasks}, env_steps={steps})"
+
+
+def _state_copy(module: nn.Module) -> dict[str, torch.Tensor]:
+    """A detached copy of `module`'s state dict (a snapshot that later steps do not change)."""
+    return {k: v.detach().clone() for k, v in module.state_dict().items()}
 
 
 def _buffer_bytes(buf: ReplayBuffer) -> bytes:
