@@ -86,8 +86,11 @@ def _state(agent: DTAILGAN) -> dict[str, torch.Tensor]:
     return out
 
 
-def test_checkpoint_resumes_bit_exactly(demos, tmp_path) -> None:
-    straight = make(demos)
+@pytest.mark.parametrize(
+    "over", [{}, {"distill_weight": 1.0, "task_heads": True}], ids=["thesis", "distill+heads"]
+)
+def test_checkpoint_resumes_bit_exactly(demos, tmp_path, over) -> None:
+    straight = make(demos, **over)
     straight.train(64 * 4)
     straight.adapt(
         "cartpole-continuous",
@@ -95,7 +98,7 @@ def test_checkpoint_resumes_bit_exactly(demos, tmp_path) -> None:
         schedule=Bernoulli(0.5, seed=1),
         total_timesteps=64 * 4,
     )
-    resumed = make(demos)
+    resumed = make(demos, **over)
     resumed.train(64 * 2)
     resumed.save(tmp_path / "a.pt")
     resumed = DTAILGAN.load(tmp_path / "a.pt", verbose=0)
