@@ -138,7 +138,11 @@ class DTAILGANConfig:
     """Weight of the generator's adversarial loss BCE(ℓ(ŝ, G(E(ŝ))), 1) (off by default:
     every weight tried stopped learning, see docs/results.md)."""
     bc_weight: float = 0.0
-    """Weight of an optional behaviour-cloning loss on demo pairs."""
+    """Weight of an optional behaviour-cloning loss on demo pairs in step 4."""
+    ppo_bc_weight: float = 0.0
+    """Weight of a behaviour-cloning term w · mean ‖G(E(s)) − a‖² on a minibatch of the
+    current task's demonstration pairs, added to every PPO minibatch loss: an anchor to the
+    expert's actions that damps the adversarial oscillation (0: off, the thesis' algorithm)."""
     distill_weight: float = 0.0
     """Source retention during adaptation: weight of a distillation term added to every PPO
     minibatch loss and every step-4 minibatch of the adaptation phase (target iterations and
@@ -216,6 +220,7 @@ class DTAILGANConfig:
             "sigma_aug",
             "gen_adv_weight",
             "bc_weight",
+            "ppo_bc_weight",
             "distill_weight",
             "obs_norm_epsilon",
             "obs_clip",
@@ -668,7 +673,7 @@ class DTAILGAN:
             vf_coef=cfg.vf_coef,
             max_grad_norm=cfg.max_grad_norm,
             target_kl=cfg.target_kl,
-            extra_loss=self._distill_loss if phase == "adapt" and self.anchor else None,
+            extra_loss=self._ppo_extra_loss(c, phase),
         )
         # 4. contrastive loss, generator's adversarial loss, optional BC
         aux = self._aux_steps(c, adapting=phase == "adapt")
@@ -692,6 +697,31 @@ class DTAILGAN:
         p.iterations += 1
         p.task_iterations[c] += 1
         return stats
+
+    def _ppo_extra_loss(self, c: int, phase: str) -> Callable[[], torch.Tensor] | None:
+        """The terms added to every PPO minibatch: distillation (adaptation) and BC."""
+        cfg = self.config
+        distill = phase == "adapt" and self.anchor is not None
+        if not distill and cfg.ppo_bc_weight == 0:
+            return None
+        slot = self.slots[c]
+        assert slot.buffer is not None
+        demos = slot.buffer
+
+        def extra() -> torch.Tensor:
+            total = self._distill_loss() if distill else torch.zeros(())
+            if cfg.ppo_bc_weight > 0:
+                d = demos.sample(cfg.batch_size)
+                mean = self.head(c)(self.embedding(torch.from_numpy(d.obs)))
+                total = total + cfg.ppo_bc_weight * self._bc_term(mean, d.act, c)
+            return total
+
+        return extra
+
+    def _bc_term(self, actions: torch.Tensor, demo_actions: np.ndarray, c: int) -> torch.Tensor:
+        """mean ‖a − a_demo‖² over the task's real action dimensions."""
+        m = torch.from_numpy(self._mask(c))
+        return ((actions - torch.from_numpy(demo_actions)).pow(2) * m).sum(1).mean()
 
     def _distill_loss(self) -> torch.Tensor:
         """The distillation term on a minibatch of source states (see `distill_weight`)."""
@@ -776,8 +806,7 @@ class DTAILGAN:
                 loss = loss + cfg.gen_adv_weight * gen
                 totals["aux/generator_adv"] += float(gen.detach()) / cfg.aux_steps
             if cfg.bc_weight > 0:
-                m = torch.from_numpy(self._mask(c))
-                bc = ((a_gen - torch.from_numpy(d.act)).pow(2) * m).sum(1).mean()
+                bc = self._bc_term(a_gen, d.act, c)
                 loss = loss + cfg.bc_weight * bc
                 totals["aux/bc"] += float(bc.detach()) / cfg.aux_steps
             if distill:  # the embedding moves here too: hold the source actions as well

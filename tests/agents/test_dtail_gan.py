@@ -191,6 +191,21 @@ def test_distillation_holds_the_source_actions(demos, tmp_path) -> None:
     assert held < 0.5 * free, (held, free)
 
 
+def test_ppo_bc_term_pulls_the_actions_to_the_demos(demos) -> None:
+    # the same agent trained with and without the BC term in its PPO minibatches: with it,
+    # its mean actions on the demonstration states end closer to the demonstrated actions
+    def bc_error(weight: float) -> float:
+        agent = make(demos, ppo_bc_weight=weight, lr=3e-3, aux_steps=0)
+        agent.train(64 * 4)
+        d = agent.source.buffer
+        return float(np.mean((agent._mean_actions(np.array(d.obs), 0) - np.array(d.act)) ** 2))
+
+    free, cloned = bc_error(0.0), bc_error(10.0)
+    assert cloned < 0.5 * free, (cloned, free)
+    with pytest.raises(ValueError, match="ppo_bc_weight"):
+        DTAILGANConfig(ppo_bc_weight=-1.0)
+
+
 def test_task_heads(demos, tmp_path) -> None:
     agent = make(demos, task_heads=True)
     agent.train(64 * 2)
