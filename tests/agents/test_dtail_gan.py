@@ -87,7 +87,9 @@ def _state(agent: DTAILGAN) -> dict[str, torch.Tensor]:
 
 
 @pytest.mark.parametrize(
-    "over", [{}, {"distill_weight": 1.0, "task_heads": True}], ids=["thesis", "distill+heads"]
+    "over",
+    [{}, {"distill_weight": 1.0, "task_heads": True, "ppo_bc_weight": 1.0}],
+    ids=["thesis", "distill+heads+bc"],
 )
 def test_checkpoint_resumes_bit_exactly(demos, tmp_path, over) -> None:
     straight = make(demos, **over)
