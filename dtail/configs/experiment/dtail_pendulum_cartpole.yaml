@@ -30,7 +30,7 @@ agent:
   n_steps: 200
   lr: 1.0e-3
   batch_size: 64
-  target_kl: 0.01          # smaller PPO steps on the moving learned reward
+  target_kl: 0.005         # small PPO steps on the moving learned reward
   ppo_bc_weight: 20.0      # BC anchor on the task's demonstrations in every PPO minibatch
   disc_lr: 1.0e-4
   adapt_disc_lr: 3.0e-4    # the target's fresh D learns faster
