@@ -29,6 +29,7 @@ agent:
   target_gamma: 0.99       # ... and CartPole's: with 0.9 CartPole is not learnable
   n_steps: 200
   lr: 1.0e-3
+  lr_schedule: linear      # every learning rate decays to 0 over each phase
   batch_size: 64
   target_kl: 0.005         # small PPO steps on the moving learned reward
   ppo_bc_weight: 20.0      # BC anchor on the task's demonstrations in every PPO minibatch

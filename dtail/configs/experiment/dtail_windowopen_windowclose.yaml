@@ -18,6 +18,7 @@ budget:                    # what 2 CPU cores allow for 3 seeds (docs/results.md
 methods: ["DTAIL-GAN", "DTAIL-GAN + fine-tuning", "PPO + fine-tuning"]
 agent:
   gamma: 0.99
-  target_kl: 0.01          # measured with 0.01 (docs/results.md); Pendulum's runs use 0.005
+  target_kl: 0.01          # measured with these two (docs/results.md); Pendulum's
+  lr_schedule: constant    # runs moved on to 0.005 and linear
   eval_every: 10           # 500-step episodes: evaluate less often than on Pendulum
   eval_episodes: 10
