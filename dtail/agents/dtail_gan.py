@@ -318,8 +318,8 @@ class DTAILGAN:
         self.best: dict[str, Any] | None = None
         # distillation: source states and the actor frozen when adaptation began
         self.anchor: dict[str, Any] | None = None
-        # built from `anchor` on first use: the frozen actor, the noise scale and the mask
-        self._teacher: tuple[nn.Sequential, np.ndarray, torch.Tensor] | None = None
+        # built from `anchor` on first use: the frozen actor and the noise scale
+        self._teacher: tuple[nn.Sequential, np.ndarray] | None = None
         self._envs: dict[int, list[Any]] = {}
         self._replays: dict[int, ReplayBuffer] = {}
         self._refresh_layouts()
@@ -361,6 +361,9 @@ class DTAILGAN:
             s.buffer = self._demo_buffer(s)
             if rng_state is not None:
                 s.buffer.set_rng_state(rng_state)
+        self._masks = [torch.zeros(self.max_act) for _ in self.slots]
+        for m, s in zip(self._masks, self.slots, strict=True):
+            m[: s.act_dim] = 1.0
 
     def _demo_buffer(self, s: TaskSlot) -> ReplayBuffer:
         """The task's demonstrations, encoded once: network-ready states and actions."""
@@ -489,10 +492,9 @@ class DTAILGAN:
         """Task c's generator: its own with `task_heads`, else the shared one."""
         return self.generators[c] if self.config.task_heads else self.generators[0]
 
-    def _mask(self, c: int) -> np.ndarray:
-        m = np.zeros(self.max_act, np.float32)
-        m[: self.slots[c].act_dim] = 1.0
-        return m
+    def _mask(self, c: int) -> torch.Tensor:
+        """1 on task c's real action dimensions, 0 on the padding (built per layout)."""
+        return self._masks[c]
 
     def _mean_actions(self, x: np.ndarray, c: int) -> np.ndarray:
         return mlp_forward(mlp_forward(x, self.embedding), self.head(c))
@@ -502,7 +504,7 @@ class DTAILGAN:
         std = np.exp(self.log_std.detach().numpy()[c])
         noise = self._rng.standard_normal(mean.shape).astype(np.float32)
         a = mean + std * noise
-        mask = self._mask(c)
+        mask = self._mask(c).numpy()
         log_prob = (
             ((-0.5 * noise**2 - np.log(std) - 0.5 * _LOG_2PI) * mask).sum(axis=1).astype(np.float32)
         )
@@ -514,7 +516,7 @@ class DTAILGAN:
     def _evaluate_actions(
         self, c: int
     ) -> Callable[..., tuple[torch.Tensor, torch.Tensor, torch.Tensor]]:
-        mask = torch.from_numpy(self._mask(c))
+        mask = self._mask(c)
 
         def evaluate(
             x: torch.Tensor, xc: torch.Tensor, a: torch.Tensor
@@ -704,9 +706,8 @@ class DTAILGAN:
         distill = phase == "adapt" and self.anchor is not None
         if not distill and cfg.ppo_bc_weight == 0:
             return None
-        slot = self.slots[c]
-        assert slot.buffer is not None
-        demos = slot.buffer
+        demos = self.slots[c].buffer
+        assert demos is not None
 
         def extra() -> torch.Tensor:
             total = self._distill_loss() if distill else torch.zeros(())
@@ -720,8 +721,8 @@ class DTAILGAN:
 
     def _bc_term(self, actions: torch.Tensor, demo_actions: np.ndarray, c: int) -> torch.Tensor:
         """mean ‖a − a_demo‖² over the task's real action dimensions."""
-        m = torch.from_numpy(self._mask(c))
-        return ((actions - torch.from_numpy(demo_actions)).pow(2) * m).sum(1).mean()
+        mask = self._mask(c)
+        return ((actions - torch.from_numpy(demo_actions)).pow(2) * mask).sum(1).mean()
 
     def _distill_loss(self) -> torch.Tensor:
         """The distillation term on a minibatch of source states (see `distill_weight`)."""
@@ -735,9 +736,8 @@ class DTAILGAN:
             self._teacher = (
                 nn.Sequential(e0, g0).requires_grad_(False),
                 self._aug_scale(self.source)[:d],
-                torch.from_numpy(self._mask(0)),
             )
-        teacher, scale, mask = self._teacher
+        teacher, scale = self._teacher
         pool = self.anchor["obs"]
         x = pool[self._rng.integers(0, len(pool), cfg.distill_batch_size)]
         x[:, :d] += self._rng.standard_normal((len(x), d)).astype(np.float32) * scale
@@ -745,7 +745,7 @@ class DTAILGAN:
         with torch.no_grad():
             a0 = teacher(xt)
         mean = self.head(0)(self.embedding(xt))
-        return cfg.distill_weight * ((mean - a0).pow(2) * mask).sum(1).mean()
+        return cfg.distill_weight * ((mean - a0).pow(2) * self._mask(0)).sum(1).mean()
 
     def _make_anchor(self, own_states: np.ndarray) -> None:
         """Freezes the actor and collects the distillation states (demos + own rollouts)."""
@@ -799,7 +799,7 @@ class DTAILGAN:
                 totals["aux/contrastive"] += float(con.detach()) / cfg.aux_steps
             a_gen = self.head(c)(z)
             if cfg.gen_adv_weight > 0:
-                a_clip = a_gen.clamp(-1.0, 1.0) * torch.from_numpy(self._mask(c))
+                a_clip = a_gen.clamp(-1.0, 1.0) * self._mask(c)
                 d_in = a_clip if cfg.disc_input == "action" else torch.cat([x, a_clip], dim=1)
                 logits = disc(d_in).reshape(-1)
                 gen = losses.bce_with_logits(logits, torch.ones_like(logits))
