@@ -8,7 +8,6 @@ sweeps (e.g. `seed=0,1,2`) through Hydra's launchers.
 from __future__ import annotations
 
 import importlib
-import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -72,11 +71,7 @@ register_configs()
 
 @hydra.main(version_base="1.3", config_path="configs", config_name="config")
 def _hydra_main(cfg: DictConfig) -> None:
-    result = run_job(cfg)
-    if result:
-        out = Path(cfg.output_dir) / "result.json"
-        out.write_text(json.dumps(result, indent=2, default=str))
-        print(f"result written to {out}")
+    run_job(cfg)  # each job writes its own result files under cfg.output_dir
 
 
 def main() -> None:

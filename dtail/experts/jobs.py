@@ -1,8 +1,8 @@
 """The ``collect`` job: ``dtail experiment=collect env=<task> expert=<kind> n_demos=<n>``.
 
 Steps: get the expert (train it, or load a cached one), collect ``n_demos`` demonstrations,
-save them atomically with `dtail.data.save_demos`, print a summary table and return the same
-numbers (the CLI writes them to ``<output_dir>/result.json``).
+save them atomically with `dtail.data.save_demos`, print a summary table, write the same
+numbers to ``<output_dir>/result.json`` and return them.
 
 Experts by ``expert.algo``:
 
@@ -21,12 +21,15 @@ unless ``+collect_seed=`` is given, so they never start from a training env's fi
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
+
+from dtail._io import atomic_write
 
 __all__ = ["COLLECT_SEED_OFFSET", "format_summary", "run_collect"]
 
@@ -176,4 +179,7 @@ def run_collect(cfg: DictConfig) -> dict[str, Any]:
         "demos_path": str(demos_path),
     }
     print(format_summary(result))
+    out = out_dir / "result.json"
+    atomic_write(out, lambda f: f.write(json.dumps(result, indent=2, default=str).encode()))
+    print(f"result written to {out}")
     return result

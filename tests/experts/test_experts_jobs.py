@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -39,6 +40,8 @@ def test_run_collect_trains_saves_and_reuses(tmp_path, capsys) -> None:
     assert result["return_mean"] == pytest.approx(float(demos.returns.mean()))
     out = capsys.readouterr().out
     assert "success rate" in out and "episodes" in out and "return" in out
+    saved = json.loads((tmp_path / "result.json").read_text())
+    assert saved["episodes"] == 2 and saved["return_mean"] == result["return_mean"]
     again = run_collect(cfg)  # the cached expert is loaded, not retrained
     assert again["expert_source"] == "loaded"
     assert again["return_mean"] == result["return_mean"]
