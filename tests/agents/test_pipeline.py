@@ -4,6 +4,11 @@ stages, writes result.json, results.md and plots; bad configurations fail clearl
 from __future__ import annotations
 
 import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import pytest
 from controllers import collect
@@ -26,12 +31,12 @@ TINY_AGENT = [
 ]
 
 
-def compose_tiny(tmp_path, *extra: str):
+def tiny_overrides(tmp_path, *extra: str) -> list[str]:
+    """The Pendulum → CartPole experiment on tiny budgets, with demos saved in tmp_path."""
     src = save_demos(collect("pendulum", 3, 0), tmp_path / "pendulum.npz")
     tgt = save_demos(collect("cartpole-continuous", 2, 50), tmp_path / "cartpole.npz")
-    overrides = [
+    return [
         "experiment=dtail_pendulum_cartpole",
-        f"output_dir={tmp_path / 'run'}",
         f"+demos.source_expert.path={src}",
         "demos.source_expert.kind=file",
         f"+demos.target_expert.path={tgt}",
@@ -43,6 +48,10 @@ def compose_tiny(tmp_path, *extra: str):
         *TINY_AGENT,
         *extra,
     ]
+
+
+def compose_tiny(tmp_path, *extra: str):
+    overrides = [*tiny_overrides(tmp_path, *extra), f"output_dir={tmp_path / 'run'}"]
     with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
         return compose(config_name="config", overrides=overrides)
 
@@ -79,6 +88,41 @@ def test_pipeline_runs_writes_tables_and_resumes(tmp_path) -> None:
         again["methods"]["DTAIL-GAN"]["target_after"]
         == result["methods"]["DTAIL-GAN"]["target_after"]
     )
+
+
+def test_sigkill_then_resume_reaches_the_uninterrupted_metrics(tmp_path) -> None:
+    # the `dtail` job killed with SIGKILL after its first source checkpoint, then rerun in
+    # the same folder, ends with the same evaluations as a run that was never interrupted
+    overrides = [
+        *tiny_overrides(tmp_path, "budget.source_timesteps=1280", "checkpoint_every=2"),
+        'methods=["DTAIL-GAN"]',
+    ]
+    exe = Path(sys.executable).parent / "dtail"
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "dtail.cli"]
+
+    def job(name: str) -> subprocess.Popen:
+        run = [*cmd, *overrides, f"hydra.run.dir={tmp_path / name}"]
+        return subprocess.Popen(run, cwd=tmp_path, stdout=subprocess.DEVNULL)
+
+    killed = job("killed")
+    ckpt = tmp_path / "killed" / "checkpoints" / "source.pt"
+    deadline = time.monotonic() + 300
+    while not ckpt.exists() and killed.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert killed.poll() is None, "the job ended before its first checkpoint"
+    killed.send_signal(signal.SIGKILL)
+    killed.wait(timeout=60)
+    assert not (tmp_path / "killed" / "result.json").exists()
+    for name in ("killed", "straight"):
+        assert job(name).wait(timeout=600) == 0, name
+
+    def evaluations(name: str) -> dict:
+        saved = json.loads((tmp_path / name / "result.json").read_text())
+        entry = saved["metrics"]["methods"]["DTAIL-GAN"]
+        keys = ("source_before", "source_after", "target_after")
+        return {k: (entry[k]["returns"], entry[k]["successes"]) for k in keys}
+
+    assert evaluations("killed") == evaluations("straight")
 
 
 def test_pipeline_refuses_a_run_folder_of_another_configuration(tmp_path) -> None:
