@@ -83,7 +83,7 @@ class _ContrastiveCosine(torch.autograd.Function):
         ctx: Any, z: torch.Tensor, z_other: torch.Tensor, same: np.ndarray, eps: float
     ) -> torch.Tensor:
         loss, grad = _rust.contrastive_cosine(
-            z.detach().numpy(), z_other.detach().numpy(), same, eps
+            z.numpy(force=True), z_other.numpy(force=True), same, eps
         )
         ctx.grad = torch.from_numpy(grad)
         return torch.from_numpy(loss)
@@ -110,7 +110,7 @@ def contrastive_cosine(
     _check_pair(z, z_other, "z", "z_other")
     if _rust_ok(z, z_other):
         if isinstance(same_task, torch.Tensor):
-            same_task = same_task.detach().cpu().numpy()
+            same_task = same_task.numpy(force=True)
         same = np.ascontiguousarray(same_task, dtype=np.bool_)
         if same.shape != (z.shape[0],):
             raise ValueError(f"same_task must have shape ({z.shape[0]},), got {same.shape}")

@@ -50,14 +50,18 @@ pub fn contrastive_cosine(
             return Ok(unsafe { contrastive_avx2(z, z_other, same_task, dim, eps, grad_z) });
         }
     }
-    Ok(contrastive_rows(
-        z, z_other, same_task, dim, eps, grad_z, dot3,
-    ))
+    Ok(contrastive_rows(z, z_other, same_task, dim, eps, grad_z))
 }
 
-/// [`contrastive_rows`] compiled for AVX2 + FMA (the same code, wider vectors).
+/// The AVX2 + FMA kernel: [`contrastive_rows`]' arithmetic, fused over blocks of 8 rows
+/// so that every row is read twice from L1 rather than from L2 and no scratch vectors
+/// are allocated. Per block: the three dot products of each row in 8-lane FMA
+/// accumulators (a masked load takes a tail of `dim % 8` values), one transposing
+/// reduction that puts row r's sums in lane r, the per-row scalars for all 8 rows in one
+/// set of vector operations, then the gradient rows.
 ///
-/// SAFETY: the CPU has AVX2 and FMA.
+/// SAFETY: the CPU has AVX2 and FMA; the lengths have been checked (`z`, `z_other` and
+/// `grad_z` hold `same_task.len() * dim` values, `dim > 0`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn contrastive_avx2(
@@ -68,54 +72,98 @@ unsafe fn contrastive_avx2(
     eps: f32,
     grad_z: &mut [f32],
 ) -> f32 {
-    // SAFETY (of the closure): this function only runs on CPUs with AVX2 and FMA.
-    contrastive_rows(z, z_other, same_task, dim, eps, grad_z, |a, b| unsafe {
-        dot3_avx2(a, b)
-    })
-}
-
-/// [`dot3`] with explicit 8-lane FMA accumulators, two per product.
-///
-/// SAFETY: the CPU has AVX2 and FMA; `z` and `o` have equal lengths.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn dot3_avx2(z: &[f32], o: &[f32]) -> (f32, f32, f32) {
     use std::arch::x86_64::*;
+    /// Lane r of the result is the sum of the 8 lanes of `v[r]`.
     #[inline(always)]
-    unsafe fn hsum(v: __m256) -> f32 {
-        let s = _mm_add_ps(_mm256_castps256_ps128(v), _mm256_extractf128_ps(v, 1));
-        let s = _mm_add_ps(s, _mm_movehl_ps(s, s));
-        _mm_cvtss_f32(_mm_add_ss(s, _mm_movehdup_ps(s)))
+    unsafe fn transpose_sum(v: &[__m256; 8]) -> __m256 {
+        let h01 = _mm256_hadd_ps(v[0], v[1]);
+        let h23 = _mm256_hadd_ps(v[2], v[3]);
+        let h45 = _mm256_hadd_ps(v[4], v[5]);
+        let h67 = _mm256_hadd_ps(v[6], v[7]);
+        let lo = _mm256_hadd_ps(h01, h23); // rows 0–3: low halves | high halves
+        let hi = _mm256_hadd_ps(h45, h67); // rows 4–7
+        _mm256_add_ps(
+            _mm256_permute2f128_ps(lo, hi, 0x20),
+            _mm256_permute2f128_ps(lo, hi, 0x31),
+        )
     }
-    let n = z.len().min(o.len());
-    let (zp, op) = (z.as_ptr(), o.as_ptr());
-    let mut acc = [_mm256_setzero_ps(); 6];
-    let mut k = 0;
-    while k + 16 <= n {
-        let (x0, y0) = (_mm256_loadu_ps(zp.add(k)), _mm256_loadu_ps(op.add(k)));
-        let (x1, y1) = (
-            _mm256_loadu_ps(zp.add(k + 8)),
-            _mm256_loadu_ps(op.add(k + 8)),
-        );
-        acc[0] = _mm256_fmadd_ps(x0, x0, acc[0]);
-        acc[1] = _mm256_fmadd_ps(y0, y0, acc[1]);
-        acc[2] = _mm256_fmadd_ps(x0, y0, acc[2]);
-        acc[3] = _mm256_fmadd_ps(x1, x1, acc[3]);
-        acc[4] = _mm256_fmadd_ps(y1, y1, acc[4]);
-        acc[5] = _mm256_fmadd_ps(x1, y1, acc[5]);
-        k += 16;
+    let b = same_task.len();
+    let inv_b = _mm256_set1_ps(1.0 / b as f32);
+    let full = dim - dim % 8;
+    let tail = _mm256_cmpgt_epi32(
+        _mm256_set1_epi32((dim % 8) as i32),
+        _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
+    );
+    let (zp, op, gp) = (z.as_ptr(), z_other.as_ptr(), grad_z.as_mut_ptr());
+    let (vone, veps) = (_mm256_set1_ps(1.0), _mm256_set1_ps(eps));
+    let mut total = _mm256_setzero_ps();
+    let mut i0 = 0;
+    while i0 < b {
+        let rows = (b - i0).min(8);
+        // Rows past the end get ⟨z,z⟩ = ⟨o,o⟩ = 1, ⟨z,o⟩ = 0 and sign 0: finite, no loss.
+        let (mut zz, mut oo, mut zo) = ([vone; 8], [vone; 8], [_mm256_setzero_ps(); 8]);
+        let mut sign = [0.0f32; 8];
+        for r in 0..rows {
+            let (zr, or) = (zp.add((i0 + r) * dim), op.add((i0 + r) * dim));
+            let (mut a, mut c, mut e) = (
+                _mm256_setzero_ps(),
+                _mm256_setzero_ps(),
+                _mm256_setzero_ps(),
+            );
+            let mut k = 0;
+            while k < full {
+                let (x, y) = (_mm256_loadu_ps(zr.add(k)), _mm256_loadu_ps(or.add(k)));
+                a = _mm256_fmadd_ps(x, x, a);
+                c = _mm256_fmadd_ps(y, y, c);
+                e = _mm256_fmadd_ps(x, y, e);
+                k += 8;
+            }
+            if k < dim {
+                let x = _mm256_maskload_ps(zr.add(k), tail);
+                let y = _mm256_maskload_ps(or.add(k), tail);
+                a = _mm256_fmadd_ps(x, x, a);
+                c = _mm256_fmadd_ps(y, y, c);
+                e = _mm256_fmadd_ps(x, y, e);
+            }
+            (zz[r], oo[r], zo[r]) = (a, c, e);
+            sign[r] = if same_task[i0 + r] { -1.0 } else { 1.0 };
+        }
+        let vsign = _mm256_loadu_ps(sign.as_ptr());
+        let nz_raw = _mm256_sqrt_ps(transpose_sum(&zz));
+        let nz = _mm256_max_ps(nz_raw, veps);
+        let norms = _mm256_mul_ps(nz, _mm256_max_ps(_mm256_sqrt_ps(transpose_sum(&oo)), veps));
+        let cos = _mm256_div_ps(transpose_sum(&zo), norms);
+        total = _mm256_add_ps(total, _mm256_mul_ps(vsign, cos));
+        // the gradient coefficients of o and z, as in `contrastive_rows`
+        let s = _mm256_mul_ps(vsign, inv_b);
+        let (mut coef_o, mut coef_z) = ([0.0f32; 8], [0.0f32; 8]);
+        _mm256_storeu_ps(coef_o.as_mut_ptr(), _mm256_div_ps(s, norms));
+        let cz = _mm256_div_ps(_mm256_mul_ps(s, cos), _mm256_mul_ps(nz, nz));
+        let active = _mm256_cmp_ps::<_CMP_GT_OQ>(nz_raw, veps);
+        _mm256_storeu_ps(coef_z.as_mut_ptr(), _mm256_and_ps(cz, active));
+        for r in 0..rows {
+            let off = (i0 + r) * dim;
+            let (zr, or, gr) = (zp.add(off), op.add(off), gp.add(off));
+            let (a, c) = (_mm256_set1_ps(coef_o[r]), _mm256_set1_ps(coef_z[r]));
+            let mut k = 0;
+            while k < full {
+                let (x, y) = (_mm256_loadu_ps(zr.add(k)), _mm256_loadu_ps(or.add(k)));
+                let g = _mm256_sub_ps(_mm256_mul_ps(a, y), _mm256_mul_ps(c, x));
+                _mm256_storeu_ps(gr.add(k), g);
+                k += 8;
+            }
+            if k < dim {
+                let x = _mm256_maskload_ps(zr.add(k), tail);
+                let y = _mm256_maskload_ps(or.add(k), tail);
+                let g = _mm256_sub_ps(_mm256_mul_ps(a, y), _mm256_mul_ps(c, x));
+                _mm256_maskstore_ps(gr.add(k), tail, g);
+            }
+        }
+        i0 += 8;
     }
-    let mut zz = hsum(_mm256_add_ps(acc[0], acc[3]));
-    let mut oo = hsum(_mm256_add_ps(acc[1], acc[4]));
-    let mut zo = hsum(_mm256_add_ps(acc[2], acc[5]));
-    while k < n {
-        let (x, y) = (*zp.add(k), *op.add(k));
-        zz += x * x;
-        oo += y * y;
-        zo += x * y;
-        k += 1;
-    }
-    (zz, oo, zo)
+    let mut lanes = [0.0f32; 8];
+    _mm256_storeu_ps(lanes.as_mut_ptr(), total);
+    lanes.iter().sum::<f32>() * (1.0 / b as f32)
 }
 
 /// ⟨z, z⟩, ⟨o, o⟩ and ⟨z, o⟩ in one pass with 8 partial sums each.
@@ -145,8 +193,8 @@ fn dot3(z: &[f32], o: &[f32]) -> (f32, f32, f32) {
 
 /// The loss and its gradient over all rows (lengths already checked), in three passes so
 /// that each vectorizes: the three dot products of every row, then the per-row scalars
-/// (norms, cosines, gradient coefficients) across rows, then the gradient rows.
-#[inline(always)]
+/// (norms, cosines, gradient coefficients) across rows, then the gradient rows. The
+/// portable kernel, and the reference of the AVX2 one.
 fn contrastive_rows(
     z: &[f32],
     z_other: &[f32],
@@ -154,7 +202,6 @@ fn contrastive_rows(
     dim: usize,
     eps: f32,
     grad_z: &mut [f32],
-    dot3: impl Fn(&[f32], &[f32]) -> (f32, f32, f32),
 ) -> f32 {
     let b = same_task.len();
     let inv_b = 1.0 / b as f32;
@@ -383,6 +430,53 @@ mod tests {
         );
         for (a, b) in g.iter().zip(&num) {
             assert!((a - b).abs() < 1e-3, "{g:?} {num:?}");
+        }
+    }
+
+    /// The AVX2 kernel against the portable one over batch sizes around its 8-row blocks,
+    /// dims with and without a tail, a zero row and an active norm clamp.
+    #[test]
+    fn contrastive_avx2_matches_portable() {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if !crate::fastmath::has_avx2_fma() {
+                return;
+            }
+            let mut state = 0x2545_f491_4f6c_dd1du64;
+            let mut next = || {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                (state >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+            };
+            for (b, dim) in [
+                (1, 1),
+                (3, 5),
+                (7, 8),
+                (8, 16),
+                (9, 7),
+                (17, 64),
+                (256, 64),
+                (33, 70),
+            ] {
+                let mut z: Vec<f32> = (0..b * dim).map(|_| next()).collect();
+                let o: Vec<f32> = (0..b * dim).map(|_| next()).collect();
+                let same: Vec<bool> = (0..b).map(|_| next() > 0.0).collect();
+                z[..dim].fill(0.0); // a zero row: the clamp is active, the gradient finite
+                for eps in [1e-8f32, 0.5] {
+                    let (mut g1, mut g2) = (vec![0.0; b * dim], vec![f32::NAN; b * dim]);
+                    let l1 = contrastive_rows(&z, &o, &same, dim, eps, &mut g1);
+                    // SAFETY: checked above that the CPU has AVX2 and FMA; lengths match.
+                    let l2 = unsafe { contrastive_avx2(&z, &o, &same, dim, eps, &mut g2) };
+                    assert!((l1 - l2).abs() < 1e-6, "b {b} dim {dim}: {l1} vs {l2}");
+                    for (x, y) in g1.iter().zip(&g2) {
+                        assert!(
+                            (x - y).abs() < 1e-6,
+                            "b {b} dim {dim} eps {eps}: {x} vs {y}"
+                        );
+                    }
+                }
+            }
         }
     }
 

@@ -493,22 +493,17 @@ fn contrastive_cosine<'py>(
     let (b, d) = rows_2d(&z);
     expect_shape("z_other", z_other.shape(), &[b, d])?;
     expect_shape("same_task", same_task.shape(), &[b])?;
-    let mut grad = Array2::<f32>::zeros((b, d));
-    let g = grad
-        .as_slice_mut()
-        .ok_or_else(|| PyValueError::new_err("alloc"))?;
-    let loss = crate::losses::contrastive_cosine(
-        contiguous(&z, "z")?,
-        contiguous(&z_other, "z_other")?,
-        contiguous(&same_task, "same_task")?,
-        d,
-        eps,
-        g,
-    )?;
-    Ok((
-        PyArray0::from_owned_array(py, arr0(loss)),
-        PyArray2::from_owned_array(py, grad),
-    ))
+    let (z, z_other) = (contiguous(&z, "z")?, contiguous(&z_other, "z_other")?);
+    let same_task = contiguous(&same_task, "same_task")?;
+    // SAFETY: a fresh C-contiguous array that the kernel writes in full (every row, every
+    // column) before Python can see it; on an error it is dropped unseen.
+    let grad = unsafe { PyArray2::<f32>::new(py, [b, d], false) };
+    let loss = {
+        // SAFETY: nobody else holds the fresh array.
+        let g = unsafe { grad.as_slice_mut() }.map_err(|_| PyValueError::new_err("alloc"))?;
+        crate::losses::contrastive_cosine(z, z_other, same_task, d, eps, g)?
+    };
+    Ok((PyArray0::from_owned_array(py, arr0(loss)), grad))
 }
 
 /// Batch mean of ‖f_a − f_b‖_p and its gradient with respect to `f_a`.
