@@ -49,6 +49,7 @@ def run(repeats: int = 5) -> list[dict[str, object]]:
             "dtail bce_with_logits": ours_b,
             "torch reference": torch_b,
             "empty autograd.Function": lambda: _Empty.apply(logits).backward(),
+            "logits.sum().backward()": lambda: logits.sum().backward(),
         },
         repeats=repeats,
     )
@@ -56,11 +57,16 @@ def run(repeats: int = 5) -> list[dict[str, object]]:
         "bce_with_logits fwd+bwd, 512", times, "dtail bce_with_logits", {"torch reference": 2}
     )
     floor = times["empty autograd.Function"]
+    native = times["logits.sum().backward()"]
     print(
         f"  floor: an autograd.Function that computes nothing (it allocates its 0-d output "
         f"and a zero gradient) costs {fmt(floor).strip()} forward + backward; the torch "
         f"reference costs {times['torch reference'] / floor:.2f}× that, dtail's BCE "
-        f"{times['dtail bce_with_logits'] / floor:.2f}×"
+        f"{times['dtail bce_with_logits'] / floor:.2f}×.\n"
+        f"  The cheapest graph torch can run at all, logits.sum().backward() (one native "
+        f"node), costs {fmt(native).strip()}, and the torch reference "
+        f"{times['torch reference'] / native:.2f}× that: a BCE 2× faster than torch's "
+        f"would have to cost {times['torch reference'] / 2 / native:.2f}× a bare sum."
     )
     return rows
 

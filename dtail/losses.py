@@ -132,7 +132,7 @@ def feature_distance_reference(f_a: torch.Tensor, f_b: torch.Tensor, p: float = 
 class _FeatureDistance(torch.autograd.Function):
     @staticmethod
     def forward(ctx: Any, f_a: torch.Tensor, f_b: torch.Tensor, p: float) -> torch.Tensor:
-        loss, grad = _rust.feature_distance(f_a.detach().numpy(), f_b.detach().numpy(), p)
+        loss, grad = _rust.feature_distance(f_a.numpy(force=True), f_b.numpy(force=True), p)
         ctx.grad = torch.from_numpy(grad)
         return torch.from_numpy(loss)
 
@@ -167,17 +167,20 @@ def bce_with_logits_reference(logits: torch.Tensor, targets: torch.Tensor) -> to
 class _BCEWithLogits(torch.autograd.Function):
     @staticmethod
     def forward(ctx: Any, logits: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
-        loss, gx, gy = _rust.bce_with_logits(logits.detach().numpy(), targets.detach().numpy())
-        ctx.grads = (gx, gy)
+        loss, grad = _rust.bce_with_logits(logits.numpy(force=True), targets.numpy(force=True))
+        ctx.grad = grad
+        if ctx.needs_input_grad[1]:
+            # d loss / d targets = −logits / n: one torch op, only when it is needed
+            ctx.logits = logits.detach()
         return torch.from_numpy(loss)
 
     @staticmethod
     def backward(ctx: Any, grad_out: torch.Tensor) -> tuple[Any, ...]:
-        gx, gy = ctx.grads
-        return (
-            _scaled(torch.from_numpy(gx), grad_out) if ctx.needs_input_grad[0] else None,
-            _scaled(torch.from_numpy(gy), grad_out) if ctx.needs_input_grad[1] else None,
-        )
+        gx = _scaled(torch.from_numpy(ctx.grad), grad_out) if ctx.needs_input_grad[0] else None
+        gy = None
+        if ctx.needs_input_grad[1]:
+            gy = ctx.logits * (-grad_out / ctx.logits.numel())
+        return gx, gy
 
 
 def bce_with_logits(logits: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:

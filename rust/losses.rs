@@ -320,13 +320,13 @@ pub fn feature_distance(
     Ok(total * inv_n)
 }
 
-/// Mean binary cross-entropy with logits, stable for large |logit|. Writes the gradients
-/// with respect to the logits and the targets.
+/// Mean binary cross-entropy with logits, stable for large |logit|. Writes the gradient
+/// with respect to the logits; the one with respect to the targets, −logits / n, needs no
+/// kernel (the autograd wrapper computes it only when the targets require a gradient).
 pub fn bce_with_logits(
     logits: &[f32],
     targets: &[f32],
     grad_logits: &mut [f32],
-    grad_targets: &mut [f32],
 ) -> CoreResult<f32> {
     let n = logits.len();
     if n == 0 {
@@ -334,15 +334,14 @@ pub fn bce_with_logits(
     }
     check_len("targets", targets.len(), n, 1)?;
     check_len("grad_logits", grad_logits.len(), n, 1)?;
-    check_len("grad_targets", grad_targets.len(), n, 1)?;
     #[cfg(target_arch = "x86_64")]
     {
         if crate::fastmath::has_avx2_fma() {
             // SAFETY: the CPU supports the features the function is compiled for.
-            return Ok(unsafe { bce_avx2(logits, targets, grad_logits, grad_targets) });
+            return Ok(unsafe { bce_avx2(logits, targets, grad_logits) });
         }
     }
-    Ok(bce_values(logits, targets, grad_logits, grad_targets))
+    Ok(bce_values(logits, targets, grad_logits))
 }
 
 /// [`bce_values`] compiled for AVX2 + FMA.
@@ -350,47 +349,35 @@ pub fn bce_with_logits(
 /// SAFETY: the CPU has AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn bce_avx2(logits: &[f32], targets: &[f32], gx: &mut [f32], gy: &mut [f32]) -> f32 {
-    bce_values(logits, targets, gx, gy)
+unsafe fn bce_avx2(logits: &[f32], targets: &[f32], gx: &mut [f32]) -> f32 {
+    bce_values(logits, targets, gx)
 }
 
-/// The loss and both gradients (lengths already checked).
+/// The loss and its gradient (lengths already checked), in one pass: ln(1 + e^−|x|) and
+/// the sigmoid share e^−|x|, and the loss goes into 8 partial sums so that it vectorizes.
 #[inline(always)]
-fn bce_values(
-    logits: &[f32],
-    targets: &[f32],
-    grad_logits: &mut [f32],
-    grad_targets: &mut [f32],
-) -> f32 {
+fn bce_values(logits: &[f32], targets: &[f32], grad_logits: &mut [f32]) -> f32 {
     let n = logits.len();
     let inv_n = 1.0 / n as f32;
     let mut acc = [0.0f32; 8];
-    for (((x, y), gx), gy) in logits
-        .iter()
-        .zip(targets)
-        .zip(grad_logits.iter_mut())
-        .zip(grad_targets.iter_mut())
-    {
-        let (x, y) = (*x, *y);
+    let term = |x: f32, y: f32, gx: &mut f32| -> f32 {
         let e = fast_exp(-x.abs());
         let inv = 1.0 / (1.0 + e);
         let sig = if x >= 0.0 { inv } else { e * inv };
         *gx = (sig - y) * inv_n;
-        *gy = -x * inv_n;
-    }
-    // The loss in a second, separately vectorized pass with 8 partial sums.
-    let mut chunks = logits.chunks_exact(8).zip(targets.chunks_exact(8));
-    for (xs, ys) in &mut chunks {
+        x.max(0.0) - x * y + fast_ln1p_unit(e)
+    };
+    let (xs, x_tail) = logits.as_chunks::<8>();
+    let (ys, y_tail) = targets.as_chunks::<8>();
+    let (gs, g_tail) = grad_logits.as_chunks_mut::<8>();
+    for ((x, y), g) in xs.iter().zip(ys).zip(gs.iter_mut()) {
         for k in 0..8 {
-            let (x, y) = (xs[k], ys[k]);
-            acc[k] += x.max(0.0) - x * y + fast_ln1p_unit(fast_exp(-x.abs()));
+            acc[k] += term(x[k], y[k], &mut g[k]);
         }
     }
-    let tail = n - n % 8;
     let mut total: f32 = acc.iter().sum();
-    for i in tail..n {
-        let (x, y) = (logits[i], targets[i]);
-        total += x.max(0.0) - x * y + fast_ln1p_unit(fast_exp(-x.abs()));
+    for ((x, y), g) in x_tail.iter().zip(y_tail).zip(g_tail.iter_mut()) {
+        total += term(*x, *y, g);
     }
     total * inv_n
 }
@@ -502,8 +489,8 @@ mod tests {
     fn bce_matches_formula_and_is_stable() {
         let x = [0.0, 2.0, -1e4, 1e4];
         let y = [1.0, 0.0, 0.0, 1.0];
-        let (mut gx, mut gy) = ([0.0; 4], [0.0; 4]);
-        let loss = bce_with_logits(&x, &y, &mut gx, &mut gy).unwrap();
+        let mut gx = [0.0; 4];
+        let loss = bce_with_logits(&x, &y, &mut gx).unwrap();
         let expect = (std::f32::consts::LN_2 + (1.0 + 2f32.exp()).ln()) / 4.0;
         assert!((loss - expect).abs() < 1e-6, "{loss} {expect}");
         assert!((gx[0] - (-0.125)).abs() < 1e-7);

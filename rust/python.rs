@@ -4,10 +4,10 @@
 //! mismatch), shape and contiguity, converts kernel errors into Python exceptions, and
 //! releases the GIL around loops that take more than a few microseconds.
 
-use numpy::ndarray::{arr0, Array2, ArrayD, ArrayView1, ArrayView2, IxDyn};
+use numpy::ndarray::{arr0, Array2, ArrayD, ArrayView1, ArrayView2, Ix2, IxDyn};
 use numpy::npyffi::NPY_ARRAY_WRITEABLE;
 use numpy::{
-    Element, PyArray0, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArray,
+    Element, PyArray, PyArray0, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArray,
     PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArrayDyn, PyUntypedArrayMethods,
 };
 use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyTypeError, PyValueError};
@@ -478,7 +478,7 @@ fn rows_2d(a: &PyReadonlyArray2<'_, f32>) -> (usize, usize) {
 }
 
 /// A loss value (0-d array) and its gradient.
-type LossAndGrad<'py> = (Bound<'py, PyArray0<f32>>, Bound<'py, PyArray2<f32>>);
+type LossAndGrad<'py, D = Ix2> = (Bound<'py, PyArray0<f32>>, Bound<'py, PyArray<f32, D>>);
 
 /// Contrastive cosine loss and its gradient with respect to `z`.
 #[pyfunction]
@@ -535,36 +535,28 @@ fn feature_distance<'py>(
     ))
 }
 
-/// Mean BCE-with-logits and its gradients with respect to logits and targets.
+/// Mean BCE-with-logits and its gradient with respect to the logits.
 #[pyfunction]
 #[pyo3(signature = (logits, targets))]
-#[allow(clippy::type_complexity)]
 fn bce_with_logits<'py>(
     py: Python<'py>,
     logits: PyReadonlyArrayDyn<'py, f32>,
     targets: PyReadonlyArrayDyn<'py, f32>,
-) -> PyResult<(
-    Bound<'py, PyArray0<f32>>,
-    Bound<'py, PyArrayDyn<f32>>,
-    Bound<'py, PyArrayDyn<f32>>,
-)> {
+) -> PyResult<LossAndGrad<'py, IxDyn>> {
     expect_shape("targets", targets.shape(), logits.shape())?;
-    let shape = IxDyn(logits.shape());
-    let mut gx = ArrayD::<f32>::zeros(shape.clone());
-    let mut gy = ArrayD::<f32>::zeros(shape);
-    let loss = crate::losses::bce_with_logits(
+    let (x, y) = (
         contiguous(&logits, "logits")?,
         contiguous(&targets, "targets")?,
-        gx.as_slice_mut()
-            .ok_or_else(|| PyValueError::new_err("alloc"))?,
-        gy.as_slice_mut()
-            .ok_or_else(|| PyValueError::new_err("alloc"))?,
-    )?;
-    Ok((
-        PyArray0::from_owned_array(py, arr0(loss)),
-        PyArrayDyn::from_owned_array(py, gx),
-        PyArrayDyn::from_owned_array(py, gy),
-    ))
+    );
+    // SAFETY: a fresh C-contiguous array that the kernel writes in full before Python can
+    // see it; on an error it is dropped unseen.
+    let grad = unsafe { PyArrayDyn::<f32>::new(py, logits.shape(), false) };
+    let loss = {
+        // SAFETY: nobody else holds the fresh array.
+        let g = unsafe { grad.as_slice_mut() }.map_err(|_| PyValueError::new_err("alloc"))?;
+        crate::losses::bce_with_logits(x, y, g)?
+    };
+    Ok((PyArray0::from_owned_array(py, arr0(loss)), grad))
 }
 
 // ---------------------------------------------------------------------------------------
