@@ -168,7 +168,7 @@ class _BCEWithLogits(torch.autograd.Function):
     @staticmethod
     def forward(ctx: Any, logits: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
         loss, grad = _rust.bce_with_logits(logits.numpy(force=True), targets.numpy(force=True))
-        ctx.grad = grad
+        ctx.grad = torch.from_numpy(grad)
         if ctx.needs_input_grad[1]:
             # d loss / d targets = −logits / n: one torch op, only when it is needed
             ctx.logits = logits.detach()
@@ -176,7 +176,7 @@ class _BCEWithLogits(torch.autograd.Function):
 
     @staticmethod
     def backward(ctx: Any, grad_out: torch.Tensor) -> tuple[Any, ...]:
-        gx = _scaled(torch.from_numpy(ctx.grad), grad_out) if ctx.needs_input_grad[0] else None
+        gx = _scaled(ctx.grad, grad_out) if ctx.needs_input_grad[0] else None
         gy = None
         if ctx.needs_input_grad[1]:
             gy = ctx.logits * (-grad_out / ctx.logits.numel())

@@ -1,7 +1,8 @@
 //! Loss kernels with their gradients, for batches of row vectors.
 //!
 //! Each function returns the batch-mean loss and writes the gradient of that loss (for an
-//! upstream gradient of 1) into the caller's buffer; the autograd wrappers scale it.
+//! upstream gradient of 1) into every value of the caller's buffer, which may therefore be
+//! uninitialized memory; the autograd wrappers scale it.
 
 use crate::error::{check_len, CoreError, CoreResult};
 use crate::fastmath::{fast_exp, fast_ln1p_unit};

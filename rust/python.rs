@@ -4,7 +4,9 @@
 //! mismatch), shape and contiguity, converts kernel errors into Python exceptions, and
 //! releases the GIL around loops that take more than a few microseconds.
 
-use numpy::ndarray::{arr0, Array2, ArrayD, ArrayView1, ArrayView2, Ix2, IxDyn};
+use numpy::ndarray::{
+    arr0, Array2, ArrayD, ArrayView1, ArrayView2, Dimension, IntoDimension, Ix2, IxDyn,
+};
 use numpy::npyffi::NPY_ARRAY_WRITEABLE;
 use numpy::{
     Element, PyArray, PyArray0, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArray,
@@ -480,6 +482,22 @@ fn rows_2d(a: &PyReadonlyArray2<'_, f32>) -> (usize, usize) {
 /// A loss value (0-d array) and its gradient.
 type LossAndGrad<'py, D = Ix2> = (Bound<'py, PyArray0<f32>>, Bound<'py, PyArray<f32, D>>);
 
+/// Runs a loss `kernel` on a fresh, uninitialized gradient array of `shape`. Every kernel
+/// of `crate::losses` writes its whole gradient buffer, so the array is fully written
+/// before Python can see it; on an error it is dropped unseen.
+fn loss_and_grad<'py, D: Dimension>(
+    py: Python<'py>,
+    shape: impl IntoDimension<Dim = D>,
+    kernel: impl FnOnce(&mut [f32]) -> Result<f32, CoreError>,
+) -> PyResult<LossAndGrad<'py, D>> {
+    // SAFETY: C-contiguous and fully written by `kernel` (above) before it is returned.
+    let grad = unsafe { PyArray::<f32, D>::new(py, shape, false) };
+    // SAFETY: nobody else holds the fresh array.
+    let g = unsafe { grad.as_slice_mut() }.map_err(|_| PyValueError::new_err("alloc"))?;
+    let loss = kernel(g)?;
+    Ok((PyArray0::from_owned_array(py, arr0(loss)), grad))
+}
+
 /// Contrastive cosine loss and its gradient with respect to `z`.
 #[pyfunction]
 #[pyo3(signature = (z, z_other, same_task, eps=1e-8))]
@@ -495,15 +513,9 @@ fn contrastive_cosine<'py>(
     expect_shape("same_task", same_task.shape(), &[b])?;
     let (z, z_other) = (contiguous(&z, "z")?, contiguous(&z_other, "z_other")?);
     let same_task = contiguous(&same_task, "same_task")?;
-    // SAFETY: a fresh C-contiguous array that the kernel writes in full (every row, every
-    // column) before Python can see it; on an error it is dropped unseen.
-    let grad = unsafe { PyArray2::<f32>::new(py, [b, d], false) };
-    let loss = {
-        // SAFETY: nobody else holds the fresh array.
-        let g = unsafe { grad.as_slice_mut() }.map_err(|_| PyValueError::new_err("alloc"))?;
-        crate::losses::contrastive_cosine(z, z_other, same_task, d, eps, g)?
-    };
-    Ok((PyArray0::from_owned_array(py, arr0(loss)), grad))
+    loss_and_grad(py, [b, d], |g| {
+        crate::losses::contrastive_cosine(z, z_other, same_task, d, eps, g)
+    })
 }
 
 /// Batch mean of ‖f_a − f_b‖_p and its gradient with respect to `f_a`.
@@ -517,22 +529,10 @@ fn feature_distance<'py>(
 ) -> PyResult<LossAndGrad<'py>> {
     let (b, d) = rows_2d(&f_a);
     expect_shape("f_b", f_b.shape(), &[b, d])?;
-    let mut grad = Array2::<f32>::zeros((b, d));
-    let g = grad
-        .as_slice_mut()
-        .ok_or_else(|| PyValueError::new_err("alloc"))?;
-    let loss = crate::losses::feature_distance(
-        contiguous(&f_a, "f_a")?,
-        contiguous(&f_b, "f_b")?,
-        b,
-        d,
-        p,
-        g,
-    )?;
-    Ok((
-        PyArray0::from_owned_array(py, arr0(loss)),
-        PyArray2::from_owned_array(py, grad),
-    ))
+    let (f_a, f_b) = (contiguous(&f_a, "f_a")?, contiguous(&f_b, "f_b")?);
+    loss_and_grad(py, [b, d], |g| {
+        crate::losses::feature_distance(f_a, f_b, b, d, p, g)
+    })
 }
 
 /// Mean BCE-with-logits and its gradient with respect to the logits.
@@ -548,15 +548,9 @@ fn bce_with_logits<'py>(
         contiguous(&logits, "logits")?,
         contiguous(&targets, "targets")?,
     );
-    // SAFETY: a fresh C-contiguous array that the kernel writes in full before Python can
-    // see it; on an error it is dropped unseen.
-    let grad = unsafe { PyArrayDyn::<f32>::new(py, logits.shape(), false) };
-    let loss = {
-        // SAFETY: nobody else holds the fresh array.
-        let g = unsafe { grad.as_slice_mut() }.map_err(|_| PyValueError::new_err("alloc"))?;
-        crate::losses::bce_with_logits(x, y, g)?
-    };
-    Ok((PyArray0::from_owned_array(py, arr0(loss)), grad))
+    loss_and_grad(py, IxDyn(logits.shape()), |g| {
+        crate::losses::bce_with_logits(x, y, g)
+    })
 }
 
 // ---------------------------------------------------------------------------------------
