@@ -177,7 +177,7 @@ def test_distillation_holds_the_source_actions(demos, tmp_path) -> None:
         start.train(64 * 2)
         start._add_task("cartpole-continuous", demos["cartpole-continuous"])
         obs = np.array(start.source.buffer.obs)
-        a0 = start._mean_actions(obs, 0)
+        a0 = start.policy.mean_actions(obs, 0)
         if weight == 0:
             assert agent.anchor is None
         else:
@@ -187,7 +187,7 @@ def test_distillation_holds_the_source_actions(demos, tmp_path) -> None:
             loaded = DTAILGAN.load(tmp_path / "d.pt", verbose=0)
             np.testing.assert_array_equal(loaded.anchor["obs"], agent.anchor["obs"])
             torch.testing.assert_close(loaded._distill_loss(), agent._distill_loss())
-        return float(np.mean((agent._mean_actions(obs, 0)[:, :1] - a0[:, :1]) ** 2))
+        return float(np.mean((agent.policy.mean_actions(obs, 0)[:, :1] - a0[:, :1]) ** 2))
 
     free, held = drift(0.0), drift(10.0)
     assert held < 0.5 * free, (held, free)
@@ -200,7 +200,8 @@ def test_ppo_bc_term_pulls_the_actions_to_the_demos(demos) -> None:
         agent = make(demos, ppo_bc_weight=weight, lr=3e-3, aux_steps=0)
         agent.train(64 * 4)
         d = agent.source.buffer
-        return float(np.mean((agent._mean_actions(np.array(d.obs), 0) - np.array(d.act)) ** 2))
+        pred = agent.policy.mean_actions(np.array(d.obs), 0)
+        return float(np.mean((pred - np.array(d.act)) ** 2))
 
     free, cloned = bc_error(0.0), bc_error(10.0)
     assert cloned < 0.5 * free, (cloned, free)

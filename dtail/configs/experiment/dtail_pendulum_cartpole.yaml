@@ -37,7 +37,7 @@ agent:
   adapt_disc_lr: 3.0e-4    # the target's fresh D learns faster
   distill_weight: 1.0      # source retention (docs/results.md)
   task_heads: true         # one G per task on the shared embedding
-  select_best: true
+  selection: oracle        # placeholder, set below
   eval_every: 5
   eval_episodes: 20
 checkpoint_every: 10

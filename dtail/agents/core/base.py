@@ -1,0 +1,845 @@
+"""The adversarial imitation agent that DTAIL-GAN, GAIL (and DAIL-GAN / TAIL-GAN) extend.
+
+One iteration on a task c reads like the algorithm box:
+
+  1. roll π out in c's envs (vectorized over a pool, Rust forwards);
+  2. update D_c: the task's expert demonstration pairs (→ 1) against agent pairs (→ 0) —
+     the last few rollouts (a Rust ring buffer) and/or generated pairs (ŝ, G(E(ŝ)));
+  3. label the rollout with the learned reward softplus(ℓ) (or ℓ) — never the env's reward;
+  4. advantages by the Rust GAE;
+  5. the policy update: PPO or TRPO (`config.learner`), plus the terms a subclass adds to
+     every PPO minibatch (`_extra_policy_loss`);
+  6. the agent's own auxiliary update (`_auxiliary_update`; nothing here).
+
+A subclass states only what differs: its config class, its checkpoint format name, the
+hooks above, and its own state (`_extra_state` / `_load_extra_state`). Training loops
+(`_loop`), evaluation during training, selection of the reported policy, TensorBoard,
+checkpoints that resume bit-exactly and `predict` live here.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+import warnings
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any, ClassVar, TypeVar
+
+import numpy as np
+import torch
+
+from dtail.agents.core import callbacks
+from dtail.agents.core.checkpoint import (
+    buffer_bytes,
+    buffer_from_bytes,
+    demos_bytes,
+    demos_from_bytes,
+    read_checkpoint,
+    write_checkpoint,
+)
+from dtail.agents.core.discriminator import Discriminators
+from dtail.agents.core.learners import PPOStats, ppo_update, trpo_update
+from dtail.agents.core.policy import Policy
+from dtail.agents.core.rollout import Rollout, collect_rollout
+from dtail.agents.core.tasks import TaskSet, TaskSlot
+from dtail.data import Demonstrations, ReplayBuffer
+from dtail.rl import gae
+
+__all__ = ["AdversarialAgent", "AdversarialConfig"]
+
+A = TypeVar("A", bound="AdversarialAgent")
+C = TypeVar("C", bound="AdversarialConfig")
+
+
+@dataclass
+class AdversarialConfig:
+    """Hyper-parameters shared by the adversarial agents (each agent's config extends it)."""
+
+    embedding_dim: int = 64
+    """Size of the policy's embedding z = E(s) (DTAIL-GAN's task embedding)."""
+    embedding_hidden: tuple[int, ...] = (64, 64)
+    """Hidden layers of E."""
+    generator_hidden: tuple[int, ...] = (64,)
+    """Hidden layers of the action generator G: z → a."""
+    critic_hidden: tuple[int, ...] = (64, 64)
+    """Hidden layers of the critic V(s, task)."""
+    disc_hidden: tuple[int, ...] = (64, 64)
+    """Hidden layers of each discriminator."""
+    activation: str = "tanh"
+    """Hidden activation of every network: tanh or relu."""
+    disc_input: str = "state_action"
+    """What D sees: "action" (the DTAIL-GAN thesis) or "state_action" (GAIL)."""
+    agent_pairs: str = "rollout"
+    """D's negatives: "rollout" (s, a), "generated" (ŝ, G(E(ŝ))) or "both"."""
+    learner: str = "ppo"
+    """The policy's optimizer: "ppo" or "trpo" (the thesis's chapter-3 optimizer)."""
+    lr: float = 3e-4
+    """Adam learning rate of the policy and critic (TRPO: of the critic)."""
+    disc_lr: float = 3e-4
+    """Adam learning rate of the discriminators."""
+    lr_schedule: str = "constant"
+    """"constant", or "linear": every learning rate decays linearly to 0 over each phase."""
+    selection: str = "final"
+    """Which policy a phase ends with: "final"; "demo_loss" (closest to the demonstrations
+    at the evaluation points, no env signal); "oracle" (best true success on the curve
+    seeds — an oracle, marked as such in results). See dtail.agents.core.callbacks."""
+    n_envs: int = 8
+    """Parallel envs per task."""
+    n_steps: int | None = None
+    """Steps per env per iteration; None: the task's horizon (one episode length)."""
+    gamma: float = 0.99
+    """Discount of the learned reward."""
+    gae_lambda: float = 0.95
+    """GAE λ."""
+    n_epochs: int = 10
+    """PPO epochs per iteration."""
+    batch_size: int = 256
+    """PPO minibatch size (TRPO: the critic's)."""
+    clip_range: float = 0.2
+    """PPO clipping ε."""
+    ent_coef: float = 0.0
+    """Entropy bonus weight (PPO)."""
+    vf_coef: float = 0.5
+    """Value loss weight (PPO)."""
+    max_grad_norm: float = 0.5
+    """Gradient-norm clip of every update."""
+    target_kl: float | None = 0.02
+    """PPO: stop epochs early past 1.5 × this KL (None: never)."""
+    trpo_max_kl: float = 0.01
+    """TRPO: the trust region's KL bound."""
+    trpo_cg_iters: int = 15
+    """TRPO: conjugate-gradient iterations."""
+    trpo_cg_damping: float = 0.1
+    """TRPO: damping added to the Fisher-vector products."""
+    trpo_line_search_steps: int = 10
+    """TRPO: backtracking steps of the line search."""
+    trpo_line_search_shrink: float = 0.8
+    """TRPO: step shrinking factor per line-search step."""
+    trpo_critic_epochs: int = 10
+    """TRPO: Adam epochs of the critic per iteration."""
+    log_std_init: float = -0.5
+    """Initial log σ of the policy (Box actions)."""
+    disc_updates: int = 2
+    """Discriminator steps per iteration."""
+    disc_replay_rollouts: int = 4
+    """D's agent samples come from the last this-many rollouts of the task (a Rust ring
+    buffer), which keeps D from overfitting the current policy."""
+    disc_grad_penalty: float = 1.0
+    """Weight of the gradient penalty ‖∇ℓ‖² on expert inputs (R1), which smooths the reward."""
+    disc_batch_size: int = 512
+    """Expert and agent samples per discriminator step."""
+    reward_kind: str = "gail"
+    """Learner reward: "gail" softplus(ℓ) or "airl" ℓ."""
+    ppo_bc_weight: float = 0.0
+    """Weight of a behaviour-cloning term w · mean ‖G(E(s)) − a‖² on a minibatch of the
+    current task's demonstration pairs, added to every PPO minibatch loss: an anchor to the
+    expert's actions that damps the adversarial oscillation (0: off, plain GAIL / thesis)."""
+    obs_norm_epsilon: float = 1e-4
+    """Added to the demos' state variance before normalizing."""
+    obs_clip: float = 10.0
+    """Normalized states are clipped to ±obs_clip."""
+    eval_every: int = 5
+    """Evaluate every task seen so far every this many iterations (0: never); selection
+    ("demo_loss", "oracle") runs at the same points."""
+    eval_episodes: int = 10
+    """Episodes per task of each evaluation during training (held-out seeds)."""
+
+    _label: ClassVar[str] = "adversarial-agent"
+    _choices: ClassVar[dict[str, tuple[str, ...]]] = {
+        "disc_input": ("action", "state_action"),
+        "agent_pairs": ("rollout", "generated", "both"),
+        "reward_kind": ("gail", "airl"),
+        "lr_schedule": ("constant", "linear"),
+        "activation": ("tanh", "relu"),
+        "learner": ("ppo", "trpo"),
+        "selection": callbacks.SELECTIONS,
+    }
+    _positive_ints: ClassVar[tuple[str, ...]] = (
+        "embedding_dim",
+        "n_envs",
+        "n_epochs",
+        "batch_size",
+        "disc_batch_size",
+        "eval_episodes",
+        "trpo_cg_iters",
+        "trpo_line_search_steps",
+    )
+    _nonnegative_ints: ClassVar[tuple[str, ...]] = (
+        "disc_updates",
+        "eval_every",
+        "trpo_critic_epochs",
+    )
+    _unit: ClassVar[tuple[str, ...]] = ("gamma", "gae_lambda")
+    _positive: ClassVar[tuple[str, ...]] = (
+        "lr",
+        "disc_lr",
+        "clip_range",
+        "max_grad_norm",
+        "trpo_max_kl",
+        "trpo_cg_damping",
+    )
+    _nonnegative: ClassVar[tuple[str, ...]] = (
+        "ent_coef",
+        "vf_coef",
+        "ppo_bc_weight",
+        "obs_norm_epsilon",
+        "obs_clip",
+    )
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            if f.name.endswith("_hidden"):
+                setattr(self, f.name, tuple(int(v) for v in getattr(self, f.name)))
+        for name, allowed in self._choices.items():
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
+        for name in self._positive_ints:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v <= 0:
+                raise ValueError(f"{name} must be a positive int, got {v!r}")
+        for name in self._nonnegative_ints:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise ValueError(f"{name} must be an int >= 0, got {v!r}")
+        if self.n_steps is not None and (not isinstance(self.n_steps, int) or self.n_steps <= 0):
+            raise ValueError(f"n_steps must be a positive int or None, got {self.n_steps!r}")
+        for name in self._unit:
+            v = getattr(self, name)
+            if v is not None and not 0.0 <= v <= 1.0:
+                raise ValueError(f"{name} must lie in [0, 1], got {v!r}")
+        for name in self._positive:
+            v = getattr(self, name)
+            if v is not None and not v > 0:
+                raise ValueError(f"{name} must be > 0, got {v!r}")
+        for name in self._nonnegative:
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+        if not 0.0 < self.trpo_line_search_shrink < 1.0:
+            raise ValueError(
+                f"trpo_line_search_shrink must lie in (0, 1), got {self.trpo_line_search_shrink!r}"
+            )
+        if self.selection != "final" and self.eval_every == 0:
+            raise ValueError(f"selection={self.selection!r} needs eval_every > 0")
+
+    @classmethod
+    def from_dict(cls: type[C], values: Mapping[str, Any]) -> C:
+        """A config from a mapping (e.g. a Hydra node); unknown keys raise `ValueError`.
+        The retired `select_best: true` reads as `selection: oracle` (with a warning)."""
+        values = dict(values)
+        if "select_best" in values:
+            old = values.pop("select_best")
+            if old:
+                warnings.warn(
+                    "select_best=True chose the policy by the true success (an oracle); it is "
+                    "now selection='oracle'",
+                    DeprecationWarning,
+                    stacklevel=2,
+                )
+                values.setdefault("selection", "oracle")
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - known - {"name"})
+        if unknown:
+            raise ValueError(f"unknown {cls._label} config keys {unknown}; known: {sorted(known)}")
+        return cls(**{k: v for k, v in values.items() if k in known})
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(self).items()}
+
+
+@dataclass
+class Phase:
+    """Progress of one training phase (e.g. "source", "adapt")."""
+
+    env_steps: int = 0
+    iterations: int = 0
+    wall_time_s: float = 0.0
+    task_iterations: list[int] = field(default_factory=lambda: [0, 0])
+    """Iterations spent on each task (index 0: source, 1: target)."""
+
+
+@dataclass
+class Counters:
+    iteration: int = 0
+    phases: dict[str, Phase] = field(default_factory=lambda: {"source": Phase(), "adapt": Phase()})
+
+
+class AdversarialAgent:
+    """Base class of the adversarial imitation agents (see the module docstring).
+
+    Args:
+        task: a dtail env name, ``{"name": ..., "physics": {...}}`` or a Gymnasium env.
+        demos: expert demonstrations of the task.
+        config: hyper-parameters (the agent's config class or a mapping); None: defaults.
+        seed: seeds network initialization, action noise, sampling and env resets.
+        tensorboard_log: folder for TensorBoard scalars (None: no logging).
+        verbose: 0 silent, 1 progress bar.
+    """
+
+    config_class: ClassVar[type[AdversarialConfig]] = AdversarialConfig
+    name: ClassVar[str] = "adversarial agent"
+    """How the agent is named in messages and progress bars."""
+    checkpoint_format: ClassVar[str] = "dtail.AdversarialAgent"
+    checkpoint_versions: ClassVar[tuple[int, ...]] = (1,)
+    allow_discrete: ClassVar[bool] = True
+    """Whether Discrete action spaces are accepted (categorical policy, one-hot actions)."""
+
+    def __init__(
+        self,
+        task: Any,
+        demos: Demonstrations,
+        *,
+        config: AdversarialConfig | Mapping[str, Any] | None = None,
+        seed: int,
+        tensorboard_log: str | os.PathLike[str] | None = None,
+        verbose: int = 1,
+    ) -> None:
+        if isinstance(config, Mapping):
+            config = self.config_class.from_dict(config)
+        if config is not None and not isinstance(config, self.config_class):
+            raise TypeError(
+                f"config must be a {self.config_class.__name__} or a mapping, "
+                f"got {type(config).__name__}"
+            )
+        self.config: Any = config or self.config_class()
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ValueError(f"seed must be an int >= 0, got {seed!r}")
+        self.seed = seed
+        self.verbose = verbose
+        self.tensorboard_log = None if tensorboard_log is None else str(tensorboard_log)
+        self.logger = callbacks.TensorBoardLogger(self.tensorboard_log)
+        torch.manual_seed(seed)
+        self._rng = np.random.default_rng(seed)
+        c = self.config
+        self.tasks = TaskSet(
+            seed=seed,
+            obs_norm_epsilon=c.obs_norm_epsilon,
+            obs_clip=c.obs_clip,
+            allow_discrete=self.allow_discrete,
+        )
+        self.tasks.add(task, demos)
+        self.policy = Policy(
+            n_obs=self.tasks.max_obs,
+            n_act=self.tasks.max_act,
+            embedding_dim=c.embedding_dim,
+            embedding_hidden=c.embedding_hidden,
+            generator_hidden=c.generator_hidden,
+            critic_hidden=c.critic_hidden,
+            activation=c.activation,
+            log_std_init=c.log_std_init,
+            task_heads=bool(getattr(c, "task_heads", False)),
+            discrete=self.tasks.discrete,
+        )
+        self.discriminators = Discriminators(
+            self.tasks,
+            inputs=c.disc_input,
+            hidden=c.disc_hidden,
+            activation=c.activation,
+            lr=c.disc_lr,
+        )
+        self.discriminators.new()
+        self.counters = Counters()
+        self.history: list[dict[str, Any]] = []
+        self.best: dict[str, Any] | None = None
+        self._envs: dict[int, list[Any]] = {}
+        self._replays: dict[int, ReplayBuffer] = {}
+        self._build_optimizers()
+
+    # -- tasks and networks ---------------------------------------------------------------
+
+    @property
+    def slots(self) -> list[TaskSlot]:
+        return self.tasks.slots
+
+    @property
+    def source(self) -> TaskSlot:
+        """The first task's slot."""
+        return self.tasks[0]
+
+    @property
+    def max_obs(self) -> int:
+        return self.tasks.max_obs
+
+    @property
+    def max_act(self) -> int:
+        return self.tasks.max_act
+
+    @property
+    def env_steps(self) -> int:
+        """Env steps of every phase so far."""
+        return sum(p.env_steps for p in self.counters.phases.values())
+
+    def _build_optimizers(self) -> None:
+        c = self.config
+        params = (
+            self.policy.ordered_parameters()
+            if c.learner == "ppo"
+            else list(self.policy.critic.parameters())
+        )
+        self.policy_optimizer = torch.optim.Adam(params, lr=c.lr)
+        self.discriminators.build_optimizers()
+
+    def _add_task(self, task: Any, demos: Demonstrations) -> TaskSlot:
+        """Adds a task, widening the networks (new inputs zero-weighted, so the known tasks'
+        behaviour is unchanged) when the padded sizes grow."""
+        old_obs, old_act = self.tasks.max_obs, self.tasks.max_act
+        slot = self.tasks.add(task, demos)
+        self.policy.grow(old_obs, old_act, self.tasks.max_obs, self.tasks.max_act)
+        self.discriminators.grow(old_obs, old_act)
+        self.discriminators.new()
+        self._build_optimizers()
+        return slot
+
+    def _task_index(self, task: Any) -> int:
+        return self.tasks.index(task)
+
+    # -- acting ---------------------------------------------------------------------------
+
+    def _encode(self, raw: np.ndarray, c: int) -> np.ndarray:
+        return self.tasks.encode(raw, c)
+
+    def predict(
+        self,
+        observation: Any,
+        *,
+        task: Any = 0,
+        deterministic: bool = True,
+        state: Any = None,
+        episode_start: Any = None,
+    ) -> tuple[np.ndarray, None]:
+        """Actions for native observations of `task` (name, index or env), SB3-style:
+        returns `(action, None)`; one observation gives one action, a batch a batch."""
+        c = self._task_index(task)
+        s = self.tasks[c]
+        obs = np.asarray(observation, np.float32)
+        single = obs.ndim == 1
+        if obs.shape[-1] != s.obs_dim:
+            raise ValueError(
+                f"observation of task {s.ref.name!r} must have {s.obs_dim} values, "
+                f"got shape {obs.shape}"
+            )
+        x = self._encode(obs.reshape(-1, s.obs_dim), c)
+        a = self.policy.mean_actions(x, c)
+        if not deterministic:
+            a = self.policy.sample_like(a, c, self.tasks.masks[c], self._rng)
+        env_a = s.env_actions(a)
+        return (env_a[0] if single else env_a), None
+
+    # -- one iteration --------------------------------------------------------------------
+
+    def _env_pool(self, c: int) -> list[Any]:
+        if c not in self._envs:
+            self._envs[c] = [self.tasks[c].ref.make(seed=None) for _ in range(self.config.n_envs)]
+        return self._envs[c]
+
+    def _agent_replay(self, c: int, rollout_size: int) -> ReplayBuffer:
+        """The task's ring buffer of recent agent transitions (for D's negatives)."""
+        capacity = max(1, self.config.disc_replay_rollouts) * rollout_size
+        buf = self._replays.get(c)
+        if (
+            buf is None
+            or buf.capacity != capacity
+            or buf.obs_dim != self.max_obs
+            or buf.act_dim != self.max_act
+        ):
+            buf = ReplayBuffer(capacity, self.max_obs, self.max_act, seed=self.seed * 7 + 3 + c)
+            self._replays[c] = buf
+        return buf
+
+    def _reset_seeds(self) -> list[int]:
+        """Training reset seeds: below 1_000_000, so disjoint from evaluation seeds."""
+        base = (self.seed * 100_003 + self.counters.iteration * self.config.n_envs) % 900_000
+        return [base + e for e in range(self.config.n_envs)]
+
+    def _gamma(self, c: int) -> float:
+        """The discount of task c's iterations."""
+        return float(self.config.gamma)
+
+    def _iterate(self, c: int, phase: str) -> dict[str, float]:
+        """One iteration on task c (the algorithm box of the module docstring)."""
+        ro = self._roll_out(c)
+        stats = self._update_discriminator(c, ro)
+        rew = self._learned_reward(c, ro)
+        adv, ret = self._advantages(c, ro, rew)
+        learner = self._update_policy(c, ro, adv, ret, phase)
+        aux = self._auxiliary_update(c, phase)
+        stats.update(
+            {
+                "reward/mean_learned": float(np.mean(rew)),
+                f"{self.config.learner}/policy_loss": learner.policy_loss,
+                f"{self.config.learner}/value_loss": learner.value_loss,
+                f"{self.config.learner}/entropy": learner.entropy,
+                f"{self.config.learner}/approx_kl": learner.approx_kl,
+                f"{self.config.learner}/clip_fraction": learner.clip_fraction,
+                **aux,
+            }
+        )
+        if ro.episode_returns:  # logged only: the learner never sees these
+            stats["rollout/true_return"] = float(np.mean(ro.episode_returns))
+            stats["rollout/success"] = float(np.mean(ro.episode_successes))
+        self.counters.iteration += 1
+        p = self.counters.phases[phase]
+        p.env_steps += ro.n_transitions
+        p.iterations += 1
+        p.task_iterations[c] += 1
+        return stats
+
+    def _roll_out(self, c: int) -> Rollout:
+        """1. π in task c's envs; the rollout also goes into D's replay of agent pairs."""
+        slot = self.tasks[c]
+        mask = self.tasks.masks[c]
+        ro = collect_rollout(
+            self._env_pool(c),
+            reset_seeds=self._reset_seeds(),
+            n_steps=self.config.n_steps or slot.horizon,
+            encode=lambda raw: self._encode(raw, c),
+            act=lambda x: self.policy.act(x, c, mask, self._rng),
+            value=lambda x: self.policy.value(x, c),
+            to_env_action=slot.env_actions,
+        )
+        x, a = ro.flat("inputs"), ro.flat("actions")
+        replay = self._agent_replay(c, len(x))
+        replay.add(x, a, 0.0, x, 0.0, episode=self.counters.iteration, t=ro.flat("steps"), task=c)
+        return ro
+
+    def _update_discriminator(self, c: int, ro: Rollout) -> dict[str, float]:
+        """2. D_c: expert pairs vs agent pairs (recent rollouts and/or generated pairs)."""
+        cfg = self.config
+        demos = self.tasks[c].buffer
+        assert demos is not None
+        replay = self._replays[c]
+        disc = self.discriminators
+        stats: dict[str, float] = {}
+        for _ in range(cfg.disc_updates):
+            e = demos.sample(cfg.disc_batch_size)
+            expert_in = disc.inputs(e.obs, e.act, c)
+            parts = []
+            if cfg.agent_pairs in ("rollout", "both"):
+                r = replay.sample(cfg.disc_batch_size)
+                parts.append(disc.inputs(r.obs, r.act, c))
+            if cfg.agent_pairs in ("generated", "both"):
+                g = demos.sample(cfg.disc_batch_size)
+                gen = self.policy.deterministic_actions(g.obs, c, self.tasks.masks[c])
+                parts.append(disc.inputs(g.obs, gen, c))
+            stats = disc.step(
+                c,
+                expert_in,
+                np.concatenate(parts),
+                max_grad_norm=cfg.max_grad_norm,
+                grad_penalty=cfg.disc_grad_penalty,
+            )
+        return stats
+
+    def _learned_reward(self, c: int, ro: Rollout) -> np.ndarray:
+        """3. r = softplus(ℓ) (or ℓ) of the rollout's pairs, `(n_steps, n_envs)`; truncated
+        episodes get γ·V(final state) added."""
+        x, a = ro.flat("inputs"), ro.flat("actions")
+        disc = self.discriminators
+        rew = disc.reward(disc.inputs(x, a, c), c, self.config.reward_kind)
+        return rew.reshape(ro.inputs.shape[:2]) + self._gamma(c) * ro.truncated_value
+
+    def _advantages(self, c: int, ro: Rollout, rew: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """4. GAE advantages and returns (Rust)."""
+        return gae(
+            rew,
+            ro.values,
+            ro.episode_starts,
+            self.policy.value(ro.last_inputs, c),
+            ro.last_done,
+            gamma=self._gamma(c),
+            gae_lambda=self.config.gae_lambda,
+        )
+
+    def _update_policy(
+        self, c: int, ro: Rollout, adv: np.ndarray, ret: np.ndarray, phase: str
+    ) -> PPOStats:
+        """5. PPO (with the subclass's extra minibatch terms) or TRPO."""
+        cfg = self.config
+        mask = self.tasks.masks[c]
+        x = ro.flat("inputs")
+        batch = {
+            "inputs": torch.from_numpy(x),
+            "critic_inputs": torch.from_numpy(self.policy.critic_inputs(x, c)),
+            "actions": torch.from_numpy(ro.flat("actions")),
+            "old_log_probs": torch.from_numpy(ro.flat("log_probs")),
+            "advantages": torch.from_numpy(adv.reshape(-1)),
+            "returns": torch.from_numpy(ret.reshape(-1)),
+        }
+        if cfg.learner == "trpo":
+            pol = self.policy
+            return trpo_update(
+                distribution=lambda xs: pol.distribution(xs, c, mask),
+                log_prob=lambda d, a: pol.log_prob(d, a, mask),
+                kl=lambda d0, d1: pol.kl(d0, d1, mask),
+                entropy=lambda d: pol.entropy(d, mask, len(x)),
+                actor_parameters=pol.actor_parameters(),
+                value=lambda xc: pol.critic(xc).reshape(-1),
+                critic_parameters=list(pol.critic.parameters()),
+                critic_optimizer=self.policy_optimizer,
+                rng=self._rng,
+                max_kl=cfg.trpo_max_kl,
+                cg_iters=cfg.trpo_cg_iters,
+                cg_damping=cfg.trpo_cg_damping,
+                line_search_shrink=cfg.trpo_line_search_shrink,
+                line_search_steps=cfg.trpo_line_search_steps,
+                critic_epochs=cfg.trpo_critic_epochs,
+                batch_size=cfg.batch_size,
+                max_grad_norm=cfg.max_grad_norm,
+                **batch,
+            )
+        return ppo_update(
+            evaluate=self.policy.evaluator(c, mask),
+            parameters=self.policy.ordered_parameters(),
+            optimizer=self.policy_optimizer,
+            rng=self._rng,
+            n_epochs=cfg.n_epochs,
+            batch_size=cfg.batch_size,
+            clip_range=cfg.clip_range,
+            ent_coef=cfg.ent_coef,
+            vf_coef=cfg.vf_coef,
+            max_grad_norm=cfg.max_grad_norm,
+            target_kl=cfg.target_kl,
+            extra_loss=self._extra_policy_loss(c, phase),
+            **batch,
+        )
+
+    def _extra_policy_loss(self, c: int, phase: str) -> Callable[[], torch.Tensor] | None:
+        """Terms added to every PPO minibatch loss: the BC anchor `ppo_bc_weight` here;
+        subclasses add theirs."""
+        cfg = self.config
+        if cfg.ppo_bc_weight == 0:
+            return None
+        return lambda: cfg.ppo_bc_weight * self._bc_loss(c)
+
+    def _bc_loss(self, c: int) -> torch.Tensor:
+        """BC on a minibatch of task c's demonstrations: mean ‖G(E(s)) − a‖² over the real
+        action dimensions (Box), or the demonstrations' negative log-likelihood (Discrete)."""
+        demos = self.tasks[c].buffer
+        assert demos is not None
+        d = demos.sample(self.config.batch_size)
+        x = torch.from_numpy(d.obs)
+        if self.tasks.discrete:
+            dist = self.policy.distribution(x, c, self.tasks.masks[c])
+            return -self.policy.log_prob(dist, torch.from_numpy(d.act), self.tasks.masks[c]).mean()
+        return self._bc_term(self.policy.head(c)(self.policy.embedding(x)), d.act, c)
+
+    def _bc_term(self, actions: torch.Tensor, demo_actions: np.ndarray, c: int) -> torch.Tensor:
+        """mean ‖a − a_demo‖² over task c's real action dimensions."""
+        mask = self.tasks.masks[c]
+        return ((actions - torch.from_numpy(demo_actions)).pow(2) * mask).sum(1).mean()
+
+    def _auxiliary_update(self, c: int, phase: str) -> dict[str, float]:
+        """6. The agent's own update after the policy's (nothing here)."""
+        return {}
+
+    # -- training loops -------------------------------------------------------------------
+
+    @staticmethod
+    def _check_steps(total_timesteps: int) -> None:
+        if (
+            isinstance(total_timesteps, bool)
+            or not isinstance(total_timesteps, int)
+            or total_timesteps <= 0
+        ):
+            raise ValueError(f"total_timesteps must be a positive int, got {total_timesteps!r}")
+
+    def _loop(
+        self: A,
+        phase: str,
+        total: int,
+        pick: Callable[[], int],
+        checkpoint_path: str | os.PathLike[str] | None,
+        checkpoint_every: int,
+        callback: Callable[[A, dict[str, float]], bool | None] | None,
+    ) -> A:
+        """Iterates until `phase` has `total` env steps: `pick()` names each iteration's
+        task; evaluation, selection, logging, checkpoints and the callback follow."""
+        p = self.counters.phases[phase]
+        bar = None
+        if self.verbose:
+            from tqdm.auto import tqdm
+
+            bar = tqdm(
+                total=total,
+                initial=min(p.env_steps, total),
+                unit="step",
+                desc=f"{self.name} {phase}",
+                dynamic_ncols=True,
+            )
+        try:
+            while p.env_steps < total:
+                t0 = time.perf_counter()
+                before = p.env_steps
+                self._set_learning_rates(1.0 - p.env_steps / total, phase)
+                c = pick()
+                stats = self._iterate(c, phase)
+                stats["task"] = c
+                if self.config.eval_every and p.iterations % self.config.eval_every == 0:
+                    callbacks.evaluate_tasks(self, phase)
+                    callbacks.track_best(self, phase)
+                p.wall_time_s += time.perf_counter() - t0
+                self.logger.scalars(
+                    f"{phase}/{self.tasks[c].ref.name}",
+                    {k: v for k, v in stats.items() if k != "task"},
+                    self.env_steps,
+                )
+                if bar is not None:
+                    bar.update(min(p.env_steps, total) - min(before, total))
+                    if "rollout/success" in stats:
+                        bar.set_postfix(
+                            task=self.tasks[c].ref.name, success=f"{stats['rollout/success']:.2f}"
+                        )
+                if checkpoint_path is not None and p.iterations % checkpoint_every == 0:
+                    self.save(checkpoint_path)
+                if callback is not None and callback(self, stats) is False:
+                    break
+        finally:
+            if bar is not None:
+                bar.close()
+        best = self.best if self.config.selection != "final" else None
+        if (
+            p.env_steps >= total
+            and best
+            and best.get("phase") == phase
+            and not best.get("restored")
+        ):
+            self.policy.load_snapshot(best["policy"])
+            best["restored"] = True
+        if checkpoint_path is not None:
+            self.save(checkpoint_path)
+        return self
+
+    def _optimizers(self, phase: str) -> list[tuple[torch.optim.Optimizer, float]]:
+        """(optimizer, base learning rate) pairs that the lr schedule scales."""
+        cfg = self.config
+        return [
+            (self.policy_optimizer, cfg.lr),
+            *((o, cfg.disc_lr) for o in self.discriminators.optimizers),
+        ]
+
+    def _set_learning_rates(self, remaining: float, phase: str) -> None:
+        frac = max(remaining, 0.0) if self.config.lr_schedule == "linear" else 1.0
+        for opt, base in self._optimizers(phase):
+            for group in opt.param_groups:
+                group["lr"] = base * frac
+
+    # -- checkpoints ----------------------------------------------------------------------
+
+    def state_dict(self) -> dict[str, Any]:
+        """Everything a resumed run needs: networks, optimizers, normalizers (rebuilt from
+        the stored demonstrations), RNG states, counters, history, the agent's own state."""
+        tasks = [
+            {
+                "ref": s.ref.to_dict(),
+                "demos": demos_bytes(s.demos),
+                "buffer_rng": s.buffer.get_rng_state() if s.buffer else None,
+            }
+            for s in self.tasks
+        ]
+        pol = self.policy
+        return {
+            "format": self.checkpoint_format,
+            "format_version": self.checkpoint_versions[-1],
+            "config": self.config.to_dict(),
+            "seed": self.seed,
+            "tasks": tasks,
+            "embedding": pol.embedding.state_dict(),
+            "generators": pol.generators.state_dict(),
+            "log_std": pol.log_std.detach().clone(),
+            "critic": pol.critic.state_dict(),
+            **self.discriminators.state_dict(),
+            "policy_optimizer": self.policy_optimizer.state_dict(),
+            "rng": self._rng.bit_generator.state,
+            "torch_rng": torch.get_rng_state(),
+            "counters": {
+                "iteration": self.counters.iteration,
+                "phases": {k: asdict(v) for k, v in self.counters.phases.items()},
+            },
+            "history": list(self.history),
+            "agent_replays": {c: buffer_bytes(b) for c, b in self._replays.items()},
+            "best": self.best,
+            **self._extra_state(),
+        }
+
+    def _extra_state(self) -> dict[str, Any]:
+        """The subclass's own entries of the checkpoint."""
+        return {}
+
+    def _load_extra_state(self, state: Mapping[str, Any]) -> None:
+        """Restores what `_extra_state` wrote."""
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Writes a checkpoint to `path` atomically (temporary file + rename)."""
+        return write_checkpoint(path, self.state_dict())
+
+    @classmethod
+    def load(
+        cls: type[A],
+        path: str | os.PathLike[str],
+        *,
+        config: AdversarialConfig | Mapping[str, Any] | None = None,
+        tensorboard_log: str | os.PathLike[str] | None = None,
+        verbose: int = 1,
+    ) -> A:
+        """Restores a checkpoint written by `save`. If `config` is given it must equal the
+        checkpoint's (a checkpoint from another configuration raises `ValueError`); a
+        checkpoint of another agent type raises `ValueError` naming it."""
+        state = read_checkpoint(
+            path, fmt=cls.checkpoint_format, versions=cls.checkpoint_versions, what=cls.name
+        )
+        saved = cls.config_class.from_dict(state["config"])
+        if config is not None:
+            want = cls.config_class.from_dict(config) if isinstance(config, Mapping) else config
+            diff = {k: (v, w) for k, v in saved.to_dict().items() if (w := want.to_dict()[k]) != v}
+            if diff:
+                raise ValueError(
+                    f"{path} is a checkpoint of another configuration: {diff} (saved, given)"
+                )
+        demos = [demos_from_bytes(t["demos"]) for t in state["tasks"]]
+        agent = cls(
+            state["tasks"][0]["ref"],
+            demos[0],
+            config=saved,
+            seed=state["seed"],
+            tensorboard_log=tensorboard_log,
+            verbose=verbose,
+        )
+        for t, d in zip(state["tasks"][1:], demos[1:], strict=True):
+            agent._add_task(t["ref"], d)
+        pol = agent.policy
+        pol.embedding.load_state_dict(state["embedding"])
+        if "generators" in state:
+            pol.generators.load_state_dict(state["generators"])
+        else:  # DTAIL-GAN checkpoints written before per-task generators existed
+            pol.generators[0].load_state_dict(state["generator"])
+        with torch.no_grad():
+            pol.log_std.copy_(state["log_std"])
+        pol.critic.load_state_dict(state["critic"])
+        agent.discriminators.load_state_dict(state)
+        agent.policy_optimizer.load_state_dict(state["policy_optimizer"])
+        for s, t in zip(agent.tasks, state["tasks"], strict=True):
+            if t["buffer_rng"] is not None and s.buffer is not None:
+                s.buffer.set_rng_state(t["buffer_rng"])
+        agent._rng.bit_generator.state = state["rng"]
+        torch.set_rng_state(state["torch_rng"])
+        agent.counters.iteration = state["counters"]["iteration"]
+        agent.counters.phases = {k: Phase(**v) for k, v in state["counters"]["phases"].items()}
+        agent.history = list(state["history"])
+        agent._replays = {int(c): buffer_from_bytes(b) for c, b in state["agent_replays"].items()}
+        agent.best = state.get("best")
+        agent._load_extra_state(state)
+        return agent
+
+    def close(self) -> None:
+        """Closes the agent's envs and TensorBoard writer."""
+        for pool in self._envs.values():
+            for env in pool:
+                env.close()
+        self._envs.clear()
+        self.logger.close()
+
+    def __repr__(self) -> str:
+        tasks = " → ".join(s.ref.name for s in self.tasks)
+        steps = {k: v.env_steps for k, v in self.counters.phases.items() if v.env_steps}
+        return f"{type(self).__name__}({tasks}, env_steps={steps})"

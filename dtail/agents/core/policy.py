@@ -1,0 +1,250 @@
+"""The agents' policy over zero-padded tasks: an embedding E: s → z shared by every task,
+an action generator G: z → a (one for all tasks, or one per task), a learned log σ per task
+(Box actions: π(a|s) = N(G(E(s)), σ), masked to the task's real action dimensions) or a
+categorical head (Discrete actions: logits G(E(s)), padding masked out), and a critic
+V(s ⊕ one-hot(task)).
+
+Rollouts and evaluation run the forward in Rust (`dtail.features.mlp_forward`, on the
+modules' own parameter memory); the updates run it in torch.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from dtail.agents.core.networks import build_mlp, grow_linear_out, remap_linear_inputs
+from dtail.features import mlp_forward
+
+__all__ = ["Policy"]
+
+_LOG_2PI = math.log(2 * math.pi)
+Dist = tuple[torch.Tensor, ...]
+
+
+class Policy(nn.Module):
+    """Padded Gaussian / categorical policy with a critic (see the module docstring).
+
+    Args:
+        n_obs, n_act: padded state and action sizes.
+        embedding_dim, embedding_hidden: E's output size and hidden layers.
+        generator_hidden: G's hidden layers.
+        critic_hidden: the critic's hidden layers.
+        activation: "tanh" or "relu".
+        log_std_init: initial log σ (Box actions).
+        task_heads: one G per task (a new task's G starts as a copy of the first).
+        discrete: categorical actions (one-hot, padded) instead of Gaussian ones.
+    """
+
+    def __init__(
+        self,
+        *,
+        n_obs: int,
+        n_act: int,
+        embedding_dim: int,
+        embedding_hidden: Sequence[int],
+        generator_hidden: Sequence[int],
+        critic_hidden: Sequence[int],
+        activation: str,
+        log_std_init: float,
+        task_heads: bool,
+        discrete: bool,
+    ) -> None:
+        super().__init__()
+        self.task_heads = task_heads
+        self.discrete = discrete
+        self.log_std_init = log_std_init
+        self.embedding = build_mlp(n_obs, embedding_hidden, embedding_dim, activation=activation)
+        generator = build_mlp(embedding_dim, generator_hidden, n_act, activation=activation)
+        self.generators = nn.ModuleList([generator])
+        # one σ per task: a new task explores from log_std_init, whatever the source converged to
+        self.log_std = nn.Parameter(torch.full((1, n_act), log_std_init))
+        self.critic = build_mlp(n_obs + 1, critic_hidden, 1, activation=activation)
+        with torch.no_grad():  # small initial actions, as SB3 initializes its action net
+            generator[-1].weight.mul_(0.01)
+            generator[-1].bias.zero_()
+
+    # -- structure ------------------------------------------------------------------------
+
+    @property
+    def n_tasks(self) -> int:
+        return int(self.log_std.shape[0])
+
+    def head(self, c: int) -> nn.Sequential:
+        """Task c's generator: its own with `task_heads`, else the shared one."""
+        return self.generators[c] if self.task_heads else self.generators[0]
+
+    def actor_parameters(self) -> list[nn.Parameter]:
+        """E, every G and log σ (what TRPO's natural gradient moves)."""
+        return [*self.embedding.parameters(), *self.generators.parameters(), self.log_std]
+
+    def ordered_parameters(self) -> list[nn.Parameter]:
+        """The actor's parameters, then the critic's (the learners' optimizer order)."""
+        return [*self.actor_parameters(), *self.critic.parameters()]
+
+    def grow(self, old_obs: int, old_act: int, n_obs: int, n_act: int) -> None:
+        """Adds one task and widens the networks to the new padded sizes; new inputs get
+        zero weights, so the known tasks' actions and values are unchanged."""
+        old_n = self.n_tasks
+        # E: states grow at the end; G and σ: actions grow at the end.
+        remap_linear_inputs(self.embedding, n_obs, list(range(old_obs)))
+        for g in self.generators:
+            grow_linear_out(g, n_act)
+        if self.task_heads:
+            self.generators.append(copy.deepcopy(self.generators[0]))
+        with torch.no_grad():
+            log_std = torch.full((old_n + 1, n_act), self.log_std_init)
+            log_std[:old_n, :old_act] = self.log_std.detach()
+        self.log_std = nn.Parameter(log_std)
+        # critic input: state ⊕ one-hot(task)
+        remap_linear_inputs(
+            self.critic,
+            n_obs + old_n + 1,
+            list(range(old_obs)) + [n_obs + k for k in range(old_n)],
+        )
+
+    # -- NumPy forwards (rollouts, evaluation, reward labelling) --------------------------
+
+    def critic_inputs(self, x: np.ndarray, c: int) -> np.ndarray:
+        onehot = np.zeros((len(x), self.n_tasks), np.float32)
+        onehot[:, c] = 1.0
+        return np.concatenate([x, onehot], axis=1)
+
+    def mean_actions(self, x: np.ndarray, c: int) -> np.ndarray:
+        """G(E(x)): Gaussian means, or logits (Discrete)."""
+        return mlp_forward(mlp_forward(x, self.embedding), self.head(c))
+
+    def value(self, x: np.ndarray, c: int) -> np.ndarray:
+        return mlp_forward(self.critic_inputs(x, c), self.critic).reshape(-1)
+
+    def deterministic_actions(self, x: np.ndarray, c: int, mask: torch.Tensor) -> np.ndarray:
+        """The mean (Box) or the one-hot of the most likely action (Discrete)."""
+        out = self.mean_actions(x, c)
+        if not self.discrete:
+            return out
+        return _one_hot(np.argmax(_masked_logits_np(out, mask), axis=1), out.shape[1])
+
+    def act(
+        self, x: np.ndarray, c: int, mask: torch.Tensor, rng: np.random.Generator
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Sampled actions, their log-probabilities and the values of inputs x."""
+        out = self.mean_actions(x, c)
+        m = mask.numpy()
+        if self.discrete:
+            logits = _masked_logits_np(out, mask)
+            u = rng.random(logits.shape).clip(1e-12, 1.0 - 1e-7)
+            idx = np.argmax(logits - np.log(-np.log(u)), axis=1)  # Gumbel-max sampling
+            log_p = logits - _logsumexp(logits)
+            lp = log_p[np.arange(len(idx)), idx].astype(np.float32)
+            return _one_hot(idx, out.shape[1]), lp, self.value(x, c)
+        std = np.exp(self.log_std.detach().numpy()[c])
+        noise = rng.standard_normal(out.shape).astype(np.float32)
+        a = out + std * noise
+        log_prob = (
+            ((-0.5 * noise**2 - np.log(std) - 0.5 * _LOG_2PI) * m).sum(axis=1).astype(np.float32)
+        )
+        return a, log_prob, self.value(x, c)
+
+    def sample_like(
+        self, mean: np.ndarray, c: int, mask: torch.Tensor, rng: np.random.Generator
+    ) -> np.ndarray:
+        """A stochastic action around `mean_actions` output (what `predict` samples)."""
+        if self.discrete:
+            logits = _masked_logits_np(mean, mask)
+            u = rng.random(logits.shape).clip(1e-12, 1.0 - 1e-7)
+            return _one_hot(np.argmax(logits - np.log(-np.log(u)), axis=1), mean.shape[1])
+        std = np.exp(self.log_std.detach().numpy()[c])
+        return mean + std * rng.standard_normal(mean.shape).astype(np.float32)
+
+    # -- torch: distributions for the learners --------------------------------------------
+
+    def distribution(self, x: torch.Tensor, c: int, mask: torch.Tensor) -> Dist:
+        """(mean, log σ) for Box actions, (masked logits,) for Discrete ones."""
+        out = self.head(c)(self.embedding(x))
+        if self.discrete:
+            return (out.masked_fill(mask == 0, -1e9),)
+        return out, self.log_std[c]
+
+    def log_prob(self, dist: Dist, a: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        if self.discrete:
+            return (torch.log_softmax(dist[0], dim=1) * a).sum(dim=1)
+        mean, log_std = dist
+        z = (a - mean) / log_std.exp()
+        return ((-0.5 * z.pow(2) - log_std - 0.5 * _LOG_2PI) * mask).sum(dim=1)
+
+    def entropy(self, dist: Dist, mask: torch.Tensor, n: int) -> torch.Tensor:
+        if self.discrete:
+            log_p = torch.log_softmax(dist[0], dim=1)
+            return -(log_p.exp() * log_p).sum(dim=1)
+        return ((0.5 + 0.5 * _LOG_2PI + dist[1]) * mask).sum().expand(n)
+
+    def kl(self, old: Dist, new: Dist, mask: torch.Tensor) -> torch.Tensor:
+        """KL(old ‖ new) per sample over the task's real action dimensions."""
+        if self.discrete:
+            lp_old, lp_new = torch.log_softmax(old[0], 1), torch.log_softmax(new[0], 1)
+            return (lp_old.exp() * (lp_old - lp_new)).sum(dim=1)
+        (m0, s0), (m1, s1) = old, new
+        var0, var1 = (2 * s0).exp(), (2 * s1).exp()
+        kl = s1 - s0 + (var0 + (m0 - m1).pow(2)) / (2 * var1) - 0.5
+        return (kl * mask).sum(dim=1)
+
+    def evaluator(
+        self, c: int, mask: torch.Tensor
+    ) -> Callable[[torch.Tensor, torch.Tensor, torch.Tensor], tuple[torch.Tensor, ...]]:
+        """`(inputs, critic_inputs, actions) → (log_probs, entropy, values)` for PPO."""
+
+        def evaluate(
+            x: torch.Tensor, xc: torch.Tensor, a: torch.Tensor
+        ) -> tuple[torch.Tensor, ...]:
+            dist = self.distribution(x, c, mask)
+            return (
+                self.log_prob(dist, a, mask),
+                self.entropy(dist, mask, len(x)),
+                self.critic(xc).reshape(-1),
+            )
+
+        return evaluate
+
+    # -- snapshots (selection, distillation) -----------------------------------------------
+
+    def snapshot(self) -> dict[str, Any]:
+        """A detached copy of the policy's parameters (later steps do not change it)."""
+        return {
+            "embedding": state_copy(self.embedding),
+            "generators": state_copy(self.generators),
+            "critic": state_copy(self.critic),
+            "log_std": self.log_std.detach().clone(),
+        }
+
+    def load_snapshot(self, state: Mapping[str, Any]) -> None:
+        self.embedding.load_state_dict(state["embedding"])
+        self.generators.load_state_dict(state["generators"])
+        self.critic.load_state_dict(state["critic"])
+        with torch.no_grad():
+            self.log_std.copy_(state["log_std"])
+
+
+def state_copy(module: nn.Module) -> dict[str, torch.Tensor]:
+    """A detached copy of `module`'s state dict (a snapshot that later steps do not change)."""
+    return {k: v.detach().clone() for k, v in module.state_dict().items()}
+
+
+def _masked_logits_np(logits: np.ndarray, mask: torch.Tensor) -> np.ndarray:
+    return np.where(mask.numpy() > 0, logits, np.float32(-1e9)).astype(np.float32)
+
+
+def _logsumexp(x: np.ndarray) -> np.ndarray:
+    top = x.max(axis=1, keepdims=True)
+    return top + np.log(np.exp(x - top).sum(axis=1, keepdims=True))
+
+
+def _one_hot(idx: np.ndarray, n: int) -> np.ndarray:
+    out = np.zeros((len(idx), n), np.float32)
+    out[np.arange(len(idx)), idx] = 1.0
+    return out

@@ -1,0 +1,121 @@
+"""On-policy rollouts over a pool of Gymnasium envs."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+__all__ = ["Rollout", "collect_rollout"]
+
+
+@dataclass
+class Rollout:
+    """One on-policy rollout of `n_steps` steps in each of `n_envs` envs.
+
+    `inputs` are the policy's network inputs (normalized, padded states); `actions` the
+    sampled (unclipped, normalized, padded) actions; arrays are `(n_steps, n_envs, ...)`.
+    """
+
+    inputs: np.ndarray
+    actions: np.ndarray
+    log_probs: np.ndarray
+    values: np.ndarray
+    episode_starts: np.ndarray
+    steps: np.ndarray
+    truncated_value: np.ndarray
+    """γ-less value of the final state where an episode was truncated (0 elsewhere)."""
+    last_inputs: np.ndarray
+    last_done: np.ndarray
+    episode_returns: list[float]
+    episode_successes: list[bool]
+
+    @property
+    def n_transitions(self) -> int:
+        return int(self.inputs.shape[0] * self.inputs.shape[1])
+
+    def flat(self, name: str) -> np.ndarray:
+        """A `(n_steps, n_envs, ...)` field as `(n_steps * n_envs, ...)`."""
+        arr = getattr(self, name)
+        return arr.reshape(arr.shape[0] * arr.shape[1], *arr.shape[2:])
+
+
+def collect_rollout(
+    envs: Sequence[gym.Env[Any, Any]],
+    *,
+    reset_seeds: Sequence[int],
+    n_steps: int,
+    encode: Callable[[np.ndarray], np.ndarray],
+    act: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]],
+    value: Callable[[np.ndarray], np.ndarray],
+    to_env_action: Callable[[np.ndarray], np.ndarray],
+) -> Rollout:
+    """Rolls the policy out for `n_steps` in every env, each reset with its seed first.
+
+    Args:
+        envs: the env pool.
+        reset_seeds: one reset seed per env (a rollout is a deterministic function of these,
+            the policy and the torch generator state).
+        n_steps: steps per env.
+        encode: raw observations (n_envs, obs_dim) → network inputs.
+        act: inputs → (sampled actions, their log-probabilities, values).
+        value: inputs → values (for bootstrapping truncated episodes).
+        to_env_action: a sampled action → what the env receives.
+    """
+    n = len(envs)
+    raw = np.stack([env.reset(seed=int(s))[0] for env, s in zip(envs, reset_seeds, strict=True)])
+    x = encode(raw)
+    starts = np.ones(n, dtype=np.float32)
+    step_index = np.zeros(n, dtype=np.int64)
+    ep_ret = np.zeros(n)
+    buf_in, buf_act, buf_lp, buf_v, buf_start, buf_t, buf_trunc = [], [], [], [], [], [], []
+    returns: list[float] = []
+    successes: list[bool] = []
+    for _ in range(n_steps):
+        a, lp, v = act(x)
+        buf_in.append(x)
+        buf_act.append(a)
+        buf_lp.append(lp)
+        buf_v.append(v)
+        buf_start.append(starts.copy())
+        buf_t.append(step_index.copy())
+        next_raw = np.empty_like(raw)
+        trunc_obs: list[tuple[int, np.ndarray]] = []
+        done = np.zeros(n, dtype=np.float32)
+        for e, env in enumerate(envs):
+            o, r, terminated, truncated, info = env.step(to_env_action(a[e]))
+            ep_ret[e] += float(r)
+            if terminated or truncated:
+                returns.append(float(ep_ret[e]))
+                successes.append(bool(info.get("is_success", False)))
+                ep_ret[e] = 0.0
+                if truncated and not terminated:
+                    trunc_obs.append((e, np.asarray(o)))
+                o, _ = env.reset()
+                done[e] = 1.0
+            next_raw[e] = o
+        trunc_v = np.zeros(n, dtype=np.float32)
+        if trunc_obs:
+            idx = [e for e, _ in trunc_obs]
+            trunc_v[idx] = value(encode(np.stack([o for _, o in trunc_obs])))
+        buf_trunc.append(trunc_v)
+        raw = next_raw
+        x = encode(raw)
+        starts = done
+        step_index = np.where(done > 0, 0, step_index + 1)
+    return Rollout(
+        inputs=np.stack(buf_in),
+        actions=np.stack(buf_act),
+        log_probs=np.stack(buf_lp),
+        values=np.stack(buf_v),
+        episode_starts=np.stack(buf_start),
+        steps=np.stack(buf_t),
+        truncated_value=np.stack(buf_trunc),
+        last_inputs=x,
+        last_done=starts,
+        episode_returns=returns,
+        episode_successes=successes,
+    )
