@@ -3,5 +3,13 @@ GAIL (DAIL-GAN and TAIL-GAN to come)."""
 
 from dtail.agents.core import AdversarialAgent, AdversarialConfig
 from dtail.agents.dtail_gan import DTAILGAN, DTAILGANConfig
+from dtail.agents.gail import GAIL, GAILConfig
 
-__all__ = ["DTAILGAN", "AdversarialAgent", "AdversarialConfig", "DTAILGANConfig"]
+__all__ = [
+    "DTAILGAN",
+    "GAIL",
+    "AdversarialAgent",
+    "AdversarialConfig",
+    "DTAILGANConfig",
+    "GAILConfig",
+]

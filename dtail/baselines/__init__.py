@@ -1,5 +1,8 @@
 """Baselines the agents are judged against (DESIGN.md §4.3).
 
+- `BC`: behaviour cloning on the agents' policy network (per task, sequentially
+  fine-tuned, or jointly on several tasks' demonstrations);
+- `train_rl`: PPO (SB3) or TRPO (sb3-contrib) on a task's true reward (the upper bounds);
 - `PPOFineTune`: PPO trained on a source task with the true reward, then fine-tuned on a
   target task (one model over zero-padded spaces, weights and optimizer state carried over);
 - `train_ppo`: PPO on the true reward of one task (the upper-bound row);
@@ -9,6 +12,7 @@
 See docs/baselines.md.
 """
 
+from dtail.baselines.bc import BC, BCConfig
 from dtail.baselines.finetune import PhaseRecord, PPOFineTune
 from dtail.baselines.padding import (
     PaddedTaskEnv,
@@ -18,8 +22,12 @@ from dtail.baselines.padding import (
     padded_spaces,
 )
 from dtail.baselines.ppo import train_ppo
+from dtail.baselines.rl import RL_ALGOS, train_rl
 
 __all__ = [
+    "BC",
+    "RL_ALGOS",
+    "BCConfig",
     "PPOFineTune",
     "PaddedTaskEnv",
     "PhaseRecord",
@@ -28,4 +36,5 @@ __all__ = [
     "pad_observation",
     "padded_spaces",
     "train_ppo",
+    "train_rl",
 ]

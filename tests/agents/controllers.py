@@ -25,7 +25,16 @@ def cartpole_controller(obs: np.ndarray) -> np.ndarray:
     return np.array([np.clip(u, -1.0, 1.0)], np.float32)
 
 
-CONTROLLERS = {"pendulum": pendulum_controller, "cartpole-continuous": cartpole_controller}
+def cartpole_discrete_controller(obs: np.ndarray) -> np.int64:
+    """The same feedback law as a bang-bang push (CartPole-v1's Discrete(2))."""
+    return np.int64(cartpole_controller(obs)[0] > 0)
+
+
+CONTROLLERS = {
+    "pendulum": pendulum_controller,
+    "cartpole-continuous": cartpole_controller,
+    "cartpole": cartpole_discrete_controller,
+}
 
 
 def collect(task: str, n: int, seed: int) -> Demonstrations:
@@ -48,7 +57,7 @@ def collect(task: str, n: int, seed: int) -> Demonstrations:
         trajs.append(
             Trajectory(
                 obs=np.array(os),
-                acts=np.array(acts),
+                acts=np.array(acts, np.int64 if task == "cartpole" else np.float32),
                 rews=np.array(rews, np.float32),
                 infos=tuple(infos),
                 terminal=bool(term),

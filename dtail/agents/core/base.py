@@ -284,6 +284,8 @@ class AdversarialAgent:
     checkpoint_versions: ClassVar[tuple[int, ...]] = (1,)
     allow_discrete: ClassVar[bool] = True
     """Whether Discrete action spaces are accepted (categorical policy, one-hot actions)."""
+    phase_names: ClassVar[tuple[str, ...]] = ("source", "adapt")
+    """The training phases the agent counts env steps, iterations and wall time of."""
 
     def __init__(
         self,
@@ -339,7 +341,7 @@ class AdversarialAgent:
             lr=c.disc_lr,
         )
         self.discriminators.new()
-        self.counters = Counters()
+        self.counters = Counters(phases={k: Phase() for k in self.phase_names})
         self.history: list[dict[str, Any]] = []
         self.best: dict[str, Any] | None = None
         self._envs: dict[int, list[Any]] = {}
@@ -410,21 +412,10 @@ class AdversarialAgent:
     ) -> tuple[np.ndarray, None]:
         """Actions for native observations of `task` (name, index or env), SB3-style:
         returns `(action, None)`; one observation gives one action, a batch a batch."""
-        c = self._task_index(task)
-        s = self.tasks[c]
-        obs = np.asarray(observation, np.float32)
-        single = obs.ndim == 1
-        if obs.shape[-1] != s.obs_dim:
-            raise ValueError(
-                f"observation of task {s.ref.name!r} must have {s.obs_dim} values, "
-                f"got shape {obs.shape}"
-            )
-        x = self._encode(obs.reshape(-1, s.obs_dim), c)
-        a = self.policy.mean_actions(x, c)
-        if not deterministic:
-            a = self.policy.sample_like(a, c, self.tasks.masks[c], self._rng)
-        env_a = s.env_actions(a)
-        return (env_a[0] if single else env_a), None
+        action = self.policy.predict(
+            self.tasks, observation, task, deterministic=deterministic, rng=self._rng
+        )
+        return action, None
 
     # -- one iteration --------------------------------------------------------------------
 

@@ -98,9 +98,15 @@ def ppo_update(
 
 
 def _flat_grad(
-    y: torch.Tensor, params: Sequence[nn.Parameter], *, create_graph: bool = False
+    y: torch.Tensor,
+    params: Sequence[nn.Parameter],
+    *,
+    create_graph: bool = False,
+    retain_graph: bool | None = None,
 ) -> torch.Tensor:
-    grads = torch.autograd.grad(y, params, create_graph=create_graph, allow_unused=True)
+    grads = torch.autograd.grad(
+        y, params, create_graph=create_graph, retain_graph=retain_graph, allow_unused=True
+    )
     flat = [
         (torch.zeros_like(p) if g is None else g).reshape(-1)
         for g, p in zip(grads, params, strict=True)
@@ -171,11 +177,11 @@ def trpo_update(
         return (torch.exp(log_prob(new, actions) - old_log_probs) * adv).mean(), new
 
     loss, new = surrogate()
-    g = _flat_grad(loss, params)
+    g = _flat_grad(loss, params, retain_graph=True)
     kl_grad = _flat_grad(kl(old, new).mean(), params, create_graph=True)
 
     def fvp(v: torch.Tensor) -> torch.Tensor:
-        return _flat_grad(kl_grad @ v, params) + cg_damping * v
+        return _flat_grad(kl_grad @ v, params, retain_graph=True) + cg_damping * v
 
     step_dir = _conjugate_gradient(fvp, g, cg_iters)
     shs = 0.5 * step_dir @ fvp(step_dir)
@@ -215,7 +221,7 @@ def trpo_update(
             vf.backward()
             nn.utils.clip_grad_norm_(critic_parameters, max_grad_norm)
             critic_optimizer.step()
-            vfs.append(float(vf))
+            vfs.append(float(vf.detach()))
     return PPOStats(
         policy_loss=-float(loss),
         value_loss=float(np.mean(vfs)) if vfs else 0.0,

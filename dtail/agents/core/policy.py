@@ -13,7 +13,7 @@ from __future__ import annotations
 import copy
 import math
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
@@ -21,6 +21,9 @@ from torch import nn
 
 from dtail.agents.core.networks import build_mlp, grow_linear_out, remap_linear_inputs
 from dtail.features import mlp_forward
+
+if TYPE_CHECKING:
+    from dtail.agents.core.tasks import TaskSet
 
 __all__ = ["Policy"]
 
@@ -161,6 +164,32 @@ class Policy(nn.Module):
             return _one_hot(np.argmax(logits - np.log(-np.log(u)), axis=1), mean.shape[1])
         std = np.exp(self.log_std.detach().numpy()[c])
         return mean + std * rng.standard_normal(mean.shape).astype(np.float32)
+
+    def predict(
+        self,
+        tasks: TaskSet,
+        observation: Any,
+        task: Any,
+        *,
+        deterministic: bool,
+        rng: np.random.Generator,
+    ) -> np.ndarray:
+        """Env actions for native observations of `task` (one observation → one action,
+        a batch → a batch); a wrong observation size raises `ValueError`."""
+        c = tasks.index(task)
+        s = tasks[c]
+        obs = np.asarray(observation, np.float32)
+        single = obs.ndim == 1
+        if obs.shape[-1] != s.obs_dim:
+            raise ValueError(
+                f"observation of task {s.ref.name!r} must have {s.obs_dim} values, "
+                f"got shape {obs.shape}"
+            )
+        a = self.mean_actions(tasks.encode(obs.reshape(-1, s.obs_dim), c), c)
+        if not deterministic:
+            a = self.sample_like(a, c, tasks.masks[c], rng)
+        env_a = s.env_actions(a)
+        return env_a[0] if single else env_a
 
     # -- torch: distributions for the learners --------------------------------------------
 

@@ -1,0 +1,268 @@
+"""Behaviour cloning on the agents' policy network: the baseline every imitation table
+needs (DESIGN §4.3). The same E → G network as the adversarial agents, over the same
+zero-padded task set, fitted to the demonstrations alone: mean squared error of the mean
+action for Box tasks, negative log-likelihood of the expert's action for Discrete ones.
+
+Three uses, one class:
+- `BC(task, demos).train(epochs)` — BC per task;
+- `.finetune(target, demos, epochs=...)` — the same network fitted to a second task after
+  the first (BC's own forgetting);
+- `.add_task(target, demos)` then `.train(epochs)` — BC on both tasks' demonstrations jointly.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from dtail.agents.core import Policy, TaskSet, as_task_ref
+from dtail.agents.core.checkpoint import (
+    demos_bytes,
+    demos_from_bytes,
+    read_checkpoint,
+    write_checkpoint,
+)
+from dtail.data import Demonstrations
+
+__all__ = ["BC", "BCConfig"]
+
+_FORMAT = "dtail.BC"
+
+
+@dataclass
+class BCConfig:
+    """Hyper-parameters of BC (network sizes: the adversarial agents' defaults)."""
+
+    embedding_dim: int = 64
+    """Size of the embedding layer E's output."""
+    embedding_hidden: tuple[int, ...] = (64, 64)
+    """Hidden layers of E."""
+    generator_hidden: tuple[int, ...] = (64,)
+    """Hidden layers of G."""
+    activation: str = "tanh"
+    """Hidden activation: tanh or relu."""
+    task_heads: bool = False
+    """One G per task on the shared E (as DTAIL-GAN's `task_heads`)."""
+    lr: float = 1e-3
+    """Adam learning rate."""
+    batch_size: int = 256
+    """Demonstration pairs per minibatch (per task)."""
+    weight_decay: float = 0.0
+    """Adam weight decay."""
+    obs_norm_epsilon: float = 1e-4
+    """Added to the demos' state variance before normalizing."""
+    obs_clip: float = 10.0
+    """Normalized states are clipped to ±obs_clip."""
+
+    def __post_init__(self) -> None:
+        for name in ("embedding_hidden", "generator_hidden"):
+            setattr(self, name, tuple(int(v) for v in getattr(self, name)))
+        if self.activation not in ("tanh", "relu"):
+            raise ValueError(f"activation must be tanh or relu, got {self.activation!r}")
+        for name in ("embedding_dim", "batch_size"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v <= 0:
+                raise ValueError(f"{name} must be a positive int, got {v!r}")
+        if not self.lr > 0:
+            raise ValueError(f"lr must be > 0, got {self.lr!r}")
+        for name in ("weight_decay", "obs_norm_epsilon", "obs_clip"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any]) -> BCConfig:
+        """A config from a mapping; unknown keys raise `ValueError`."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - known - {"name"})
+        if unknown:
+            raise ValueError(f"unknown BC config keys {unknown}; known: {sorted(known)}")
+        return cls(**{k: v for k, v in values.items() if k in known})
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(self).items()}
+
+
+class BC:
+    """Behaviour cloning (see the module docstring).
+
+    Args:
+        task: a dtail env name, ``{"name": ..., "physics": {...}}`` or a Gymnasium env.
+        demos: demonstrations of the task.
+        config: `BCConfig` or a mapping; None: defaults.
+        seed: seeds initialization and minibatch order.
+    """
+
+    def __init__(
+        self,
+        task: Any,
+        demos: Demonstrations,
+        *,
+        config: BCConfig | Mapping[str, Any] | None = None,
+        seed: int,
+    ) -> None:
+        if isinstance(config, Mapping):
+            config = BCConfig.from_dict(config)
+        self.config = config or BCConfig()
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ValueError(f"seed must be an int >= 0, got {seed!r}")
+        self.seed = seed
+        torch.manual_seed(seed)
+        self._rng = np.random.default_rng(seed)
+        c = self.config
+        self.tasks = TaskSet(
+            seed=seed, obs_norm_epsilon=c.obs_norm_epsilon, obs_clip=c.obs_clip, allow_discrete=True
+        )
+        self.tasks.add(task, demos)
+        self.policy = Policy(
+            n_obs=self.tasks.max_obs,
+            n_act=self.tasks.max_act,
+            embedding_dim=c.embedding_dim,
+            embedding_hidden=c.embedding_hidden,
+            generator_hidden=c.generator_hidden,
+            critic_hidden=(),
+            activation=c.activation,
+            log_std_init=-0.5,
+            task_heads=c.task_heads,
+            discrete=self.tasks.discrete,
+        )
+        self.epochs: list[int] = [0]
+        """Epochs trained, per task."""
+        self.losses: list[dict[str, float]] = []
+        """Per epoch: the mean training loss of each task trained."""
+        self._build_optimizer()
+
+    def _build_optimizer(self) -> None:
+        c = self.config
+        self.optimizer = torch.optim.Adam(
+            self.policy.actor_parameters(), lr=c.lr, weight_decay=c.weight_decay
+        )
+
+    def add_task(self, task: Any, demos: Demonstrations) -> int:
+        """Adds a task (zero-padded; named `ValueError` for one the network cannot share,
+        e.g. Discrete actions beside Box ones) and returns its index."""
+        ref = as_task_ref(task)
+        if any(s.ref == ref for s in self.tasks):
+            raise ValueError(f"task {ref.name!r} is already known")
+        old_obs, old_act = self.tasks.max_obs, self.tasks.max_act
+        slot = self.tasks.add(ref, demos)
+        self.policy.grow(old_obs, old_act, self.tasks.max_obs, self.tasks.max_act)
+        self.epochs.append(0)
+        self._build_optimizer()
+        return slot.index
+
+    def _loss(self, c: int, x: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        mask = self.tasks.masks[c]
+        dist = self.policy.distribution(x, c, mask)
+        if self.tasks.discrete:
+            return -self.policy.log_prob(dist, a, mask).mean()
+        return ((dist[0] - a).pow(2) * mask).sum(1).mean()
+
+    def train(self, epochs: int, *, tasks: Sequence[Any] | None = None) -> BC:
+        """`epochs` passes over the demonstrations of `tasks` (default: every task known,
+        jointly: each minibatch step sums one minibatch of every task's loss)."""
+        if isinstance(epochs, bool) or not isinstance(epochs, int) or epochs <= 0:
+            raise ValueError(f"epochs must be a positive int, got {epochs!r}")
+        idx = (
+            [self.tasks.index(t) for t in tasks]
+            if tasks is not None
+            else list(range(len(self.tasks)))
+        )
+        data = []
+        for c in idx:
+            buf = self.tasks[c].buffer
+            assert buf is not None
+            data.append(
+                (c, torch.from_numpy(np.array(buf.obs)), torch.from_numpy(np.array(buf.act)))
+            )
+        bs = self.config.batch_size
+        for _ in range(epochs):
+            perms = [self._rng.permutation(len(x)) for _, x, _ in data]
+            n_batches = max(int(np.ceil(len(x) / bs)) for _, x, _ in data)
+            sums = {c: 0.0 for c in idx}
+            for b in range(n_batches):
+                loss = torch.zeros(())
+                for (c, x, a), perm in zip(data, perms, strict=True):
+                    j = torch.from_numpy(perm[(b * bs) % len(perm) :][:bs])
+                    term = self._loss(c, x[j], a[j])
+                    sums[c] += float(term.detach()) / n_batches
+                    loss = loss + term
+                self.optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                self.optimizer.step()
+            for c in idx:
+                self.epochs[c] += 1
+            self.losses.append({self.tasks[c].ref.name: v for c, v in sums.items()})
+        return self
+
+    def finetune(self, task: Any, demos: Demonstrations, *, epochs: int) -> BC:
+        """Adds `task` and trains on its demonstrations only (sequential fine-tuning)."""
+        c = self.add_task(task, demos)
+        return self.train(epochs, tasks=[c])
+
+    def loss(self, task: Any = 0) -> float:
+        """The BC loss on all of `task`'s demonstrations (no gradient)."""
+        c = self.tasks.index(task)
+        buf = self.tasks[c].buffer
+        assert buf is not None
+        with torch.no_grad():
+            x, a = torch.from_numpy(np.array(buf.obs)), torch.from_numpy(np.array(buf.act))
+            return float(self._loss(c, x, a))
+
+    def predict(
+        self,
+        observation: Any,
+        *,
+        task: Any = 0,
+        deterministic: bool = True,
+        state: Any = None,
+        episode_start: Any = None,
+    ) -> tuple[np.ndarray, None]:
+        """SB3-style `(action, None)` for native observations of `task`."""
+        action = self.policy.predict(
+            self.tasks, observation, task, deterministic=deterministic, rng=self._rng
+        )
+        return action, None
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Writes the model atomically."""
+        return write_checkpoint(
+            path,
+            {
+                "format": _FORMAT,
+                "format_version": 1,
+                "config": self.config.to_dict(),
+                "seed": self.seed,
+                "tasks": [
+                    {"ref": s.ref.to_dict(), "demos": demos_bytes(s.demos)} for s in self.tasks
+                ],
+                "policy": self.policy.state_dict(),
+                "optimizer": self.optimizer.state_dict(),
+                "rng": self._rng.bit_generator.state,
+                "epochs": list(self.epochs),
+                "losses": list(self.losses),
+            },
+        )
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> BC:
+        """Restores a model written by `save` (another file raises `ValueError`)."""
+        state = read_checkpoint(path, fmt=_FORMAT, versions=(1,), what="BC")
+        demos = [demos_from_bytes(t["demos"]) for t in state["tasks"]]
+        model = cls(state["tasks"][0]["ref"], demos[0], config=state["config"], seed=state["seed"])
+        for t, d in zip(state["tasks"][1:], demos[1:], strict=True):
+            model.add_task(t["ref"], d)
+        model.policy.load_state_dict(state["policy"])
+        model.optimizer.load_state_dict(state["optimizer"])
+        model._rng.bit_generator.state = state["rng"]
+        model.epochs = list(state["epochs"])
+        model.losses = list(state["losses"])
+        return model
+
+    def __repr__(self) -> str:
+        return f"BC({', '.join(s.ref.name for s in self.tasks)}, epochs={self.epochs})"
