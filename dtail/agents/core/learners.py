@@ -223,7 +223,7 @@ def trpo_update(
             critic_optimizer.step()
             vfs.append(float(vf.detach()))
     return PPOStats(
-        policy_loss=-float(loss),
+        policy_loss=-float(loss.detach()),
         value_loss=float(np.mean(vfs)) if vfs else 0.0,
         entropy=ent,
         approx_kl=kl_value,

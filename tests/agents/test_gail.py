@@ -1,0 +1,130 @@
+"""GAIL on the adversarial core: shapes, a tiny run that moves the discriminator, both
+learners, Discrete actions, bit-exact resume, fine-tuning, bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from controllers import collect
+
+from dtail.agents import DTAILGAN, GAIL, GAILConfig
+
+TINY = dict(n_envs=2, n_steps=64, n_epochs=2, batch_size=64, disc_batch_size=64, eval_every=0)
+
+
+@pytest.fixture(scope="module")
+def demos():
+    return {
+        "cartpole": collect("cartpole", 3, 0),
+        "pendulum": collect("pendulum", 3, 0),
+        "cartpole-continuous": collect("cartpole-continuous", 2, 100),
+    }
+
+
+def _params(agent: GAIL) -> dict[str, torch.Tensor]:
+    out = {f"p.{k}": v.detach().clone() for k, v in agent.policy.state_dict().items()}
+    for i, d in enumerate(agent.discriminators):
+        out.update({f"d{i}.{k}": v.detach().clone() for k, v in d.state_dict().items()})
+    return out
+
+
+def test_discrete_policy_shapes_and_actions(demos) -> None:
+    agent = GAIL("cartpole", demos["cartpole"], config=TINY, seed=0, verbose=0)
+    assert agent.tasks.discrete and agent.max_act == 2
+    assert agent.discriminators[0][0].in_features == 4 + 2  # state ⊕ one-hot action
+    a, _ = agent.predict(np.zeros(4))
+    assert a in (0, 1)
+    batch, _ = agent.predict(np.zeros((5, 4)), deterministic=False)
+    assert batch.shape == (5,) and set(batch.tolist()) <= {0, 1}
+    x = agent.tasks.encode(np.zeros((6, 4), np.float32), 0)
+    acts, lp, v = agent.policy.act(x, 0, agent.tasks.masks[0], np.random.default_rng(0))
+    np.testing.assert_array_equal(acts.sum(1), 1.0)  # one-hot samples
+    assert np.all(lp <= 0) and v.shape == (6,)
+    dist = agent.policy.distribution(torch.from_numpy(x), 0, agent.tasks.masks[0])
+    ref = torch.distributions.Categorical(logits=dist[0]).log_prob(torch.from_numpy(acts.argmax(1)))
+    got = agent.policy.log_prob(dist, torch.from_numpy(acts), agent.tasks.masks[0])
+    torch.testing.assert_close(got, ref)
+
+
+@pytest.mark.parametrize("learner", ["ppo", "trpo"])
+def test_tiny_run_on_cartpole_trains_the_discriminator(demos, learner) -> None:
+    agent = GAIL(
+        "cartpole", demos["cartpole"], config={**TINY, "learner": learner}, seed=0, verbose=0
+    )
+    first = agent._iterate(0, "train")
+    for _ in range(5):
+        last = agent._iterate(0, "train")
+    assert last["disc/loss"] < first["disc/loss"]
+    assert (last["disc/accuracy_expert"] + last["disc/accuracy_agent"]) / 2 > 0.6
+    assert last["reward/mean_learned"] > 0  # softplus rewards
+    for k, v in last.items():
+        assert np.isfinite(v), k
+    assert agent.env_steps == 6 * 2 * 64
+
+
+def test_trpo_step_respects_the_trust_region(demos) -> None:
+    agent = GAIL(
+        "pendulum",
+        demos["pendulum"],
+        config={**TINY, "learner": "trpo", "trpo_max_kl": 0.005},
+        seed=0,
+        verbose=0,
+    )
+    for _ in range(3):
+        stats = agent._iterate(0, "train")
+        assert 0.0 <= stats["trpo/approx_kl"] <= 0.005 + 1e-6
+
+
+def test_checkpoint_resumes_bit_exactly(demos, tmp_path) -> None:
+    straight = GAIL("cartpole", demos["cartpole"], config=TINY, seed=3, verbose=0)
+    straight.train(128 * 4)
+    resumed = GAIL("cartpole", demos["cartpole"], config=TINY, seed=3, verbose=0)
+    resumed.train(128 * 2)
+    resumed.save(tmp_path / "g.pt")
+    resumed = GAIL.load(tmp_path / "g.pt", verbose=0)
+    resumed.train(128 * 4)
+    a, b = _params(straight), _params(resumed)
+    assert a.keys() == b.keys()
+    for k in a:
+        assert torch.equal(a[k], b[k]), k
+    assert straight.counters.phases["train"].env_steps == resumed.env_steps == 512
+
+
+def test_finetune_learns_a_second_task_in_the_padded_network(demos) -> None:
+    agent = GAIL("pendulum", demos["pendulum"], config=TINY, seed=0, verbose=0)
+    agent.train(128)
+    before = agent.predict(np.zeros((4, 3), np.float32), task=0)[0]
+    agent.finetune("cartpole-continuous", demos["cartpole-continuous"], total_timesteps=128)
+    assert agent.max_obs == 4 and len(agent.discriminators) == 2
+    assert agent.counters.phases["finetune"].env_steps == 128
+    after = agent.predict(np.zeros((4, 3), np.float32), task=0)[0]
+    assert not np.allclose(before, after)  # no review: the first task moves
+    with pytest.raises(ValueError, match="already fine-tunes"):
+        agent.finetune("pendulum", demos["pendulum"], total_timesteps=64)
+
+
+def test_bad_input(demos, tmp_path) -> None:
+    with pytest.raises(ValueError, match="learner"):
+        GAILConfig(learner="sac")
+    with pytest.raises(ValueError, match="unknown GAIL config keys"):
+        GAIL("cartpole", demos["cartpole"], config={"learning_rate": 1.0}, seed=0)
+    with pytest.raises(ValueError, match=r"obs \(T\+1, 3\).*obs \(T\+1, 4\)"):
+        GAIL("cartpole", demos["pendulum"], seed=0)
+    with pytest.raises(ValueError, match="at least one trajectory"):
+        GAIL("cartpole", demos["cartpole"][:0], seed=0)
+    traj = demos["pendulum"][0]
+    bad = np.array(traj.obs)
+    bad[3, 1] = np.nan
+    with pytest.raises(ValueError, match=r"NaN|finite"):
+        from dataclasses import replace
+
+        from dtail.data import Demonstrations
+
+        GAIL("pendulum", Demonstrations([replace(traj, obs=bad)]), seed=0)
+    agent = GAIL("cartpole", demos["cartpole"], config=TINY, seed=0, verbose=0)
+    agent.save(tmp_path / "g.pt")
+    with pytest.raises(ValueError, match="GAIL checkpoint, not a DTAIL-GAN one"):
+        DTAILGAN.load(tmp_path / "g.pt")
+    with pytest.raises(TypeError, match="GAILConfig"):
+        GAIL("cartpole", demos["cartpole"], config=3, seed=0)  # type: ignore[arg-type]
