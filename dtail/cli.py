@@ -30,8 +30,11 @@ def register_configs() -> None:
     from hydra.core.config_store import ConfigStore
 
     from dtail.agents.dtail_gan import DTAILGANConfig
+    from dtail.agents.gail import GAILConfig
 
-    ConfigStore.instance().store(group="agent", name="dtail_gan_schema", node=DTAILGANConfig)
+    store = ConfigStore.instance()
+    store.store(group="agent", name="dtail_gan_schema", node=DTAILGANConfig)
+    store.store(group="agent", name="gail_schema", node=GAILConfig)
 
 
 def config_dir() -> Path:

@@ -1,9 +1,9 @@
 """The chapter-5 experiment pipeline, from `pip install` to a results table:
 
-  experts → demonstrations → DTAIL-GAN source training → adaptation (the configured
-  repetition schedule, and `never` for the fine-tuning baseline) → PPO + fine-tuning →
-  evaluation (100 deterministic episodes on held-out seeds) → result.json, results.md,
-  plots.
+  experts → demonstrations → every method asked for (`METHOD_RUNNERS`: DTAIL-GAN with our
+  settings and with the thesis's, their fine-tuning baseline, GAIL + fine-tuning, BC per
+  task / fine-tuned / joint, PPO and PPO + fine-tuning on the true reward) → evaluation
+  (100 deterministic episodes on held-out seeds) → result.json, results.md, plots.
 
 Every stage checkpoints into the run folder; running the same command with the same run
 folder (`hydra.run.dir=...`) resumes where it stopped. A finished stage records its
@@ -26,11 +26,17 @@ from omegaconf import DictConfig, OmegaConf
 
 from dtail._io import atomic_write
 from dtail.data import Demonstrations, from_minari, load_demos, save_demos
+from dtail.eval.tables import ORACLE_SUFFIX
 
-__all__ = ["get_demonstrations", "run_dtail_experiment"]
+__all__ = ["METHOD_RUNNERS", "get_demonstrations", "run_dtail_experiment"]
 
 METHOD_DTAIL = "DTAIL-GAN"
+METHOD_DTAIL_THESIS = "DTAIL-GAN (thesis)"
 METHOD_DTAIL_FT = "DTAIL-GAN + fine-tuning"
+METHOD_GAIL_FT = "GAIL + fine-tuning"
+METHOD_BC = "BC"
+METHOD_BC_FT = "BC + fine-tuning"
+METHOD_BC_JOINT = "BC (joint)"
 METHOD_PPO_FT = "PPO + fine-tuning"
 METHOD_PPO = "PPO"
 
@@ -147,209 +153,160 @@ class _Stages:
         atomic_write(self.path, lambda f: f.write(text.encode("utf-8")))
 
 
-def run_dtail_experiment(cfg: DictConfig) -> dict[str, Any]:
-    """The `dtail` job (see the module docstring). Returns the result dict it writes."""
-    from dtail.adaptation import make_schedule
-    from dtail.agents import DTAILGAN, DTAILGANConfig
-    from dtail.eval import (
-        AdaptationReport,
-        EvalResult,
-        method_summary,
-        plot_embeddings_tsne,
-        plot_success_curves,
-        source_summary,
-        thesis_tables,
-        write_result,
-    )
-    from dtail.eval import evaluate as run_eval
+def _agent_settings(cfg: DictConfig, node: str) -> dict[str, Any]:
+    """An agent row's config node as a plain dict (interpolations resolved)."""
+    return dict(_plain(cfg.get(node)) or {})
 
-    t_start = time.perf_counter()
-    out = Path(str(cfg.output_dir))
-    out.mkdir(parents=True, exist_ok=True)
-    ckpt_dir = out / "checkpoints"
-    seed = int(cfg.seed)
-    if cfg.get("torch_threads"):
-        torch.set_num_threads(int(cfg.torch_threads))
-    name = str(cfg.experiment_name)
-    source, target = _plain(cfg.source), _plain(cfg.target)
-    agent_cfg = DTAILGANConfig.from_dict(_plain(cfg.agent))
-    stages = _Stages(out / "stages.json")
-    if stages.done("config") and stages.get("config") != agent_cfg.to_dict():
-        raise SystemExit(
-            f"dtail: {out} holds a run of another agent configuration; use a new run folder "
-            "(hydra.run.dir=...) or the same overrides"
-        )
-    stages.put("config", agent_cfg.to_dict())
-    methods = list(cfg.methods)
-    n_eval = int(cfg.eval.episodes)
 
-    def evaluate(policy: Any, task: Mapping[str, Any], index: int | None) -> EvalResult:
-        return run_eval(
+class _Run:
+    """What every method of one chapter-5 run shares: config, demonstrations, evaluation,
+    the stage record, checkpoints."""
+
+    def __init__(self, cfg: DictConfig, out: Path, stages: _Stages) -> None:
+        from dtail.eval import EvalResult
+        from dtail.eval import evaluate as run_eval
+
+        self.cfg, self.out, self.stages = cfg, out, stages
+        self.seed = int(cfg.seed)
+        self.source, self.target = _plain(cfg.source), _plain(cfg.target)
+        self.ckpt_dir = out / "checkpoints"
+        self.tb = str(out / "tensorboard")
+        self.n_eval = int(cfg.eval.episodes)
+        self._run_eval, self._result_cls = run_eval, EvalResult
+        self.sources: dict[str, tuple[Path, Any, Any, Any]] = {}
+        self.adapted: dict[str, Any] = {}
+
+    def evaluate(self, policy: Any, task: Mapping[str, Any], index: int | None) -> Any:
+        return self._run_eval(
             policy,
             str(task["name"]),
-            n_episodes=n_eval,
-            seed=seed,
+            n_episodes=self.n_eval,
+            seed=self.seed,
             physics=task.get("physics") or None,
             task=index,
         )
 
-    def stage_eval(key: str, fn: Callable[[], EvalResult]) -> EvalResult:
-        if stages.done(key):
-            return EvalResult.from_dict(stages.get(key))
+    def stage_eval(self, key: str, fn: Callable[[], Any]) -> Any:
+        if self.stages.done(key):
+            return self._result_cls.from_dict(self.stages.get(key))
         res = fn()
-        stages.put(key, res.to_dict())
+        self.stages.put(key, res.to_dict())
         print(f"[{key}] {res}")
         return res
 
-    # 1. demonstrations (and experts)
-    cache = _cache_dir(cfg)
-    demos_s, info_s = get_demonstrations(
-        source,
-        _plain(cfg.demos.source_expert),
-        n=int(cfg.demos.n_source),
-        seed=seed,
-        cache_dir=cache,
-        out_dir=out,
-    )
-    demos_t, info_t = get_demonstrations(
-        target,
-        _plain(cfg.demos.target_expert),
-        n=int(cfg.demos.n_target),
-        seed=seed + 1,
-        cache_dir=cache,
-        out_dir=out,
-    )
-    results: dict[str, Any] = {}
-    meta: dict[str, Any] = {
-        "demos": {
-            "source": {
-                "n": len(demos_s),
-                "success_rate": demos_s.success_rate,
-                **{k: v for k, v in info_s.items() if k != "expert"},
-            },
-            "target": {
-                "n": len(demos_t),
-                "success_rate": demos_t.success_rate,
-                **{k: v for k, v in info_t.items() if k != "expert"},
-            },
-        }
-    }
-    if METHOD_PPO in methods and ("expert" in info_s or stages.done("ppo/source")):
-        ppo_res = stage_eval("ppo/source", lambda: evaluate(info_s["expert"], source, None))
-        results[METHOD_PPO] = source_summary(ppo_res)
+    def report(self, method: str, **kw: Any) -> dict[str, Any]:
+        from dtail.eval import AdaptationReport, method_summary
 
-    # 2. DTAIL-GAN on the source task
-    tb = str(out / "tensorboard")
-    src_ckpt = ckpt_dir / "source.pt"
-    budget = cfg.budget
-    if src_ckpt.exists():
-        agent = DTAILGAN.load(src_ckpt, config=agent_cfg, tensorboard_log=tb)
-    else:
-        agent = DTAILGAN(source, demos_s, config=agent_cfg, seed=seed, tensorboard_log=tb)
-    agent.train(
-        int(budget.source_timesteps),
-        checkpoint_path=src_ckpt,
-        checkpoint_every=int(cfg.checkpoint_every),
-    )
-    src_phase = agent.counters.phases["source"]
-    before = stage_eval("dtail/source_before", lambda: evaluate(agent, source, 0))
-    target_zero = stage_eval(
-        "dtail/target_before", lambda: _zero_shot(src_ckpt, target, demos_t, evaluate)
-    )
-    agent.close()
-
-    # 3. adaptation: the configured schedule (DTAIL-GAN) and `never` (DTAIL-GAN + fine-tuning)
-    schedule_cfg = _plain(cfg.schedule)
-    # (plain fine-tuning: no reviews and no distillation of the source policy)
-    runs = []
-    if METHOD_DTAIL in methods:
-        runs.append((METHOD_DTAIL, "adapt", schedule_cfg, agent_cfg))
-    if METHOD_DTAIL_FT in methods:
-        ft_cfg = dataclasses.replace(agent_cfg, distill_weight=0.0)
-        runs.append((METHOD_DTAIL_FT, "finetune", {"name": "never"}, ft_cfg))
-    adapted: dict[str, Any] = {}
-    for method, key, sched, run_cfg in runs:
-        path = ckpt_dir / f"{key}.pt"
-        if path.exists():
-            a = DTAILGAN.load(path, config=run_cfg, tensorboard_log=f"{tb}/{key}")
-        else:
-            a = DTAILGAN.load(src_ckpt, config=agent_cfg, tensorboard_log=f"{tb}/{key}")
-            a.config = run_cfg
-        sched_params = {k: v for k, v in sched.items() if k != "name"}
-        schedule = make_schedule(str(sched["name"]), seed=seed, **sched_params)
-        a.adapt(
-            target,
-            demos_t,
-            schedule=schedule,
-            total_timesteps=int(budget.adapt_timesteps),
-            checkpoint_path=path,
-            checkpoint_every=int(cfg.checkpoint_every),
-        )
-        phase = a.counters.phases["adapt"]
         report = AdaptationReport(
-            source_task=str(source["name"]),
-            target_task=str(target["name"]),
+            source_task=str(self.source["name"]),
+            target_task=str(self.target["name"]),
             method=method,
-            source_before=before,
-            source_after=stage_eval(f"{key}/source_after", lambda a=a: evaluate(a, source, 0)),
-            target_after=stage_eval(f"{key}/target_after", lambda a=a: evaluate(a, target, 1)),
-            target_before=target_zero,
-            wall_time_s=phase.wall_time_s,
-            env_steps=phase.env_steps,
-            source_env_steps=src_phase.env_steps,
-            source_wall_time_s=src_phase.wall_time_s,
+            **kw,
         )
         print(report)
-        results[method] = {
-            **method_summary(report),
-            "schedule": sched,
-            "reviews": (a.schedule_state or {}).get("reviews"),
-        }
-        adapted[method] = a
+        return method_summary(report)
 
-    # 4. PPO + fine-tuning (true reward, weights carried over)
-    if METHOD_PPO_FT in methods:
-        results[METHOD_PPO_FT] = _ppo_finetune(
-            cfg,
-            source,
-            target,
-            seed,
-            ckpt_dir,
-            before_key="ppo_ft",
-            stage_eval=stage_eval,
-            evaluate=evaluate,
+
+def run_dtail_experiment(cfg: DictConfig) -> dict[str, Any]:
+    """The `dtail` job (see the module docstring). Returns the result dict it writes."""
+    from dtail.agents import DTAILGANConfig, GAILConfig
+    from dtail.eval import plot_embeddings_tsne, plot_success_curves, thesis_tables, write_result
+
+    t_start = time.perf_counter()
+    out = Path(str(cfg.output_dir))
+    out.mkdir(parents=True, exist_ok=True)
+    if cfg.get("torch_threads"):
+        torch.set_num_threads(int(cfg.torch_threads))
+    name = str(cfg.experiment_name)
+    methods = list(cfg.methods)
+    unknown = [m for m in methods if m not in METHOD_RUNNERS]
+    if unknown:
+        raise SystemExit(f"dtail: unknown methods {unknown}; known: {list(METHOD_RUNNERS)}")
+    configs = {
+        "agent": DTAILGANConfig.from_dict(_agent_settings(cfg, "agent")).to_dict(),
+        "thesis_agent": DTAILGANConfig.from_dict(_agent_settings(cfg, "thesis_agent")).to_dict(),
+        "gail_agent": GAILConfig.from_dict(_agent_settings(cfg, "gail_agent")).to_dict(),
+        "bc": _plain(cfg.get("bc")),
+    }
+    stages = _Stages(out / "stages.json")
+    if stages.done("config") and stages.get("config") != configs:
+        raise SystemExit(
+            f"dtail: {out} holds a run of another agent configuration; use a new run folder "
+            "(hydra.run.dir=...) or the same overrides"
         )
+    stages.put("config", configs)
+    run = _Run(cfg, out, stages)
 
-    # 5. files: result.json, results.md, plots
-    main = adapted.get(METHOD_DTAIL) or next(iter(adapted.values()), None)
+    # 1. demonstrations (and experts)
+    cache = _cache_dir(cfg)
+    run.demos_s, run.info_s = get_demonstrations(
+        run.source,
+        _plain(cfg.demos.source_expert),
+        n=int(cfg.demos.n_source),
+        seed=run.seed,
+        cache_dir=cache,
+        out_dir=out,
+    )
+    run.demos_t, run.info_t = get_demonstrations(
+        run.target,
+        _plain(cfg.demos.target_expert),
+        n=int(cfg.demos.n_target),
+        seed=run.seed + 1,
+        cache_dir=cache,
+        out_dir=out,
+    )
+    meta: dict[str, Any] = {
+        "demos": {
+            role: {
+                "n": len(d),
+                "success_rate": d.success_rate,
+                **{k: v for k, v in info.items() if k != "expert"},
+            }
+            for role, d, info in (
+                ("source", run.demos_s, run.info_s),
+                ("target", run.demos_t, run.info_t),
+            )
+        }
+    }
+
+    # 2. every method, in the order asked
+    results: dict[str, Any] = {}
+    for method in methods:
+        entry = METHOD_RUNNERS[method](run)
+        if entry is not None:
+            label = method + ORACLE_SUFFIX if entry.get("selection") == "oracle" else method
+            results[label] = entry
+
+    # 3. files: result.json, results.md, plots
+    main = run.adapted.get(METHOD_DTAIL) or next(iter(run.adapted.values()), None)
     if main is not None:
-        history = [h for h in main.history]
+        history = list(main.history)
         if history:
             plot_success_curves(
                 history, out / "success_curves.png", title=f"{name}: success over training"
             )
-        z_t = main.embed(np.concatenate([t.obs for t in demos_t])[:1000], task=1)
-        z_s = main.embed(np.concatenate([t.obs for t in demos_s])[:1000], task=0)
+        z_t = main.embed(np.concatenate([t.obs for t in run.demos_t])[:1000], task=1)
+        z_s = main.embed(np.concatenate([t.obs for t in run.demos_s])[:1000], task=0)
         plot_embeddings_tsne(
             z_s,
             z_t,
             out / "embeddings_tsne.png",
-            seed=seed,
-            labels=(str(source["name"]), str(target["name"])),
+            seed=run.seed,
+            labels=(str(run.source["name"]), str(run.target["name"])),
         )
         meta["history"] = history
-    for a in adapted.values():
+    for a in run.adapted.values():
         a.close()
     wall = time.perf_counter() - t_start
     env_steps = sum(
         int(m.get("env_steps", 0) or 0) for m in results.values() if isinstance(m, dict)
     )
-    result = {"experiment": name, "seed": seed, "methods": results, **meta}
+    result = {"experiment": name, "seed": run.seed, "methods": results, **meta}
     write_result(
         out / "result.json",
         experiment=name,
         config=_plain(cfg),
-        seeds=seed,
+        seeds=run.seed,
         metrics={"methods": results, **meta},
         wall_time_s=wall,
         env_steps=env_steps,
@@ -358,12 +315,231 @@ def run_dtail_experiment(cfg: DictConfig) -> dict[str, Any]:
     rows = [_table_row(column, m, r) for m, r in results.items()]
     table = thesis_tables(rows)
     (out / "results.md").write_text(
-        f"# {name} (seed {seed})\n\nWall time {wall:.0f} s on this machine.\n\n{table}\n"
+        f"# {name} (seed {run.seed})\n\nWall time {wall:.0f} s on this machine; "
+        f"{run.n_eval} deterministic evaluation episodes per method and task.\n\n{table}\n"
     )
     print(table)
     print(f"results in {out}")
     result["wall_time_s"] = wall
     return result
+
+
+# -- the methods ------------------------------------------------------------------------
+
+
+def _dtail_source(run: _Run, preset: str) -> tuple[Path, Any, Any, Any]:
+    """DTAIL-GAN trained on the source task with a preset ("agent" ours, "thesis_agent"):
+    (checkpoint, agent config, source success before adaptation, target zero-shot)."""
+    if preset in run.sources:
+        return run.sources[preset]
+    from dtail.agents import DTAILGAN, DTAILGANConfig
+
+    key = "dtail" if preset == "agent" else "dtail_thesis"
+    agent_cfg = DTAILGANConfig.from_dict(_agent_settings(run.cfg, preset))
+    path = run.ckpt_dir / f"{'source' if preset == 'agent' else 'source_thesis'}.pt"
+    tb = f"{run.tb}/{key}"
+    if path.exists():
+        agent = DTAILGAN.load(path, config=agent_cfg, tensorboard_log=tb)
+    else:
+        agent = DTAILGAN(
+            run.source, run.demos_s, config=agent_cfg, seed=run.seed, tensorboard_log=tb
+        )
+    agent.train(
+        int(run.cfg.budget.source_timesteps),
+        checkpoint_path=path,
+        checkpoint_every=int(run.cfg.checkpoint_every),
+    )
+    before = run.stage_eval(f"{key}/source_before", lambda: run.evaluate(agent, run.source, 0))
+    zero = run.stage_eval(
+        f"{key}/target_before",
+        lambda: _zero_shot(path, run.target, run.demos_t, run.evaluate),
+    )
+    agent.close()
+    run.sources[preset] = (path, agent_cfg, before, zero)
+    return run.sources[preset]
+
+
+def _dtail_adapt(run: _Run, method: str, preset: str, finetune: bool) -> dict[str, Any]:
+    """Adaptation from the preset's source checkpoint: the configured schedule, or plain
+    fine-tuning (`never`, no distillation)."""
+    from dtail.adaptation import make_schedule
+    from dtail.agents import DTAILGAN
+
+    src_path, agent_cfg, before, zero = _dtail_source(run, preset)
+    key = {"DTAIL-GAN": "adapt", "DTAIL-GAN (thesis)": "adapt_thesis"}.get(method, "finetune")
+    sched = {"name": "never"} if finetune else _plain(run.cfg.schedule)
+    run_cfg = dataclasses.replace(agent_cfg, distill_weight=0.0) if finetune else agent_cfg
+    path = run.ckpt_dir / f"{key}.pt"
+    tb = f"{run.tb}/{key}"
+    if path.exists():
+        a = DTAILGAN.load(path, config=run_cfg, tensorboard_log=tb)
+    else:
+        a = DTAILGAN.load(src_path, config=agent_cfg, tensorboard_log=tb)
+        a.config = run_cfg
+    params = {k: v for k, v in sched.items() if k != "name"}
+    a.adapt(
+        run.target,
+        run.demos_t,
+        schedule=make_schedule(str(sched["name"]), seed=run.seed, **params),
+        total_timesteps=int(run.cfg.budget.adapt_timesteps),
+        checkpoint_path=path,
+        checkpoint_every=int(run.cfg.checkpoint_every),
+    )
+    phase, src_phase = a.counters.phases["adapt"], a.counters.phases["source"]
+    entry = run.report(
+        method,
+        source_before=before,
+        source_after=run.stage_eval(f"{key}/source_after", lambda: run.evaluate(a, run.source, 0)),
+        target_after=run.stage_eval(f"{key}/target_after", lambda: run.evaluate(a, run.target, 1)),
+        target_before=zero,
+        wall_time_s=phase.wall_time_s,
+        env_steps=phase.env_steps,
+        source_env_steps=src_phase.env_steps,
+        source_wall_time_s=src_phase.wall_time_s,
+    )
+    run.adapted[method] = a
+    return {
+        **entry,
+        "schedule": sched,
+        "reviews": (a.schedule_state or {}).get("reviews"),
+        "selection": run_cfg.selection,
+    }
+
+
+def _gail_finetune(run: _Run) -> dict[str, Any]:
+    """GAIL on the source task, then fine-tuned on the target (same network, no review)."""
+    from dtail.agents import GAIL, GAILConfig
+
+    gail_cfg = GAILConfig.from_dict(_agent_settings(run.cfg, "gail_agent"))
+    budget, every = run.cfg.budget, int(run.cfg.checkpoint_every)
+    src_path, ft_path = run.ckpt_dir / "gail_source.pt", run.ckpt_dir / "gail_finetune.pt"
+    tb = f"{run.tb}/gail"
+    if ft_path.exists():
+        g = GAIL.load(ft_path, config=gail_cfg, tensorboard_log=tb)
+    elif src_path.exists():
+        g = GAIL.load(src_path, config=gail_cfg, tensorboard_log=tb)
+    else:
+        g = GAIL(run.source, run.demos_s, config=gail_cfg, seed=run.seed, tensorboard_log=tb)
+    if len(g.tasks) == 1:
+        g.train(int(budget.source_timesteps), checkpoint_path=src_path, checkpoint_every=every)
+    before = run.stage_eval("gail/source_before", lambda: run.evaluate(g, run.source, 0))
+    g.finetune(
+        run.target,
+        run.demos_t,
+        total_timesteps=int(budget.adapt_timesteps),
+        checkpoint_path=ft_path,
+        checkpoint_every=every,
+    )
+    p, src = g.counters.phases["finetune"], g.counters.phases["train"]
+    entry = run.report(
+        "GAIL + fine-tuning",
+        source_before=before,
+        source_after=run.stage_eval("gail/source_after", lambda: run.evaluate(g, run.source, 0)),
+        target_after=run.stage_eval("gail/target_after", lambda: run.evaluate(g, run.target, 1)),
+        wall_time_s=p.wall_time_s,
+        env_steps=p.env_steps,
+        source_env_steps=src.env_steps,
+        source_wall_time_s=src.wall_time_s,
+    )
+    g.close()
+    return {**entry, "selection": gail_cfg.selection}
+
+
+def _bc_model(run: _Run, key: str, fit: Callable[[], Any]) -> Any:
+    """A BC model of the run: loaded from its checkpoint, or fitted and saved."""
+    from dtail.baselines import BC
+
+    path = run.ckpt_dir / f"{key}.pt"
+    if path.exists():
+        return BC.load(path)
+    model = fit()
+    model.save(path)
+    return model
+
+
+def _bc_rows(run: _Run, method: str) -> dict[str, Any]:
+    """BC per task ("BC"), BC then fine-tuned on the target ("BC + fine-tuning"), BC on both
+    tasks' demonstrations jointly ("BC (joint)")."""
+    from dtail.baselines import BC
+
+    epochs = int(run.cfg.bc.epochs)
+    bc_cfg = _plain(run.cfg.bc.get("config")) or {}
+    seed = run.seed
+
+    def source_only() -> Any:
+        return BC(run.source, run.demos_s, config=bc_cfg, seed=seed).train(epochs)
+
+    if method == "BC":
+        src = _bc_model(run, "bc_source", source_only)
+        tgt = _bc_model(
+            run,
+            "bc_target",
+            lambda: BC(run.target, run.demos_t, config=bc_cfg, seed=seed).train(epochs),
+        )
+        before = run.stage_eval("bc/source_before", lambda: run.evaluate(src, run.source, 0))
+        after, target = (
+            before,
+            run.stage_eval("bc/target_after", lambda: run.evaluate(tgt, run.target, 0)),
+        )
+        key, wall = "bc", tgt.wall_time_s
+    elif method == "BC + fine-tuning":
+        src = _bc_model(run, "bc_source", source_only)
+        before = run.stage_eval("bc/source_before", lambda: run.evaluate(src, run.source, 0))
+
+        def finetune() -> Any:
+            m = BC.load(run.ckpt_dir / "bc_source.pt")
+            return m.finetune(run.target, run.demos_t, epochs=epochs)
+
+        ft = _bc_model(run, "bc_finetune", finetune)
+        after = run.stage_eval("bc_ft/source_after", lambda: run.evaluate(ft, run.source, 0))
+        target = run.stage_eval("bc_ft/target_after", lambda: run.evaluate(ft, run.target, 1))
+        key, wall = "bc_ft", ft.wall_time_s - src.wall_time_s
+    else:
+
+        def joint() -> Any:
+            m = BC(run.source, run.demos_s, config=bc_cfg, seed=seed)
+            m.add_task(run.target, run.demos_t)
+            return m.train(epochs)
+
+        j = _bc_model(run, "bc_joint", joint)
+        before = after = run.stage_eval("bc_joint/source", lambda: run.evaluate(j, run.source, 0))
+        target = run.stage_eval("bc_joint/target_after", lambda: run.evaluate(j, run.target, 1))
+        key, wall = "bc_joint", j.wall_time_s
+    entry = run.report(
+        method,
+        source_before=before,
+        source_after=after,
+        target_after=target,
+        wall_time_s=wall,
+        env_steps=0,
+    )
+    return {**entry, "epochs": epochs, "bc_config": bc_cfg, "stage": key}
+
+
+def _ppo_source(run: _Run) -> dict[str, Any] | None:
+    """The PPO expert on the source task (the upper bound of Table 5.3)."""
+    from dtail.eval import source_summary
+
+    if "expert" not in run.info_s and not run.stages.done("ppo/source"):
+        return None  # cached demonstrations without their expert: nothing to evaluate
+    res = run.stage_eval("ppo/source", lambda: run.evaluate(run.info_s["expert"], run.source, None))
+    return source_summary(res)
+
+
+METHOD_RUNNERS: dict[str, Callable[[_Run], dict[str, Any] | None]] = {
+    METHOD_PPO: _ppo_source,
+    METHOD_DTAIL: lambda run: _dtail_adapt(run, METHOD_DTAIL, "agent", finetune=False),
+    METHOD_DTAIL_THESIS: lambda run: _dtail_adapt(
+        run, METHOD_DTAIL_THESIS, "thesis_agent", finetune=False
+    ),
+    METHOD_DTAIL_FT: lambda run: _dtail_adapt(run, METHOD_DTAIL_FT, "agent", finetune=True),
+    METHOD_GAIL_FT: _gail_finetune,
+    METHOD_BC: lambda run: _bc_rows(run, METHOD_BC),
+    METHOD_BC_FT: lambda run: _bc_rows(run, METHOD_BC_FT),
+    METHOD_BC_JOINT: lambda run: _bc_rows(run, METHOD_BC_JOINT),
+    METHOD_PPO_FT: lambda run: _ppo_finetune(run),
+}
+"""Method (a row of Tables 5.3–5.6) → the function that runs it and returns its entry."""
 
 
 def _zero_shot(
@@ -382,23 +558,14 @@ def _zero_shot(
     return res
 
 
-def _ppo_finetune(
-    cfg: DictConfig,
-    source: Mapping[str, Any],
-    target: Mapping[str, Any],
-    seed: int,
-    ckpt_dir: Path,
-    *,
-    before_key: str,
-    stage_eval: Callable[..., Any],
-    evaluate: Callable[..., Any],
-) -> dict[str, Any]:
+def _ppo_finetune(run: _Run) -> dict[str, Any]:
+    """PPO on the source task's true reward, fine-tuned on the target's (weights carried)."""
     from dtail.baselines import PPOFineTune
-    from dtail.eval import AdaptationReport, method_summary
 
+    cfg, source, target = run.cfg, run.source, run.target
     b = cfg.budget
-    path = ckpt_dir / "ppo_finetune_source.zip"
-    ckpt_dir.mkdir(parents=True, exist_ok=True)
+    path = run.ckpt_dir / "ppo_finetune_source.zip"
+    run.ckpt_dir.mkdir(parents=True, exist_ok=True)
     hyper = _plain(cfg.get("ppo_finetune")) or None
     if path.exists():
         model = PPOFineTune.load(path)
@@ -406,34 +573,30 @@ def _ppo_finetune(
         model = PPOFineTune(
             str(source["name"]),
             str(target["name"]),
-            seed=seed,
+            seed=run.seed,
             hyperparams=hyper,
             source_physics=source.get("physics") or None,
             target_physics=target.get("physics") or None,
         )
         model.train_source(int(b.ppo_source_timesteps))
         model.save(path)
-    src_before = stage_eval(f"{before_key}/source_before", lambda: evaluate(model, source, 0))
-    t_path = ckpt_dir / "ppo_finetune_target.zip"
+    src_before = run.stage_eval("ppo_ft/source_before", lambda: run.evaluate(model, source, 0))
+    t_path = run.ckpt_dir / "ppo_finetune_target.zip"
     if t_path.exists():
         model = PPOFineTune.load(t_path)
     else:
         model.train_target(int(b.ppo_target_timesteps))
         model.save(t_path)
-    report = AdaptationReport(
-        source_task=str(source["name"]),
-        target_task=str(target["name"]),
-        method=METHOD_PPO_FT,
+    return run.report(
+        METHOD_PPO_FT,
         source_before=src_before,
-        source_after=stage_eval(f"{before_key}/source_after", lambda: evaluate(model, source, 0)),
-        target_after=stage_eval(f"{before_key}/target_after", lambda: evaluate(model, target, 1)),
+        source_after=run.stage_eval("ppo_ft/source_after", lambda: run.evaluate(model, source, 0)),
+        target_after=run.stage_eval("ppo_ft/target_after", lambda: run.evaluate(model, target, 1)),
         wall_time_s=float(model.records["target"].wall_time_s),
         env_steps=int(model.records["target"].env_steps),
         source_env_steps=int(model.records["source"].env_steps),
         source_wall_time_s=float(model.records["source"].wall_time_s),
     )
-    print(report)
-    return method_summary(report)
 
 
 def _table_row(experiment: str, method: str, entry: Mapping[str, Any]) -> dict[str, Any]:

@@ -40,8 +40,6 @@ class DTAILGANConfig(AdversarialConfig):
     Defaults: DESIGN.md §4.1 where the thesis fixes them; `agent=dtail_gan_thesis` is the
     thesis's settings, `agent=dtail_gan` ours."""
 
-    target_gamma: float | None = None
-    """Discount of the target task's iterations (None: gamma); tasks may need their own."""
     adapt_disc_lr: float | None = None
     """The discriminators' learning rate during adaptation (None: disc_lr). The target's D
     starts from scratch with fewer iterations than the source's had."""
@@ -84,7 +82,6 @@ class DTAILGANConfig(AdversarialConfig):
         *AdversarialConfig._nonnegative_ints,
         "aux_steps",
     )
-    _unit: ClassVar[tuple[str, ...]] = (*AdversarialConfig._unit, "target_gamma")
     _positive: ClassVar[tuple[str, ...]] = (*AdversarialConfig._positive, "adapt_disc_lr")
     _nonnegative: ClassVar[tuple[str, ...]] = (
         *AdversarialConfig._nonnegative,
@@ -201,10 +198,6 @@ class DTAILGAN(AdversarialAgent):
             (self.aux_optimizer, cfg.lr),
             *((o, disc_lr) for o in self.discriminators.optimizers),
         ]
-
-    def _gamma(self, c: int) -> float:
-        cfg = self.config
-        return cfg.gamma if c == 0 or cfg.target_gamma is None else cfg.target_gamma
 
     def _aug_scale(self, s: TaskSlot) -> np.ndarray:
         """Std of ε per network-input dimension (normalized units; 0 on padding)."""

@@ -13,6 +13,7 @@ Three uses, one class:
 from __future__ import annotations
 
 import os
+import time
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
@@ -135,6 +136,8 @@ class BC:
         """Epochs trained, per task."""
         self.losses: list[dict[str, float]] = []
         """Per epoch: the mean training loss of each task trained."""
+        self.wall_time_s = 0.0
+        """Seconds spent in `train`."""
         self._build_optimizer()
 
     def _build_optimizer(self) -> None:
@@ -181,6 +184,7 @@ class BC:
                 (c, torch.from_numpy(np.array(buf.obs)), torch.from_numpy(np.array(buf.act)))
             )
         bs = self.config.batch_size
+        t0 = time.perf_counter()
         for _ in range(epochs):
             perms = [self._rng.permutation(len(x)) for _, x, _ in data]
             n_batches = max(int(np.ceil(len(x) / bs)) for _, x, _ in data)
@@ -198,6 +202,7 @@ class BC:
             for c in idx:
                 self.epochs[c] += 1
             self.losses.append({self.tasks[c].ref.name: v for c, v in sums.items()})
+        self.wall_time_s += time.perf_counter() - t0
         return self
 
     def finetune(self, task: Any, demos: Demonstrations, *, epochs: int) -> BC:
@@ -246,6 +251,7 @@ class BC:
                 "rng": self._rng.bit_generator.state,
                 "epochs": list(self.epochs),
                 "losses": list(self.losses),
+                "wall_time_s": self.wall_time_s,
             },
         )
 
@@ -262,6 +268,7 @@ class BC:
         model._rng.bit_generator.state = state["rng"]
         model.epochs = list(state["epochs"])
         model.losses = list(state["losses"])
+        model.wall_time_s = float(state["wall_time_s"])
         return model
 
     def __repr__(self) -> str:

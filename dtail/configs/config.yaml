@@ -4,6 +4,8 @@ defaults:
   - env: pendulum
   - expert: ppo
   - agent: dtail_gan
+  - agent@thesis_agent: dtail_gan_thesis
+  - agent@gail_agent: gail
   - schedule: bernoulli
   - experiment: null
 

@@ -18,6 +18,7 @@ from typing import Any
 __all__ = [
     "EXPERIMENTS",
     "METHODS",
+    "ORACLE_SUFFIX",
     "TABLES",
     "THESIS",
     "experiment_key",
@@ -32,23 +33,35 @@ EXPERIMENTS: dict[str, str] = {
     "door_hammer": "Door→Hammer",
 }
 
-#: Methods, in row order.
-METHODS: tuple[str, ...] = ("DTAIL-GAN", "DTAIL-GAN + fine-tuning", "PPO + fine-tuning", "PPO")
+#: Methods, in row order. A method whose reported policy was chosen by the true success
+#: appears as ``method + ORACLE_SUFFIX`` (DESIGN §4.4), a row of its own.
+METHODS: tuple[str, ...] = (
+    "DTAIL-GAN",
+    "DTAIL-GAN (thesis)",
+    "DTAIL-GAN + fine-tuning",
+    "GAIL + fine-tuning",
+    "BC",
+    "BC + fine-tuning",
+    "BC (joint)",
+    "PPO + fine-tuning",
+    "PPO",
+)
+ORACLE_SUFFIX = " [oracle selection]"
 
 #: Table id → (row key read from the input rows, title, methods shown).
 TABLES: dict[str, tuple[str, str, tuple[str, ...]]] = {
     "5.3": ("source_before", "Source-task success before adaptation (%)", METHODS),
-    "5.4": ("target_after", "Target-task success after adaptation (%)", METHODS[:3]),
+    "5.4": ("target_after", "Target-task success after adaptation (%)", METHODS[:-1]),
     "5.5": (
         "deterioration_pp",
         "Source-task deterioration after adaptation (percentage points, before − after)",
-        METHODS[:3],
+        METHODS[:-1],
     ),
     "5.6": (
         "seconds_per_10k_steps",
         "Adaptation time: ours in seconds per 10,000 env steps on this machine "
         "[thesis: seconds per epoch on a GTX 1080 Ti]",
-        METHODS[:3],
+        tuple(m for m in METHODS[:-1] if not m.startswith("BC")),
     ),
 }
 
@@ -141,7 +154,7 @@ def _index_rows(rows: Iterable[Mapping[str, Any]]) -> dict[tuple[str, str], Mapp
                 f"expected one of {list(EXPERIMENTS)}"
             )
         method = row["method"]
-        if method not in METHODS:
+        if method.removesuffix(ORACLE_SUFFIX) not in METHODS:
             raise ValueError(
                 f"thesis_tables: row {i} has method {method!r}; expected one of {list(METHODS)}"
             )
@@ -175,11 +188,18 @@ def thesis_tables(rows: Iterable[Mapping[str, Any]]) -> str:
             "| Method | " + " | ".join(EXPERIMENTS.values()) + " |",
             "|---|" + "---|" * len(EXPERIMENTS),
         ]
-        for method in methods:
+        shown = [m for m in methods if m in THESIS.get(table, {})]
+        for m in methods:
+            for label in (m, m + ORACLE_SUFFIX):
+                if label not in shown and any(k[1] == label for k in indexed):
+                    shown.append(label)
+        shown.sort(key=lambda m: METHODS.index(m.removesuffix(ORACLE_SUFFIX)))
+        for method in shown:
             cells = []
             for experiment in EXPERIMENTS:
                 row = indexed.get((experiment, method), {})
-                thesis = THESIS.get(table, {}).get(method, {}).get(experiment)
+                thesis = THESIS.get(table, {}).get(method.removesuffix(ORACLE_SUFFIX), {})
+                thesis = thesis.get(experiment)
                 what = f"{experiment} / {method} / {key}"
                 value, suffix = row.get(key), ""
                 if key == "seconds_per_10k_steps" and value is None:
@@ -189,7 +209,10 @@ def thesis_tables(rows: Iterable[Mapping[str, Any]]) -> str:
             out.append(f"| {method} | " + " | ".join(cells) + " |")
         out.append("")
     out.append(
-        "Ours: mean ± std over seeds, 100 deterministic evaluation episodes per seed "
-        "(docs/evaluation.md); [thesis figure]; — not measured."
+        "Ours: mean ± std over seeds (deterministic evaluation episodes on held-out seeds, "
+        "docs/evaluation.md); [thesis figure]; — not measured. Rows marked"
+        f"{ORACLE_SUFFIX} chose their policy by the true success: an oracle, not an "
+        "imitation result. BC and BC (joint) keep one network per task / train on both "
+        "tasks at once, so their deterioration is 0 by construction."
     )
     return "\n".join(out) + "\n"

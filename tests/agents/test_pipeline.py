@@ -50,6 +50,13 @@ def tiny_overrides(tmp_path, *extra: str) -> list[str]:
     ]
 
 
+TINY_ROWS = [
+    *(o.replace("agent.", "thesis_agent.") for o in TINY_AGENT),
+    *(o.replace("agent.", "gail_agent.") for o in TINY_AGENT if "aux" not in o),
+    "bc.epochs=2",
+]
+
+
 def compose_tiny(tmp_path, *extra: str):
     overrides = [*tiny_overrides(tmp_path, *extra), f"output_dir={tmp_path / 'run'}"]
     with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
@@ -123,6 +130,54 @@ def test_sigkill_then_resume_reaches_the_uninterrupted_metrics(tmp_path) -> None
         return {k: (entry[k]["returns"], entry[k]["successes"]) for k in keys}
 
     assert evaluations("killed") == evaluations("straight")
+
+
+def test_pipeline_runs_the_baseline_rows(tmp_path) -> None:
+    methods = '["DTAIL-GAN (thesis)","GAIL + fine-tuning","BC","BC + fine-tuning","BC (joint)"]'
+    cfg = compose_tiny(tmp_path, *TINY_ROWS, f"methods={methods}")
+    run_dtail_experiment(cfg)
+    run = tmp_path / "run"
+    saved = json.loads((run / "result.json").read_text())["metrics"]["methods"]
+    assert list(saved) == [
+        "DTAIL-GAN (thesis)",
+        "GAIL + fine-tuning",
+        "BC",
+        "BC + fine-tuning",
+        "BC (joint)",
+    ]
+    for name in (
+        "source_thesis",
+        "adapt_thesis",
+        "gail_source",
+        "gail_finetune",
+        "bc_source",
+        "bc_target",
+        "bc_finetune",
+        "bc_joint",
+    ):
+        assert (run / "checkpoints" / f"{name}.pt").exists(), name
+    assert saved["BC"]["deterioration_pp"] == 0.0 and saved["BC"]["epochs"] == 2
+    assert saved["GAIL + fine-tuning"]["env_steps"] == 128
+    assert saved["DTAIL-GAN (thesis)"]["selection"] == "final"
+    md = (run / "results.md").read_text()
+    for row in ("| DTAIL-GAN (thesis) |", "| GAIL + fine-tuning |", "| BC (joint) |"):
+        assert row in md, row
+    again = run_dtail_experiment(cfg)  # every stage done: the same numbers, nothing retrained
+    assert again["methods"]["BC"] == saved["BC"]
+
+
+def test_oracle_selection_is_named_in_results(tmp_path) -> None:
+    cfg = compose_tiny(tmp_path, "agent.selection=oracle", 'methods=["DTAIL-GAN"]')
+    result = run_dtail_experiment(cfg)
+    assert list(result["methods"]) == ["DTAIL-GAN [oracle selection]"]
+    assert "DTAIL-GAN [oracle selection]" in (tmp_path / "run" / "results.md").read_text()
+
+
+def test_unknown_method_is_refused_before_work(tmp_path) -> None:
+    cfg = compose_tiny(tmp_path, 'methods=["FOO"]')
+    with pytest.raises(SystemExit, match="unknown methods"):
+        run_dtail_experiment(cfg)
+    assert not (tmp_path / "run" / "checkpoints").exists()
 
 
 def test_pipeline_refuses_a_run_folder_of_another_configuration(tmp_path) -> None:

@@ -66,6 +66,27 @@ def test_every_experiment_config_composes() -> None:
             assert cfg.job in JOBS and cfg.job != "info", (name, cfg.job)
 
 
+def test_agent_presets_compose_and_validate() -> None:
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from dtail.agents import DTAILGANConfig, GAILConfig
+    from dtail.cli import config_dir
+
+    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+        thesis = compose(config_name="config", overrides=["agent=dtail_gan_thesis"])
+        ours = compose(config_name="config", overrides=["experiment=dtail_pendulum_cartpole"])
+    t = DTAILGANConfig.from_dict(OmegaConf.to_container(thesis.agent, resolve=True))
+    assert (t.lr, t.disc_input, t.ppo_bc_weight, t.distill_weight) == (1e-4, "action", 0.0, 0.0)
+    assert not t.task_heads and t.selection == "final"
+    o = DTAILGANConfig.from_dict(OmegaConf.to_container(ours.agent, resolve=True))
+    th = DTAILGANConfig.from_dict(OmegaConf.to_container(ours.thesis_agent, resolve=True))
+    g = GAILConfig.from_dict(OmegaConf.to_container(ours.gail_agent, resolve=True))
+    assert o.ppo_bc_weight == 20.0 and o.task_heads and o.selection != "oracle"
+    assert th.lr == 1e-4 and th.gamma == o.gamma == g.gamma == 0.9  # the task settings
+    assert g.ppo_bc_weight == 0.0 and g.selection == "final"
+
+
 def test_unknown_experiment_is_a_clear_error(tmp_path) -> None:
     result = subprocess.run(
         [*_dtail_cmd(), "experiment=nope"],

@@ -44,15 +44,37 @@ def test_cells_show_ours_and_thesis_in_brackets() -> None:
     t53 = {cells(r)[0]: cells(r)[1:] for r in table(text, "5.3")}
     assert t53["DTAIL-GAN"] == ["100.0 ± 0.0 [100]", "— [94]", "— [87]"]
     assert t53["PPO"] == ["— [100]", "97.0 [97]", "— [91]"]
-    assert t53["DTAIL-GAN + fine-tuning"] == ["—", "—", "—"]
+    assert "DTAIL-GAN + fine-tuning" not in t53  # rows without a figure anywhere are left out
     t54 = {cells(r)[0]: cells(r)[1:] for r in table(text, "5.4")}
     assert t54["DTAIL-GAN"][0] == "99.5 [100]"
-    assert "PPO" not in t54 and "PPO + fine-tuning" in t54
+    assert "PPO" not in t54
     t55 = {cells(r)[0]: cells(r)[1:] for r in table(text, "5.5")}
     assert t55["DTAIL-GAN"] == ["1.2 ± 0.5 [18]", "— [32]", "— [44]"]
     t56 = {cells(r)[0]: cells(r)[1:] for r in table(text, "5.6")}
     assert t56["DTAIL-GAN"] == ["21.0 ± 1.2 [87]", "— [164]", "— [503]"]
     assert "seconds per 10,000 env steps" in text and "GTX 1080 Ti" in text
+
+
+def test_oracle_rows_are_marked_and_new_rows_shown() -> None:
+    text = thesis_tables(
+        [
+            {"experiment": "pendulum_cartpole", "method": "DTAIL-GAN", "target_after": 98.0},
+            {
+                "experiment": "pendulum_cartpole",
+                "method": "DTAIL-GAN [oracle selection]",
+                "target_after": 100.0,
+            },
+            {"experiment": "pendulum_cartpole", "method": "BC (joint)", "target_after": 100.0},
+        ]
+    )
+    t54 = {cells(r)[0]: cells(r)[1:] for r in table(text, "5.4")}
+    assert t54["DTAIL-GAN"][0] == "98.0 [100]"
+    assert t54["DTAIL-GAN [oracle selection]"][0] == "100.0 [100]"
+    assert t54["BC (joint)"][0] == "100.0"
+    assert list(t54) == ["DTAIL-GAN", "DTAIL-GAN [oracle selection]", "BC (joint)"]
+    assert "an oracle, not an imitation result" in text
+    with pytest.raises(ValueError, match="method"):
+        thesis_tables([{"experiment": "pendulum_cartpole", "method": "DAgger"}])
 
 
 def test_thesis_constants() -> None:

@@ -91,6 +91,9 @@ class AdversarialConfig:
     """Steps per env per iteration; None: the task's horizon (one episode length)."""
     gamma: float = 0.99
     """Discount of the learned reward."""
+    target_gamma: float | None = None
+    """Discount of the iterations on tasks added after the first (None: gamma); tasks may
+    need their own (Pendulum 0.9, CartPole 0.99)."""
     gae_lambda: float = 0.95
     """GAE λ."""
     n_epochs: int = 10
@@ -171,7 +174,7 @@ class AdversarialConfig:
         "eval_every",
         "trpo_critic_epochs",
     )
-    _unit: ClassVar[tuple[str, ...]] = ("gamma", "gae_lambda")
+    _unit: ClassVar[tuple[str, ...]] = ("gamma", "gae_lambda", "target_gamma")
     _positive: ClassVar[tuple[str, ...]] = (
         "lr",
         "disc_lr",
@@ -445,7 +448,8 @@ class AdversarialAgent:
 
     def _gamma(self, c: int) -> float:
         """The discount of task c's iterations."""
-        return float(self.config.gamma)
+        cfg = self.config
+        return cfg.gamma if c == 0 or cfg.target_gamma is None else cfg.target_gamma
 
     def _iterate(self, c: int, phase: str) -> dict[str, float]:
         """One iteration on task c (the algorithm box of the module docstring)."""

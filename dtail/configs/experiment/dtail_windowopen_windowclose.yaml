@@ -15,10 +15,15 @@ budget:                    # what 2 CPU cores allow for 3 seeds (docs/results.md
   adapt_timesteps: 300000
   ppo_source_timesteps: 300000
   ppo_target_timesteps: 300000
-methods: ["DTAIL-GAN", "DTAIL-GAN + fine-tuning", "PPO + fine-tuning"]
-agent:
+methods: ["DTAIL-GAN", "DTAIL-GAN (thesis)", "DTAIL-GAN + fine-tuning", "GAIL + fine-tuning",
+          "BC", "BC + fine-tuning", "BC (joint)", "PPO + fine-tuning"]
+task_settings:
   gamma: 0.99
-  target_kl: 0.01          # measured with these two (docs/results.md); Pendulum's
-  lr_schedule: constant    # runs moved on to 0.005 and linear
+  target_gamma: 0.99
+  n_steps: 200
   eval_every: 10           # 500-step episodes: evaluate less often than on Pendulum
   eval_episodes: 10
+agent:
+  target_kl: 0.01          # measured with these two (docs/results.md); Pendulum's
+  lr_schedule: constant    # runs moved on to 0.005 and linear
+  selection: demo_loss     # constant lr: keep the policy closest to the demonstrations
