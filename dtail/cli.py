@@ -21,6 +21,7 @@ JOBS: dict[str, str] = {
     "info": "dtail.cli:run_info",
     "collect": "dtail.experts.jobs:run_collect",
     "dtail": "dtail.pipeline:run_dtail_experiment",
+    "data_efficiency": "dtail.experiments.data_efficiency:run_data_efficiency",
 }
 """Job name → `module:function` taking the composed config and returning a result dict."""
 
