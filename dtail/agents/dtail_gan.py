@@ -27,6 +27,7 @@ from torch import nn
 from dtail import losses
 from dtail.adaptation.schedules import Schedule
 from dtail.agents.core import AdversarialAgent, AdversarialConfig, TaskSlot, as_task_ref
+from dtail.agents.core.learners import adam
 from dtail.agents.core.policy import state_copy
 from dtail.data import Demonstrations
 from dtail.features import mlp_forward
@@ -186,7 +187,7 @@ class DTAILGAN(AdversarialAgent):
 
     def _build_optimizers(self) -> None:
         super()._build_optimizers()
-        self.aux_optimizer = torch.optim.Adam(
+        self.aux_optimizer = adam(
             [*self.embedding.parameters(), *self.generators.parameters()], lr=self.config.lr
         )
 

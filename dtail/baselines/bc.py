@@ -29,6 +29,7 @@ from dtail.agents.core.checkpoint import (
     read_checkpoint,
     write_checkpoint,
 )
+from dtail.agents.core.learners import adam
 from dtail.data import Demonstrations
 
 __all__ = ["BC", "BCConfig"]
@@ -142,9 +143,7 @@ class BC:
 
     def _build_optimizer(self) -> None:
         c = self.config
-        self.optimizer = torch.optim.Adam(
-            self.policy.actor_parameters(), lr=c.lr, weight_decay=c.weight_decay
-        )
+        self.optimizer = adam(self.policy.actor_parameters(), lr=c.lr, weight_decay=c.weight_decay)
 
     def add_task(self, task: Any, demos: Demonstrations) -> int:
         """Adds a task (zero-padded; named `ValueError` for one the network cannot share,

@@ -6,7 +6,7 @@ base class whose iteration reads like the algorithm box."""
 from dtail.agents.core.base import AdversarialAgent, AdversarialConfig, Counters, Phase
 from dtail.agents.core.callbacks import SELECTIONS, demo_action_error
 from dtail.agents.core.discriminator import Discriminators, discriminator_step
-from dtail.agents.core.learners import PPOStats, ppo_update, trpo_update
+from dtail.agents.core.learners import PPOStats, adam, ppo_update, trpo_update
 from dtail.agents.core.networks import build_mlp, grow_linear_out, remap_linear_inputs
 from dtail.agents.core.policy import Policy
 from dtail.agents.core.rollout import Rollout, collect_rollout
@@ -25,6 +25,7 @@ __all__ = [
     "TaskRef",
     "TaskSet",
     "TaskSlot",
+    "adam",
     "as_task_ref",
     "build_mlp",
     "collect_rollout",

@@ -40,7 +40,7 @@ from dtail.agents.core.checkpoint import (
     write_checkpoint,
 )
 from dtail.agents.core.discriminator import Discriminators
-from dtail.agents.core.learners import PPOStats, ppo_update, trpo_update
+from dtail.agents.core.learners import PPOStats, adam, ppo_update, trpo_update
 from dtail.agents.core.policy import Policy
 from dtail.agents.core.rollout import Rollout, collect_rollout
 from dtail.agents.core.tasks import TaskSet, TaskSlot
@@ -382,7 +382,7 @@ class AdversarialAgent:
             if c.learner == "ppo"
             else list(self.policy.critic.parameters())
         )
-        self.policy_optimizer = torch.optim.Adam(params, lr=c.lr)
+        self.policy_optimizer = adam(params, lr=c.lr)
         self.discriminators.build_optimizers()
 
     def _add_task(self, task: Any, demos: Demonstrations) -> TaskSlot:

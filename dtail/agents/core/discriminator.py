@@ -12,6 +12,7 @@ import torch
 from torch import nn
 
 from dtail import losses, rewards
+from dtail.agents.core.learners import adam
 from dtail.agents.core.networks import build_mlp, remap_linear_inputs
 from dtail.agents.core.tasks import TaskSet
 from dtail.features import mlp_forward
@@ -74,7 +75,7 @@ class Discriminators:
             remap_linear_inputs(d, self.width(), positions)
 
     def build_optimizers(self) -> None:
-        self.optimizers = [torch.optim.Adam(d.parameters(), lr=self.lr) for d in self.modules]
+        self.optimizers = [adam(d.parameters(), lr=self.lr) for d in self.modules]
 
     def inputs(self, x: np.ndarray, a: np.ndarray, c: int) -> np.ndarray:
         """D's inputs for states x (already encoded) and normalized actions a of task c."""

@@ -13,7 +13,20 @@ import numpy as np
 import torch
 from torch import nn
 
-__all__ = ["PPOStats", "ppo_update", "trpo_update"]
+__all__ = ["PPOStats", "adam", "ppo_update", "trpo_update"]
+
+
+def adam(
+    params: Sequence[nn.Parameter] | object, *, lr: float, weight_decay: float = 0.0
+) -> torch.optim.Adam:
+    """Adam with torch's fused kernel, which steps the agents' many small tensors about 4×
+    faster than the default on CPU (docs/benchmarks.md); the default where fusing is not
+    supported (e.g. parameters on a device without a fused kernel)."""
+    params = list(params)  # type: ignore[call-overload]
+    try:
+        return torch.optim.Adam(params, lr=lr, weight_decay=weight_decay, fused=True)
+    except (RuntimeError, TypeError):
+        return torch.optim.Adam(params, lr=lr, weight_decay=weight_decay)
 
 
 @dataclass

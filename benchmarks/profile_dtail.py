@@ -1,0 +1,168 @@
+"""Where 10k DTAIL-GAN env steps spend their time, and env steps per second against SB3 PPO
+with the same n_envs, n_steps, epochs and batch size (docs/benchmarks.md).
+
+    python benchmarks/profile_dtail.py [--tasks pendulum window-open] [--steps 10000] [--repeats 3]
+
+DTAIL-GAN runs the chapter-5 settings (configs/experiment/dtail_pendulum_cartpole.yaml;
+WindowOpen with its own discount) on demonstrations of the hand-written Pendulum controller
+(tests/agents/controllers.py) or the scripted Meta-World expert; the timers wrap the parts
+of one iteration of the core (`dtail.agents.core.base`): env stepping, the policy's
+forward in rollouts, the discriminator update, the learned reward, GAE, PPO, the auxiliary
+(contrastive) step, and the rest (Python glue, buffers, encoding). SB3 PPO learns the same
+number of steps with n_envs, n_steps, n_epochs and batch_size equal to DTAIL-GAN's. The two
+alternate over the repeats; medians are printed, with the ratio dtail / SB3 in env steps/s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "agents"))
+
+SETTINGS = dict(
+    n_envs=8,
+    n_steps=200,
+    lr=1e-3,
+    batch_size=64,
+    target_kl=0.005,
+    ppo_bc_weight=20.0,
+    disc_lr=1e-4,
+    task_heads=True,
+    eval_every=0,
+    n_epochs=10,
+)
+GAMMA = {"pendulum": 0.9, "window-open": 0.99}
+
+
+def _demos(task: str) -> Any:
+    if task == "pendulum":
+        from controllers import collect
+
+        return collect("pendulum", 30, 0)
+    from dtail.experts import collect_demos, scripted_expert
+
+    return collect_demos(scripted_expert(task), task, n=5, seed=10_000, progress=False)
+
+
+class _Timers:
+    def __init__(self) -> None:
+        self.t: dict[str, float] = defaultdict(float)
+
+    def wrap(self, obj: Any, name: str, label: str) -> None:
+        fn = getattr(obj, name)
+        timers = self.t
+
+        def timed(*a: Any, **k: Any) -> Any:
+            t0 = time.perf_counter()
+            try:
+                return fn(*a, **k)
+            finally:
+                timers[label] += time.perf_counter() - t0
+
+        setattr(obj, name, timed)
+
+
+def profile_dtail(task: str, demos: Any, steps: int) -> tuple[dict[str, float], float]:
+    from dtail.agents import DTAILGAN
+    from dtail.agents.core import base
+
+    agent = DTAILGAN(task, demos, config={**SETTINGS, "gamma": GAMMA[task]}, seed=0, verbose=0)
+    timers = _Timers()
+    for env in agent._env_pool(0):
+        timers.wrap(env, "step", "env stepping")
+        timers.wrap(env, "reset", "env stepping")
+    timers.wrap(agent.policy, "act", "policy forward (rollout)")
+    timers.wrap(agent, "_update_discriminator", "discriminator update")
+    timers.wrap(agent, "_learned_reward", "learned reward")
+    orig_gae = base.gae
+    timers.wrap(base, "gae", "GAE (Rust)")
+    timers.wrap(agent, "_update_policy", "PPO update")
+    timers.wrap(agent, "_auxiliary_update", "contrastive / auxiliary step")
+    agent._iterate(0, "source")  # warm-up (env creation, first allocations)
+    timers.t.clear()
+    t0 = time.perf_counter()
+    done = 0
+    while done < steps:
+        agent._iterate(0, "source")
+        done += SETTINGS["n_envs"] * SETTINGS["n_steps"]
+    total = time.perf_counter() - t0
+    base.gae = orig_gae
+    parts = dict(timers.t)
+    parts["other (Python glue, buffers, encoding)"] = total - sum(parts.values())
+    agent.close()
+    scale = 10_000 / done
+    return {k: v * scale for k, v in parts.items()}, done / total
+
+
+def sb3_ppo(task: str, steps: int) -> float:
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from dtail.envs import make_env
+
+    venv = make_vec_env(lambda: make_env(task), n_envs=SETTINGS["n_envs"], seed=0)
+    model = PPO(
+        "MlpPolicy",
+        venv,
+        n_steps=SETTINGS["n_steps"],
+        batch_size=SETTINGS["batch_size"],
+        n_epochs=SETTINGS["n_epochs"],
+        gamma=GAMMA[task],
+        target_kl=SETTINGS["target_kl"],
+        learning_rate=SETTINGS["lr"],
+        seed=0,
+        device="cpu",
+        verbose=0,
+    )
+    model.learn(SETTINGS["n_envs"] * SETTINGS["n_steps"])  # warm-up
+    before = model.num_timesteps
+    t0 = time.perf_counter()
+    model.learn(steps, reset_num_timesteps=False)
+    elapsed = time.perf_counter() - t0
+    venv.close()
+    return (model.num_timesteps - before) / elapsed
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--tasks", nargs="+", default=["pendulum", "window-open"])
+    parser.add_argument("--steps", type=int, default=10_000)
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    for task in args.tasks:
+        demos = _demos(task)
+        parts_runs: list[dict[str, float]] = []
+        ours, theirs = [], []
+        for r in range(args.repeats):
+            order = ("dtail", "sb3") if r % 2 == 0 else ("sb3", "dtail")
+            for who in order:
+                if who == "dtail":
+                    parts, rate = profile_dtail(task, demos, args.steps)
+                    parts_runs.append(parts)
+                    ours.append(rate)
+                else:
+                    theirs.append(sb3_ppo(task, args.steps))
+        med = {k: statistics.median(p[k] for p in parts_runs) for k in parts_runs[0]}
+        total = sum(med.values())
+        print(f"\n{task}: where 10k DTAIL-GAN env steps go (median of {args.repeats})")
+        for k, v in sorted(med.items(), key=lambda kv: -kv[1]):
+            print(f"  {k:<40} {v:7.2f} s  {100 * v / total:5.1f} %")
+        o, t = statistics.median(ours), statistics.median(theirs)
+        print(
+            f"  env steps/s: DTAIL-GAN {o:,.0f}  SB3 PPO {t:,.0f}  ratio {o / t:.2f}x "
+            f"(runs: {[round(x) for x in ours]} vs {[round(x) for x in theirs]})"
+        )
+    print(f"\nload average: {Path('/proc/loadavg').read_text().split()[:3]}")
+
+
+if __name__ == "__main__":
+    main()
