@@ -5,7 +5,9 @@ for BC, GAIL and DTAIL-GAN with our settings and the thesis's.
     dtail experiment=data_efficiency                 # Pendulum → CartPole
     dtail experiment=data_efficiency_window          # WindowOpen → WindowClose
 
-For each seed, each number of demonstrations n and each subsampling k:
+For each seed, each number of demonstrations n and each subsampling k (a task uses at most
+`demos.n_source` / `demos.n_target` demonstrations — 30 / 15 in the chapter-5 protocol,
+whose cached demonstrations this reuses):
 - BC: one network per task, fitted to the first n demonstrations of the task;
 - GAIL: one agent per task on the same demonstrations;
 - DTAIL-GAN, DTAIL-GAN (thesis): source training, then adaptation to the target (the
@@ -105,13 +107,14 @@ def run_data_efficiency(cfg: DictConfig) -> dict[str, Any]:
 
     records: list[dict[str, Any]] = []
     for seed in seeds:
-        full = {}
-        for role, task, spec, offset in (
-            ("source", source, cfg.demos.source_expert, 0),
-            ("target", target, cfg.demos.target_expert, 1),
+        full, cap = {}, {}
+        for role, task, spec, offset, most in (
+            ("source", source, cfg.demos.source_expert, 0, int(cfg.demos.n_source)),
+            ("target", target, cfg.demos.target_expert, 1, int(cfg.demos.n_target)),
         ):
+            cap[role] = min(max(n_list), most)
             full[role], _ = get_demonstrations(
-                task, _plain(spec), n=max(n_list), seed=seed + offset, cache_dir=cache, out_dir=out
+                task, _plain(spec), n=cap[role], seed=seed + offset, cache_dir=cache, out_dir=out
             )
         for n in n_list:
             for every in every_list:
@@ -255,7 +258,8 @@ def _markdown(
         "",
         f"{n_eval} deterministic evaluation episodes per seed on held-out seeds; seeds "
         f"{seeds}; mean ± std over seeds. 'every k': each demonstration keeps every k-th "
-        "transition (the GAIL paper's subsampling)."
+        "transition (the GAIL paper's subsampling). A task uses at most demos.n_source / "
+        "demos.n_target demonstrations (result.json: demos_used)."
         + (
             f" Adversarial methods ran only where BC was below {100 * float(threshold):.0f} %"
             " on a task; — elsewhere."

@@ -9,9 +9,9 @@ defaults:
 
 job: data_efficiency
 experiment_name: data_efficiency_pendulum_cartpole
-demos:
+demos:                      # at most this many per task (the chapter-5 run's cache)
   n_source: 30
-  n_target: 30
+  n_target: 15
 data_efficiency:
   n_demos: [1, 2, 4, 8, 16, 30]
   subsample: [1, 20]        # keep every transition / every 20th (the GAIL paper)
