@@ -15,7 +15,7 @@ from controllers import collect
 
 from dtail.cli import config_dir
 from dtail.data import save_demos
-from dtail.experiments.data_efficiency import run_data_efficiency, subsample
+from dtail.experiments.data_efficiency import merge, run_data_efficiency, subsample
 
 TINY = [
     f"{node}.{k}"
@@ -73,6 +73,8 @@ def test_data_efficiency_runs_tiny(tmp_path) -> None:
     assert (run / "data_efficiency.png").stat().st_size > 0
     saved = json.loads((run / "result.json").read_text())
     assert saved["metrics"]["summary"]
+    merged = merge(tmp_path, out=tmp_path / "merged")
+    assert merged == md and (tmp_path / "merged" / "data_efficiency.png").exists()
 
 
 def test_adversarial_methods_skip_where_bc_is_good(tmp_path) -> None:

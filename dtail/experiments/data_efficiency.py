@@ -15,7 +15,9 @@ whose cached demonstrations this reuses):
 Success rates come from `eval.episodes` deterministic episodes on held-out seeds. With
 `adversarial_where_bc_below` set, the adversarial methods run only where BC falls below it
 on a task (the settings where the goal "BC + 20 pp" applies), and say so in the result.
-Writes result.json, results.md (one table per task) and data_efficiency.png.
+Writes result.json, results.md (one table per task) and data_efficiency.png. A multirun
+with one seed per job (`data_efficiency.seeds=[0],[1],[2]`) is merged into one table by
+`python -m dtail.experiments.data_efficiency <multirun folder>`.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from dtail.data import Demonstrations
 
-__all__ = ["METHODS", "run_data_efficiency", "subsample"]
+__all__ = ["METHODS", "merge", "run_data_efficiency", "subsample"]
 
 METHODS = ("BC", "GAIL", "DTAIL-GAN", "DTAIL-GAN (thesis)")
 
@@ -329,3 +331,52 @@ def _plot(summary: list[dict[str, Any]], path: Path, *, labels: tuple[str, str])
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def merge(folder: str | Path, *, out: str | Path | None = None) -> str:
+    """Merges the records of every data-efficiency result.json under `folder` (e.g. a
+    multirun with one seed per job) into one table and figure; returns the Markdown."""
+    import json
+
+    folder = Path(folder)
+    records, meta = [], {}
+    for path in sorted(folder.rglob("result.json")):
+        data = json.loads(path.read_text())
+        metrics = data.get("metrics", {})
+        if "records" not in metrics:
+            continue
+        records += metrics["records"]
+        cfg = data.get("config", {})
+        meta = {
+            "source": cfg.get("source", {}).get("name", "source"),
+            "target": cfg.get("target", {}).get("name", "target"),
+            "n_eval": cfg.get("eval", {}).get("episodes"),
+            "threshold": metrics.get("adversarial_where_bc_below"),
+        }
+    if not records:
+        raise ValueError(f"no data-efficiency result.json under {folder}")
+    summary = _summarize(records)
+    seeds = sorted({r["seed"] for r in records})
+    table = _markdown(
+        summary,
+        source=meta["source"],
+        target=meta["target"],
+        n_eval=meta["n_eval"],
+        seeds=seeds,
+        threshold=meta["threshold"],
+    )
+    dest = Path(out) if out is not None else folder
+    dest.mkdir(parents=True, exist_ok=True)
+    (dest / "results.md").write_text(table)
+    _plot(summary, dest / "data_efficiency.png", labels=(meta["source"], meta["target"]))
+    return table
+
+
+if __name__ == "__main__":  # python -m dtail.experiments.data_efficiency FOLDER [--out DIR]
+    import argparse
+
+    parser = argparse.ArgumentParser(description=merge.__doc__)
+    parser.add_argument("folder")
+    parser.add_argument("--out", default=None)
+    args = parser.parse_args()
+    print(merge(args.folder, out=args.out))
