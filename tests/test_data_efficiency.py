@@ -43,15 +43,25 @@ def test_subsample_keeps_every_kth_pair() -> None:
         subsample(demos, 0, seed=0)
 
 
-def test_data_efficiency_runs_tiny(tmp_path) -> None:
-    src = save_demos(collect("pendulum", 2, 0), tmp_path / "p.npz")
-    tgt = save_demos(collect("cartpole-continuous", 2, 50), tmp_path / "c.npz")
-    overrides = [
+def _compose(tmp_path, n_demos: int, *overrides: str):
+    src = save_demos(collect("pendulum", n_demos, 0), tmp_path / "p.npz")
+    tgt = save_demos(collect("cartpole-continuous", n_demos, 50), tmp_path / "c.npz")
+    files = [
         "experiment=data_efficiency",
         "demos.source_expert.kind=file",
         f"+demos.source_expert.path={src}",
         "demos.target_expert.kind=file",
         f"+demos.target_expert.path={tgt}",
+        f"output_dir={tmp_path / 'run'}",
+    ]
+    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+        return compose(config_name="config", overrides=[*files, *overrides])
+
+
+def test_data_efficiency_runs_tiny(tmp_path) -> None:
+    cfg = _compose(
+        tmp_path,
+        2,
         "data_efficiency.n_demos=[1,2]",
         "data_efficiency.subsample=[1,20]",
         "data_efficiency.seeds=[0]",
@@ -59,11 +69,8 @@ def test_data_efficiency_runs_tiny(tmp_path) -> None:
         "budget.adapt_timesteps=64",
         "bc.epochs=2",
         "eval.episodes=1",
-        f"output_dir={tmp_path / 'run'}",
         *TINY,
-    ]
-    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=overrides)
+    )
     result = run_data_efficiency(cfg)
     cells = {(r["method"], r["task"], r["n_demos"], r["subsample"]) for r in result["records"]}
     assert len(cells) == 4 * 2 * 2 * 2  # methods × tasks × n × subsampling
@@ -78,23 +85,15 @@ def test_data_efficiency_runs_tiny(tmp_path) -> None:
 
 
 def test_adversarial_methods_skip_where_bc_is_good(tmp_path) -> None:
-    src = save_demos(collect("pendulum", 1, 0), tmp_path / "p.npz")
-    tgt = save_demos(collect("cartpole-continuous", 1, 50), tmp_path / "c.npz")
-    overrides = [
-        "experiment=data_efficiency",
-        "demos.source_expert.kind=file",
-        f"+demos.source_expert.path={src}",
-        "demos.target_expert.kind=file",
-        f"+demos.target_expert.path={tgt}",
+    cfg = _compose(
+        tmp_path,
+        1,
         "data_efficiency.n_demos=[1]",
         "data_efficiency.subsample=[1]",
         "data_efficiency.seeds=[0]",
         "data_efficiency.adversarial_where_bc_below=-1",  # BC is never below: skip all
         "bc.epochs=1",
         "eval.episodes=1",
-        f"output_dir={tmp_path / 'run'}",
-    ]
-    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=overrides)
+    )
     result = run_data_efficiency(cfg)
     assert {r["method"] for r in result["records"]} == {"BC"}

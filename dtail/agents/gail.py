@@ -6,7 +6,7 @@ fine-tuning to a second task (the "GAIL → fine-tuning" row of the chapter-5 ta
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -56,25 +56,6 @@ class GAIL(AdversarialAgent):
     checkpoint_format = "dtail.GAIL"
     phase_names = ("train", "finetune")
     config: GAILConfig
-
-    def __init__(
-        self,
-        task: Any,
-        demos: Demonstrations,
-        *,
-        config: GAILConfig | Mapping[str, Any] | None = None,
-        seed: int,
-        tensorboard_log: str | os.PathLike[str] | None = None,
-        verbose: int = 1,
-    ) -> None:
-        super().__init__(
-            task,
-            demos,
-            config=config,
-            seed=seed,
-            tensorboard_log=tensorboard_log,
-            verbose=verbose,
-        )
 
     def train(
         self,
