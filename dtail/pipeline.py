@@ -162,6 +162,11 @@ class _Run:
     """What every method of one chapter-5 run shares: config, demonstrations, evaluation,
     the stage record, checkpoints."""
 
+    demos_s: Demonstrations
+    demos_t: Demonstrations
+    info_s: dict[str, Any]
+    info_t: dict[str, Any]
+
     def __init__(self, cfg: DictConfig, out: Path, stages: _Stages) -> None:
         from dtail.eval import EvalResult
         from dtail.eval import evaluate as run_eval

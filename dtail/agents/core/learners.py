@@ -6,7 +6,7 @@ functions, so they know nothing of tasks or padding."""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,12 +17,12 @@ __all__ = ["PPOStats", "adam", "ppo_update", "trpo_update"]
 
 
 def adam(
-    params: Sequence[nn.Parameter] | object, *, lr: float, weight_decay: float = 0.0
+    params: Iterable[nn.Parameter], *, lr: float, weight_decay: float = 0.0
 ) -> torch.optim.Adam:
     """Adam with torch's fused kernel, which steps the agents' many small tensors about 4×
     faster than the default on CPU (docs/benchmarks.md); the default where fusing is not
     supported (e.g. parameters on a device without a fused kernel)."""
-    params = list(params)  # type: ignore[call-overload]
+    params = list(params)
     try:
         return torch.optim.Adam(params, lr=lr, weight_decay=weight_decay, fused=True)
     except (RuntimeError, TypeError):
@@ -70,7 +70,7 @@ def ppo_update(
     `extra_loss()`, if given, is added to every minibatch's loss (e.g. a distillation term).
     """
     n = inputs.shape[0]
-    stats = {"pg": [], "vf": [], "ent": [], "kl": [], "clip": []}
+    stats: dict[str, list[float]] = {"pg": [], "vf": [], "ent": [], "kl": [], "clip": []}
     for _ in range(n_epochs):
         perm = torch.from_numpy(rng.permutation(n))
         kls = []
