@@ -63,6 +63,18 @@ def test_tiny_run_on_cartpole_trains_the_discriminator(demos, learner) -> None:
     assert agent.env_steps == 6 * 2 * 64
 
 
+def test_reward_normalization_scales_by_the_return_std(demos) -> None:
+    agent = GAIL("cartpole", demos["cartpole"], config=TINY, seed=0, verbose=0)
+    rew = np.full((64, 2), 2.0, np.float32)
+    starts = np.zeros((64, 2), np.float32)
+    starts[0] = 1.0
+    out = agent._normalized(0, rew, starts)
+    assert out.shape == rew.shape and np.all(out > 0) and np.allclose(out, out[0, 0])
+    assert 0 < out[0, 0] < 2.0  # divided by the std of returns that grow along the rollout
+    st = agent._reward_stats[0]
+    assert st["count"] > 128 and st["var"] > 0
+
+
 def test_trpo_step_respects_the_trust_region(demos) -> None:
     agent = GAIL(
         "pendulum",
@@ -76,10 +88,12 @@ def test_trpo_step_respects_the_trust_region(demos) -> None:
         assert 0.0 <= stats["trpo/approx_kl"] <= 0.005 + 1e-6
 
 
-def test_checkpoint_resumes_bit_exactly(demos, tmp_path) -> None:
-    straight = GAIL("cartpole", demos["cartpole"], config=TINY, seed=3, verbose=0)
+@pytest.mark.parametrize("normalize", [False, True])
+def test_checkpoint_resumes_bit_exactly(demos, tmp_path, normalize) -> None:
+    cfg = {**TINY, "normalize_reward": normalize}
+    straight = GAIL("cartpole", demos["cartpole"], config=cfg, seed=3, verbose=0)
     straight.train(128 * 4)
-    resumed = GAIL("cartpole", demos["cartpole"], config=TINY, seed=3, verbose=0)
+    resumed = GAIL("cartpole", demos["cartpole"], config=cfg, seed=3, verbose=0)
     resumed.train(128 * 2)
     resumed.save(tmp_path / "g.pt")
     resumed = GAIL.load(tmp_path / "g.pt", verbose=0)

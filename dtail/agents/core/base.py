@@ -135,6 +135,10 @@ class AdversarialConfig:
     """Expert and agent samples per discriminator step."""
     reward_kind: str = "gail"
     """Learner reward: "gail" softplus(ℓ) or "airl" ℓ."""
+    normalize_reward: bool = False
+    """Divide the learned reward by the running std of its discounted return (per task, as
+    SB3's VecNormalize does with env rewards), which keeps PPO's step size steady while D's
+    logits drift."""
     ppo_bc_weight: float = 0.0
     """Weight of a behaviour-cloning term w · mean ‖G(E(s)) − a‖² on a minibatch of the
     current task's demonstration pairs, added to every PPO minibatch loss: an anchor to the
@@ -349,6 +353,7 @@ class AdversarialAgent:
         self.best: dict[str, Any] | None = None
         self._envs: dict[int, list[Any]] = {}
         self._replays: dict[int, ReplayBuffer] = {}
+        self._reward_stats: dict[int, dict[str, Any]] = {}
         self._build_optimizers()
 
     # -- tasks and networks ---------------------------------------------------------------
@@ -532,7 +537,28 @@ class AdversarialAgent:
         x, a = ro.flat("inputs"), ro.flat("actions")
         disc = self.discriminators
         rew = disc.reward(disc.inputs(x, a, c), c, self.config.reward_kind)
-        return rew.reshape(ro.inputs.shape[:2]) + self._gamma(c) * ro.truncated_value
+        rew = rew.reshape(ro.inputs.shape[:2])
+        if self.config.normalize_reward:
+            rew = self._normalized(c, rew, ro.episode_starts)
+        return rew + self._gamma(c) * ro.truncated_value
+
+    def _normalized(self, c: int, rew: np.ndarray, starts: np.ndarray) -> np.ndarray:
+        """`rew` over the running std of the discounted return of task c's envs."""
+        st = self._reward_stats.setdefault(
+            c, {"count": 1e-4, "mean": 0.0, "var": 1.0, "ret": np.zeros(rew.shape[1])}
+        )
+        gamma, ret = self._gamma(c), st["ret"]
+        rets = np.empty_like(rew, dtype=np.float64)
+        for t in range(len(rew)):
+            ret = ret * gamma * (1.0 - starts[t]) + rew[t]
+            rets[t] = ret
+        st["ret"] = ret
+        n, delta = rets.size, float(rets.mean()) - st["mean"]
+        total = st["count"] + n
+        m2 = st["var"] * st["count"] + float(rets.var()) * n + delta**2 * st["count"] * n / total
+        st["mean"] += delta * n / total
+        st["var"], st["count"] = m2 / total, total
+        return (rew / np.sqrt(st["var"] + 1e-8)).astype(np.float32)
 
     def _advantages(self, c: int, ro: Rollout, rew: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """4. GAE advantages and returns (Rust)."""
@@ -754,6 +780,7 @@ class AdversarialAgent:
             "history": list(self.history),
             "agent_replays": {c: buffer_bytes(b) for c, b in self._replays.items()},
             "best": self.best,
+            "reward_stats": self._reward_stats,
             **self._extra_state(),
         }
 
@@ -823,6 +850,7 @@ class AdversarialAgent:
         agent.history = list(state["history"])
         agent._replays = {int(c): buffer_from_bytes(b) for c, b in state["agent_replays"].items()}
         agent.best = state.get("best")
+        agent._reward_stats = {int(k): dict(v) for k, v in state.get("reward_stats", {}).items()}
         agent._load_extra_state(state)
         return agent
 
