@@ -114,9 +114,9 @@ def run_data_efficiency(cfg: DictConfig) -> dict[str, Any]:
             ("source", source, cfg.demos.source_expert, 0, int(cfg.demos.n_source)),
             ("target", target, cfg.demos.target_expert, 1, int(cfg.demos.n_target)),
         ):
-            cap[role] = min(max(n_list), most)
+            cap[role] = most  # the chapter-5 run's collection (cached), of which the first n
             full[role], _ = get_demonstrations(
-                task, _plain(spec), n=cap[role], seed=seed + offset, cache_dir=cache, out_dir=out
+                task, _plain(spec), n=most, seed=seed + offset, cache_dir=cache, out_dir=out
             )
         for n in n_list:
             for every in every_list:
