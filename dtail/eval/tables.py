@@ -198,8 +198,8 @@ def thesis_tables(rows: Iterable[Mapping[str, Any]]) -> str:
             cells = []
             for experiment in EXPERIMENTS:
                 row = indexed.get((experiment, method), {})
-                thesis = THESIS.get(table, {}).get(method.removesuffix(ORACLE_SUFFIX), {})
-                thesis = thesis.get(experiment)
+                base = method.removesuffix(ORACLE_SUFFIX).removesuffix(" (thesis)")
+                thesis = THESIS.get(table, {}).get(base, {}).get(experiment)
                 what = f"{experiment} / {method} / {key}"
                 value, suffix = row.get(key), ""
                 if key == "seconds_per_10k_steps" and value is None:
