@@ -19,14 +19,18 @@ __all__ = ["GAIL", "GAILConfig"]
 @dataclass
 class GAILConfig(AdversarialConfig):
     """GAIL's hyper-parameters: the core's (`AdversarialConfig`), with GAIL's defaults —
-    D on (s, a), rollout negatives, no BC term, the final policy, and smaller PPO steps on
-    the moving reward than the core's (measured in benchmarks/gail_vs_imitation.py: fewer
-    collapses after first reaching 95 % on Pendulum and CartPole, docs/benchmarks.md)."""
+    D on (s, a), rollout negatives, no BC term, the final policy; smaller PPO steps on the
+    moving reward than the core's and a normalized reward (measured in
+    benchmarks/gail_vs_imitation.py, docs/benchmarks.md)."""
 
     n_epochs: int = 5
     """PPO epochs per iteration."""
     target_kl: float | None = 0.01
     """PPO: stop epochs early past 1.5 × this KL (None: never)."""
+    normalize_reward: bool = True
+    """Divide the learned reward by the running std of its discounted return (measured:
+    no evaluation below 90 % after first reaching 95 % on 3 seeds of Pendulum and CartPole,
+    against 2–25 such dips without it; docs/benchmarks.md)."""
 
     _label: ClassVar[str] = "GAIL"
 
