@@ -264,7 +264,7 @@ def _markdown(
         "demos.n_target demonstrations (result.json: demos_used)."
         + (
             f" Adversarial methods ran only where BC was below {100 * float(threshold):.0f} %"
-            " on a task; — elsewhere."
+            " on a task of that seed; — elsewhere; (k of n): the seeds where they ran."
             if threshold is not None
             else ""
         ),
@@ -290,9 +290,12 @@ def _markdown(
                     and s["n_demos"] == n
                     and s["subsample"] == k
                 ]
-                cells.append(
-                    f"{hit[0]['success_pct']:.0f} ± {hit[0]['std_pct']:.0f}" if hit else "—"
-                )
+                if not hit:
+                    cells.append("—")
+                    continue
+                h = hit[0]
+                part = "" if h["n_seeds"] == len(seeds) else f" ({h['n_seeds']} of {len(seeds)})"
+                cells.append(f"{h['success_pct']:.0f} ± {h['std_pct']:.0f}{part}")
             lines.append(f"| {n} | {k} | " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines)
