@@ -30,6 +30,7 @@ from dtail.agents.core.checkpoint import (
     write_checkpoint,
 )
 from dtail.agents.core.learners import adam
+from dtail.agents.core.policy import PolicyPredictor
 from dtail.data import Demonstrations
 
 __all__ = ["BC", "BCConfig"]
@@ -90,7 +91,7 @@ class BCConfig:
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(self).items()}
 
 
-class BC:
+class BC(PolicyPredictor):
     """Behaviour cloning (see the module docstring).
 
     Args:
@@ -217,21 +218,6 @@ class BC:
         with torch.no_grad():
             x, a = torch.from_numpy(np.array(buf.obs)), torch.from_numpy(np.array(buf.act))
             return float(self._loss(c, x, a))
-
-    def predict(
-        self,
-        observation: Any,
-        *,
-        task: Any = 0,
-        deterministic: bool = True,
-        state: Any = None,
-        episode_start: Any = None,
-    ) -> tuple[np.ndarray, None]:
-        """SB3-style `(action, None)` for native observations of `task`."""
-        action = self.policy.predict(
-            self.tasks, observation, task, deterministic=deterministic, rng=self._rng
-        )
-        return action, None
 
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Writes the model atomically."""

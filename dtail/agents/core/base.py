@@ -41,7 +41,7 @@ from dtail.agents.core.checkpoint import (
 )
 from dtail.agents.core.discriminator import Discriminators
 from dtail.agents.core.learners import PPOStats, adam, ppo_update, trpo_update
-from dtail.agents.core.policy import Policy
+from dtail.agents.core.policy import Policy, PolicyPredictor
 from dtail.agents.core.rollout import Rollout, collect_rollout
 from dtail.agents.core.tasks import TaskSet, TaskSlot
 from dtail.data import Demonstrations, ReplayBuffer
@@ -272,7 +272,7 @@ class Counters:
     phases: dict[str, Phase] = field(default_factory=lambda: {"source": Phase(), "adapt": Phase()})
 
 
-class AdversarialAgent:
+class AdversarialAgent(PolicyPredictor):
     """Base class of the adversarial imitation agents (see the module docstring).
 
     Args:
@@ -408,22 +408,6 @@ class AdversarialAgent:
 
     def _encode(self, raw: np.ndarray, c: int) -> np.ndarray:
         return self.tasks.encode(raw, c)
-
-    def predict(
-        self,
-        observation: Any,
-        *,
-        task: Any = 0,
-        deterministic: bool = True,
-        state: Any = None,
-        episode_start: Any = None,
-    ) -> tuple[np.ndarray, None]:
-        """Actions for native observations of `task` (name, index or env), SB3-style:
-        returns `(action, None)`; one observation gives one action, a batch a batch."""
-        action = self.policy.predict(
-            self.tasks, observation, task, deterministic=deterministic, rng=self._rng
-        )
-        return action, None
 
     # -- one iteration --------------------------------------------------------------------
 

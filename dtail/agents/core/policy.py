@@ -25,7 +25,7 @@ from dtail.features import mlp_forward
 if TYPE_CHECKING:
     from dtail.agents.core.tasks import TaskSet
 
-__all__ = ["Policy"]
+__all__ = ["Policy", "PolicyPredictor"]
 
 _LOG_2PI = math.log(2 * math.pi)
 Dist = tuple[torch.Tensor, ...]
@@ -257,6 +257,31 @@ class Policy(nn.Module):
         self.critic.load_state_dict(state["critic"])
         with torch.no_grad():
             self.log_std.copy_(state["log_std"])
+
+
+class PolicyPredictor:
+    """SB3's `predict` for anything that holds a `policy`, its `tasks` and an `_rng`
+    (the adversarial agents and BC)."""
+
+    policy: Policy
+    tasks: TaskSet
+    _rng: np.random.Generator
+
+    def predict(
+        self,
+        observation: Any,
+        *,
+        task: Any = 0,
+        deterministic: bool = True,
+        state: Any = None,
+        episode_start: Any = None,
+    ) -> tuple[np.ndarray, None]:
+        """Actions for native observations of `task` (name, index or env), SB3-style:
+        returns `(action, None)`; one observation gives one action, a batch a batch."""
+        action = self.policy.predict(
+            self.tasks, observation, task, deterministic=deterministic, rng=self._rng
+        )
+        return action, None
 
 
 def state_copy(module: nn.Module) -> dict[str, torch.Tensor]:
