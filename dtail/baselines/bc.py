@@ -15,9 +15,9 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
@@ -29,6 +29,7 @@ from dtail.agents.core.checkpoint import (
     read_checkpoint,
     write_checkpoint,
 )
+from dtail.agents.core.config import ConfigDict
 from dtail.agents.core.learners import adam
 from dtail.agents.core.policy import PolicyPredictor
 from dtail.data import Demonstrations
@@ -39,7 +40,9 @@ _FORMAT = "dtail.BC"
 
 
 @dataclass
-class BCConfig:
+class BCConfig(ConfigDict):
+    _label: ClassVar[str] = "BC"
+
     """Hyper-parameters of BC (network sizes: the adversarial agents' defaults)."""
 
     embedding_dim: int = 64
@@ -77,18 +80,6 @@ class BCConfig:
         for name in ("weight_decay", "obs_norm_epsilon", "obs_clip"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
-
-    @classmethod
-    def from_dict(cls, values: Mapping[str, Any]) -> BCConfig:
-        """A config from a mapping; unknown keys raise `ValueError`."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(values) - known - {"name"})
-        if unknown:
-            raise ValueError(f"unknown BC config keys {unknown}; known: {sorted(known)}")
-        return cls(**{k: v for k, v in values.items() if k in known})
-
-    def to_dict(self) -> dict[str, Any]:
-        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(self).items()}
 
 
 class BC(PolicyPredictor):

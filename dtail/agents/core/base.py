@@ -39,6 +39,7 @@ from dtail.agents.core.checkpoint import (
     read_checkpoint,
     write_checkpoint,
 )
+from dtail.agents.core.config import ConfigDict
 from dtail.agents.core.discriminator import Discriminators
 from dtail.agents.core.learners import PPOStats, adam, ppo_update, trpo_update
 from dtail.agents.core.policy import Policy, PolicyPredictor
@@ -54,7 +55,7 @@ C = TypeVar("C", bound="AdversarialConfig")
 
 
 @dataclass
-class AdversarialConfig:
+class AdversarialConfig(ConfigDict):
     """Hyper-parameters shared by the adversarial agents (each agent's config extends it)."""
 
     embedding_dim: int = 64
@@ -245,14 +246,7 @@ class AdversarialConfig:
                     stacklevel=2,
                 )
                 values.setdefault("selection", "oracle")
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(values) - known - {"name"})
-        if unknown:
-            raise ValueError(f"unknown {cls._label} config keys {unknown}; known: {sorted(known)}")
-        return cls(**{k: v for k, v in values.items() if k in known})
-
-    def to_dict(self) -> dict[str, Any]:
-        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(self).items()}
+        return super().from_dict(values)
 
 
 @dataclass

@@ -141,8 +141,7 @@ class Policy(nn.Module):
         m = mask.numpy()
         if self.discrete:
             logits = _masked_logits_np(out, mask)
-            u = rng.random(logits.shape).clip(1e-12, 1.0 - 1e-7)
-            idx = np.argmax(logits - np.log(-np.log(u)), axis=1)  # Gumbel-max sampling
+            idx = _gumbel_argmax(logits, rng)
             log_p = logits - _logsumexp(logits)
             lp = log_p[np.arange(len(idx)), idx].astype(np.float32)
             return _one_hot(idx, out.shape[1]), lp, self.value(x, c)
@@ -159,9 +158,8 @@ class Policy(nn.Module):
     ) -> np.ndarray:
         """A stochastic action around `mean_actions` output (what `predict` samples)."""
         if self.discrete:
-            logits = _masked_logits_np(mean, mask)
-            u = rng.random(logits.shape).clip(1e-12, 1.0 - 1e-7)
-            return _one_hot(np.argmax(logits - np.log(-np.log(u)), axis=1), mean.shape[1])
+            idx = _gumbel_argmax(_masked_logits_np(mean, mask), rng)
+            return _one_hot(idx, mean.shape[1])
         std = np.exp(self.log_std.detach().numpy()[c])
         return mean + std * rng.standard_normal(mean.shape).astype(np.float32)
 
@@ -291,6 +289,12 @@ def state_copy(module: nn.Module) -> dict[str, torch.Tensor]:
 
 def _masked_logits_np(logits: np.ndarray, mask: torch.Tensor) -> np.ndarray:
     return np.where(mask.numpy() > 0, logits, np.float32(-1e9)).astype(np.float32)
+
+
+def _gumbel_argmax(logits: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Samples of the categorical distributions with these logits (Gumbel-max)."""
+    u = rng.random(logits.shape).clip(1e-12, 1.0 - 1e-7)
+    return np.argmax(logits - np.log(-np.log(u)), axis=1)
 
 
 def _logsumexp(x: np.ndarray) -> np.ndarray:
