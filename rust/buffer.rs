@@ -8,6 +8,7 @@ use std::collections::{BTreeMap, HashMap};
 use std::io::Write;
 
 use crate::error::{check_len, CoreError, CoreResult};
+use crate::limits::{self, check_bytes, check_dim, try_vec, try_with_capacity, MAX_ALLOC_BYTES};
 use crate::rng::Rng;
 
 /// Rows to append, `n` transitions, every field row-major.
@@ -115,19 +116,24 @@ impl ReplayStorage {
         if act_dim == 0 {
             return Err(CoreError::value("act_dim must be positive, got 0"));
         }
+        check_dim("obs_dim", obs_dim)?;
+        check_dim("act_dim", act_dim)?;
+        // cannot overflow: both dims are at most MAX_DIM = 2^24
         let n_floats = 2 * obs_dim + act_dim + 2;
         let float_words = n_floats.div_ceil(2);
         let rec_words = float_words + 3;
-        let total = capacity
-            .checked_mul(rec_words)
-            .ok_or_else(|| CoreError::value("capacity * row size overflows"))?;
+        let what = format!(
+            "capacity {capacity} (a replay buffer of {capacity} rows of {} bytes)",
+            rec_words * 8
+        );
+        let total = check_bytes(&what, capacity as u128, (rec_words * 8) as u128)? / 8;
         Ok(ReplayStorage {
             capacity,
             obs_dim,
             act_dim,
             rec_words,
             float_words,
-            data: vec![0; total],
+            data: try_vec(&what, total, 0u64)?,
             len: 0,
             pos: 0,
             rng: Rng::seed_from_u64(seed),
@@ -204,8 +210,29 @@ impl ReplayStorage {
         bytemuck::cast_slice(&self.data)
     }
 
+    /// Bytes one sampled row costs: its output values plus its 8-byte index.
+    pub fn sample_bytes_per_row(&self) -> usize {
+        (2 * self.obs_dim + self.act_dim + 2) * 4 + 3 * 8 + 8
+    }
+
+    /// Checks that a sample of `n` rows fits [`limits::MAX_ALLOC_BYTES`].
+    pub fn check_batch_size(&self, n: usize) -> CoreResult<()> {
+        check_bytes(
+            &format!("batch_size {n}"),
+            n as u128,
+            self.sample_bytes_per_row() as u128,
+        )
+        .map(|_| ())
+    }
+
     /// The stored values of `field` of storage row `row`, as f32 (ints converted).
     pub fn row_values(&self, field: &str, row: usize) -> CoreResult<Vec<f64>> {
+        if row >= self.len {
+            return Err(CoreError::value(format!(
+                "row {row} out of range for {} stored rows",
+                self.len
+            )));
+        }
         let l = self.field_layout(field)?;
         let start = row * l.row_stride + l.offset;
         Ok(if l.is_int {
@@ -292,10 +319,11 @@ impl ReplayStorage {
         if n == 0 {
             return Err(CoreError::value("batch_size must be positive, got 0"));
         }
+        self.check_batch_size(n)?;
         if self.len == 0 {
             return Err(CoreError::value("cannot sample from an empty buffer"));
         }
-        let mut out = Vec::with_capacity(n);
+        let mut out = try_with_capacity(&format!("batch_size {n}"), n)?;
         if selector == Selector::All {
             let len = self.len as u64;
             for _ in 0..n {
@@ -395,11 +423,11 @@ impl ReplayStorage {
 
     /// Serializes the buffer (stored rows, write position and RNG state) with a CRC32
     /// checksum.
-    pub fn to_bytes(&self) -> Vec<u8> {
+    pub fn to_bytes(&self) -> CoreResult<Vec<u8>> {
         let n = self.len;
-        let mut buf = Vec::with_capacity(
-            HEADER_LEN + n * (8 * 4 + (2 * self.obs_dim + self.act_dim + 2) * 4) + 4,
-        );
+        // cannot overflow: the storage itself (larger than this) fit MAX_ALLOC_BYTES
+        let size = HEADER_LEN + n * (3 * 8 + (2 * self.obs_dim + self.act_dim + 2) * 4) + 4;
+        let mut buf = try_with_capacity(&format!("the file of a buffer of {n} rows"), size)?;
         buf.extend_from_slice(MAGIC);
         buf.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
         for v in [
@@ -443,7 +471,7 @@ impl ReplayStorage {
         }
         let crc = crc32fast::hash(&buf);
         buf.extend_from_slice(&crc.to_le_bytes());
-        buf
+        Ok(buf)
     }
 
     /// Parses [`ReplayStorage::to_bytes`]' output; `source` names it in errors.
@@ -477,14 +505,21 @@ impl ReplayStorage {
         let act_dim = to_usize(dims[2], "act_dim")?;
         let len = to_usize(dims[3], "len")?;
         let pos = to_usize(dims[4], "pos")?;
-        let row_bytes = (2 * obs_dim + act_dim + 2)
-            .checked_mul(4)
+        let row_bytes = obs_dim
+            .checked_mul(2)
+            .and_then(|b| b.checked_add(act_dim))
+            .and_then(|b| b.checked_add(2))
+            .and_then(|b| b.checked_mul(4))
             .and_then(|b| b.checked_add(3 * 8))
-            .ok_or_else(|| CoreError::value(format!("{source}: corrupt header")))?;
+            .ok_or_else(|| {
+                CoreError::value(format!(
+                    "{source}: corrupt header (obs_dim {obs_dim}, act_dim {act_dim})"
+                ))
+            })?;
         let expected = len
             .checked_mul(row_bytes)
             .and_then(|b| b.checked_add(HEADER_LEN + 4))
-            .ok_or_else(|| CoreError::value(format!("{source}: corrupt header")))?;
+            .ok_or_else(|| CoreError::value(format!("{source}: corrupt header (len {len})")))?;
         if bytes.len() != expected {
             return Err(CoreError::value(format!(
                 "{source} is truncated or corrupt: expected {expected} bytes, found {}",
@@ -503,8 +538,14 @@ impl ReplayStorage {
                 "{source}: inconsistent header (capacity {capacity}, len {len}, pos {pos})"
             )));
         }
-        let mut s = ReplayStorage::new(capacity, obs_dim, act_dim, 0)?;
-        s.rng = Rng::from_state(state)?;
+        // the header's sizes are checked against the limits before anything is allocated
+        let mut s = ReplayStorage::new(capacity, obs_dim, act_dim, 0).map_err(|e| match e {
+            CoreError::Value(m) => CoreError::Value(format!("{source}: {m}")),
+            CoreError::Memory(m) => CoreError::Memory(format!("{source}: {m}")),
+            other => other,
+        })?;
+        s.rng = Rng::from_state(state)
+            .map_err(|e| CoreError::value(format!("{source}: corrupt generator state: {e}")))?;
         s.len = len;
         s.pos = pos;
         for field in FLOAT_FIELDS {
@@ -529,13 +570,35 @@ impl ReplayStorage {
 
     /// Writes the buffer to `path` atomically (temporary file, fsync, rename).
     pub fn save(&self, path: &str) -> CoreResult<()> {
-        let bytes = self.to_bytes();
+        let bytes = self.to_bytes()?;
         write_atomically(path, &bytes)
     }
 
-    /// Reads a buffer written by [`ReplayStorage::save`].
+    /// Reads a buffer written by [`ReplayStorage::save`]; a file larger than
+    /// [`limits::MAX_ALLOC_BYTES`] is refused before it is read.
     pub fn load(path: &str) -> CoreResult<Self> {
-        let bytes = std::fs::read(path).map_err(|e| CoreError::io(path, &e))?;
+        use std::io::Read;
+        let mut f = std::fs::File::open(path).map_err(|e| CoreError::io(path, &e))?;
+        let size = f.metadata().map_err(|e| CoreError::io(path, &e))?.len();
+        if size > MAX_ALLOC_BYTES as u64 {
+            return Err(CoreError::value(format!(
+                "{path} is {size} bytes ({}), above {}; it is no replay buffer this dtail can load",
+                limits::human_bytes(size as u128),
+                limits::limit_text()
+            )));
+        }
+        let mut bytes = try_with_capacity(&format!("reading {path}"), size as usize)?;
+        // read at most one byte more than the limit, in case the file grew meanwhile
+        (&mut f)
+            .take(MAX_ALLOC_BYTES as u64 + 1)
+            .read_to_end(&mut bytes)
+            .map_err(|e| CoreError::io(path, &e))?;
+        if bytes.len() > MAX_ALLOC_BYTES {
+            return Err(CoreError::value(format!(
+                "{path} grew above {} while it was read",
+                limits::limit_text()
+            )));
+        }
         Self::from_bytes(&bytes, path)
     }
 }
@@ -751,7 +814,7 @@ mod tests {
     #[test]
     fn bytes_round_trip_and_corruption() {
         let mut s = filled(8, 11);
-        let bytes = s.to_bytes();
+        let bytes = s.to_bytes().unwrap();
         let mut r = ReplayStorage::from_bytes(&bytes, "mem").unwrap();
         assert_eq!(r.data, s.data);
         assert_eq!(r.pos(), s.pos());
@@ -771,5 +834,56 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("not a dtail"));
+    }
+    #[test]
+    fn sizes_from_the_caller_are_bounded() {
+        let mut s = filled(8, 8);
+        for n in [1usize << 40, 1 << 62, usize::MAX] {
+            let err = s.sample_indices(n, Selector::All).unwrap_err();
+            assert!(matches!(err, CoreError::Value(_)));
+            let msg = err.to_string();
+            assert!(msg.contains("batch_size") && msg.contains("MAX_ALLOC_BYTES"), "{msg}");
+            assert!(s
+                .sample_indices(n, Selector::Aligned { t: 0, task: None })
+                .is_err());
+        }
+        let err = ReplayStorage::new(u32::MAX as usize, 1 << 20, 1, 0).unwrap_err();
+        assert!(err.to_string().contains("MAX_ALLOC_BYTES"), "{err}");
+        let err = ReplayStorage::new(4, crate::limits::MAX_DIM + 1, 1, 0).unwrap_err();
+        assert!(err.to_string().contains("MAX_DIM"), "{err}");
+        assert!(ReplayStorage::new(4, usize::MAX, usize::MAX, 0).is_err());
+        assert!(s.row_values("obs", 8).is_err());
+    }
+
+    /// A header (with a valid checksum) that claims a huge capacity or dims.
+    fn forged(capacity: u64, obs_dim: u64, act_dim: u64) -> Vec<u8> {
+        let mut b = Vec::new();
+        b.extend_from_slice(MAGIC);
+        b.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        for v in [capacity, obs_dim, act_dim, 0, 0] {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        for v in [1u64, 2, 3, 4] {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        let crc = crc32fast::hash(&b);
+        b.extend_from_slice(&crc.to_le_bytes());
+        b
+    }
+
+    #[test]
+    fn forged_headers_are_refused_before_allocating() {
+        for (c, o, a) in [
+            (u32::MAX as u64, 1 << 20, 1),
+            (4, u64::MAX, 1),
+            (4, 1, u64::MAX),
+            (u64::MAX, 1, 1),
+            (4, u64::MAX / 2, u64::MAX / 2),
+        ] {
+            let err = ReplayStorage::from_bytes(&forged(c, o, a), "forged.rb").unwrap_err();
+            assert!(matches!(err, CoreError::Value(_)), "{err:?}");
+            assert!(err.to_string().contains("forged.rb"), "{err}");
+        }
+        assert!(ReplayStorage::from_bytes(&forged(4, 2, 1), "ok.rb").is_ok());
     }
 }

@@ -1,5 +1,5 @@
 //! The one error type of the kernels. The Python layer maps each variant to the
-//! matching Python exception (`TypeError`, `ValueError`, `OSError`).
+//! matching Python exception (`TypeError`, `ValueError`, `MemoryError`, `OSError`).
 
 use std::fmt;
 
@@ -10,6 +10,9 @@ pub enum CoreError {
     Value(String),
     /// An argument has the wrong type.
     Type(String),
+    /// An allocation within the limits of [`crate::limits`] failed (the system is out of
+    /// memory).
+    Memory(String),
     /// A file could not be read or written; `not_found` marks a missing file.
     Io { message: String, not_found: bool },
 }
@@ -35,7 +38,7 @@ impl CoreError {
 impl fmt::Display for CoreError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            CoreError::Value(m) | CoreError::Type(m) => f.write_str(m),
+            CoreError::Value(m) | CoreError::Type(m) | CoreError::Memory(m) => f.write_str(m),
             CoreError::Io { message, .. } => f.write_str(message),
         }
     }
@@ -45,10 +48,10 @@ impl std::error::Error for CoreError {}
 
 /// Checks that `data` holds exactly `rows * cols` values, naming the argument otherwise.
 pub fn check_len(name: &str, data_len: usize, rows: usize, cols: usize) -> CoreResult<()> {
-    if data_len != rows * cols {
+    let want = (rows as u128) * (cols as u128);
+    if data_len as u128 != want {
         return Err(CoreError::value(format!(
-            "{name} must have shape ({rows}, {cols}) ({} values), got {data_len} values",
-            rows * cols
+            "{name} must have shape ({rows}, {cols}) ({want} values), got {data_len} values"
         )));
     }
     Ok(())

@@ -11,6 +11,7 @@ pub mod error;
 pub mod fastmath;
 pub mod features;
 pub mod gae;
+pub mod limits;
 pub mod losses;
 pub mod mlp;
 pub mod normalize;
