@@ -7,14 +7,19 @@
 
 Every stage checkpoints into the run folder; running the same command with the same run
 folder (`hydra.run.dir=...`) resumes where it stopped. A finished stage records its
-evaluations in `stages.json` and is not run again.
+evaluations in `stages.json` and is not run again. The folder is locked while a run uses it,
+and `stages.json` holds the run's config fingerprint: a rerun with other settings is refused
+(naming the keys) unless `resume=false` starts it over (`dtail.run_folder`,
+docs/reliability.md).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import os
+import sys
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -27,8 +32,21 @@ from omegaconf import DictConfig, OmegaConf
 from dtail._io import atomic_write
 from dtail.data import Demonstrations, from_minari, load_demos, save_demos
 from dtail.eval.tables import ORACLE_SUFFIX
+from dtail.run_folder import StageRecord, open_run_folder, resume_flag
 
-__all__ = ["METHOD_RUNNERS", "get_demonstrations", "run_dtail_experiment"]
+__all__ = ["DTAIL_OWNED", "METHOD_RUNNERS", "get_demonstrations", "run_dtail_experiment"]
+
+#: What the `dtail` job writes in its run folder (globs): removed by ``resume=false``.
+DTAIL_OWNED: tuple[str, ...] = (
+    "stages.json",
+    "checkpoints",
+    "tensorboard",
+    "result.json",
+    "results.md",
+    "success_curves.png",
+    "embeddings_tsne.png",
+    "expert-*",
+)
 
 METHOD_DTAIL = "DTAIL-GAN"
 METHOD_DTAIL_THESIS = "DTAIL-GAN (thesis)"
@@ -52,6 +70,32 @@ def _cache_dir(cfg: DictConfig) -> Path:
     return Path(os.environ.get("DTAIL_CACHE", "~/.cache/dtail")).expanduser() / "demos"
 
 
+def _settings_suffix(task: Mapping[str, Any], spec: Mapping[str, Any]) -> str:
+    """``""`` for an expert of the default settings, else ``"-<hash>"`` of the settings
+    that change it (physics, budget, hyperparameters, MPC parameters), so that cached
+    demonstrations and saved experts of other settings are never taken for these."""
+    extras = {
+        "physics": task.get("physics") or None,
+        **{k: spec.get(k) for k in ("total_timesteps", "hyperparams", "params")},
+    }
+    extras = {k: v for k, v in extras.items() if v not in (None, {}, [])}
+    if not extras:
+        return ""
+    text = json.dumps(extras, sort_keys=True, default=str)
+    return "-" + hashlib.sha256(text.encode("utf-8")).hexdigest()[:10]
+
+
+def _load_saved_expert(path: Path) -> Any | None:
+    """The expert this run folder saved at `path`, or None (said so) if it is unreadable."""
+    from dtail.experts import load_expert
+
+    try:
+        return load_expert(path)
+    except (OSError, ValueError) as e:
+        print(f"dtail: not using the saved expert {path}: {e}", file=sys.stderr)
+        return None
+
+
 def get_demonstrations(
     task: Mapping[str, Any],
     spec: Mapping[str, Any],
@@ -66,6 +110,12 @@ def get_demonstrations(
 
     `spec`: `{"kind": "ppo" | "trpo" | "sac" | "scripted" | "mpc" | "minari" | "file",
     "path": ..., "total_timesteps": ..., "hyperparams": {...}}`.
+
+    Collected demonstrations are cached in `cache_dir` under a name that encodes the task,
+    the expert kind, `seed`, `n` and (when not the defaults) the settings they depend on. A
+    trained expert is saved in `out_dir` (``expert-<task>-<kind>-seed<seed>[-<hash>].zip``)
+    and loaded from there when the run is repeated (e.g. after the collection failed), not
+    trained again.
     """
     name, physics = str(task["name"]), task.get("physics") or None
     kind = str(spec.get("kind", "ppo"))
@@ -90,15 +140,17 @@ def get_demonstrations(
             demos = demos[:n]
         info["path"] = str(path)
         return demos, info
-    cache = cache_dir / f"{name}-{kind}-seed{seed}-n{n}.npz"
+    suffix = _settings_suffix(task, spec)
+    cache = cache_dir / f"{name}-{kind}-seed{seed}-n{n}{suffix}.npz"
+    saved = out_dir / f"expert-{name}-{kind}-seed{seed}{suffix}.zip"
+    trained = kind in ("ppo", "trpo", "sac")
     if cache.exists():
         info["cache"] = str(cache)
-        saved = out_dir / f"expert-{name}.zip"
-        if kind in ("ppo", "trpo", "sac") and saved.exists():
-            from dtail.experts import load_expert
-
-            info["expert"] = load_expert(saved)
-            info["expert_path"] = str(saved)
+        if trained and saved.exists():
+            loaded = _load_saved_expert(saved)
+            if loaded is not None:
+                info["expert"] = loaded
+                info["expert_path"] = str(saved)
         return load_demos(cache), info
     from dtail.experts import collect_demos
 
@@ -114,17 +166,22 @@ def get_demonstrations(
     else:
         from dtail.experts import train_expert
 
-        expert = train_expert(
-            name,
-            algo=kind,
-            total_timesteps=spec.get("total_timesteps"),
-            seed=seed,
-            physics=physics,
-            hyperparams=spec.get("hyperparams") or None,
-            save_path=out_dir / f"expert-{name}.zip",
-            progress_bar=True,
-        )
-        info["expert_path"] = str(out_dir / f"expert-{name}.zip")
+        expert = _load_saved_expert(saved) if saved.exists() else None
+        if expert is None:
+            expert = train_expert(
+                name,
+                algo=kind,
+                total_timesteps=spec.get("total_timesteps"),
+                seed=seed,
+                physics=physics,
+                hyperparams=spec.get("hyperparams") or None,
+                save_path=saved,
+                progress_bar=True,
+            )
+            info["expert_source"] = "trained"
+        else:
+            info["expert_source"] = "loaded"
+        info["expert_path"] = str(saved)
     info["expert_seconds"] = time.perf_counter() - t0
     demos = collect_demos(expert, name, n=n, seed=seed, physics=physics, progress=False)
     cache.parent.mkdir(parents=True, exist_ok=True)
@@ -132,25 +189,6 @@ def get_demonstrations(
     info["cache"] = str(cache)
     info["expert"] = expert
     return demos, info
-
-
-class _Stages:
-    """`stages.json`: finished stages and their results (the resume record)."""
-
-    def __init__(self, path: Path) -> None:
-        self.path = path
-        self.data: dict[str, Any] = json.loads(path.read_text()) if path.exists() else {}
-
-    def done(self, name: str) -> bool:
-        return name in self.data
-
-    def get(self, name: str) -> Any:
-        return self.data[name]
-
-    def put(self, name: str, value: Any) -> None:
-        self.data[name] = value
-        text = json.dumps(self.data, indent=2, default=str)
-        atomic_write(self.path, lambda f: f.write(text.encode("utf-8")))
 
 
 def _agent_settings(cfg: DictConfig, node: str) -> dict[str, Any]:
@@ -167,7 +205,7 @@ class _Run:
     info_s: dict[str, Any]
     info_t: dict[str, Any]
 
-    def __init__(self, cfg: DictConfig, out: Path, stages: _Stages) -> None:
+    def __init__(self, cfg: DictConfig, out: Path, stages: StageRecord) -> None:
         from dtail.eval import EvalResult
         from dtail.eval import evaluate as run_eval
 
@@ -213,33 +251,49 @@ class _Run:
 
 
 def run_dtail_experiment(cfg: DictConfig) -> dict[str, Any]:
-    """The `dtail` job (see the module docstring). Returns the result dict it writes."""
+    """The `dtail` job (see the module docstring). Returns the result dict it writes.
+
+    Raises:
+        SystemExit: unknown methods; the run folder in use by another run
+            (`dtail.run_folder.RunFolderInUse`) or holding a run of other settings
+            (`dtail.run_folder.ConfigMismatch`, naming the keys; ``resume=false`` starts
+            over).
+    """
     from dtail.agents import DTAILGANConfig, GAILConfig
-    from dtail.eval import plot_embeddings_tsne, plot_success_curves, thesis_tables, write_result
 
     t_start = time.perf_counter()
     out = Path(str(cfg.output_dir))
-    out.mkdir(parents=True, exist_ok=True)
-    if cfg.get("torch_threads"):
-        torch.set_num_threads(int(cfg.torch_threads))
-    name = str(cfg.experiment_name)
     methods = list(cfg.methods)
     unknown = [m for m in methods if m not in METHOD_RUNNERS]
     if unknown:
         raise SystemExit(f"dtail: unknown methods {unknown}; known: {list(METHOD_RUNNERS)}")
-    configs = {
+    resume = resume_flag(cfg)
+    configs = {  # validates the agents' settings before anything is written
         "agent": DTAILGANConfig.from_dict(_agent_settings(cfg, "agent")).to_dict(),
         "thesis_agent": DTAILGANConfig.from_dict(_agent_settings(cfg, "thesis_agent")).to_dict(),
         "gail_agent": GAILConfig.from_dict(_agent_settings(cfg, "gail_agent")).to_dict(),
         "bc": _plain(cfg.get("bc")),
     }
-    stages = _Stages(out / "stages.json")
-    if stages.done("config") and stages.get("config") != configs:
-        raise SystemExit(
-            f"dtail: {out} holds a run of another agent configuration; use a new run folder "
-            "(hydra.run.dir=...) or the same overrides"
-        )
-    stages.put("config", configs)
+    with open_run_folder(
+        out,
+        job="dtail",
+        cfg=cfg,
+        owned=DTAIL_OWNED,
+        resume=resume,
+        legacy_config=lambda old: old == configs,  # a record of agent settings only
+    ) as stages:
+        if cfg.get("torch_threads"):
+            torch.set_num_threads(int(cfg.torch_threads))
+        return _run_dtail(cfg, out, stages, methods, t_start)
+
+
+def _run_dtail(
+    cfg: DictConfig, out: Path, stages: StageRecord, methods: list[str], t_start: float
+) -> dict[str, Any]:
+    """The `dtail` job's work, in its locked run folder."""
+    from dtail.eval import plot_embeddings_tsne, plot_success_curves, thesis_tables, write_result
+
+    name = str(cfg.experiment_name)
     run = _Run(cfg, out, stages)
 
     # 1. demonstrations (and experts)
@@ -319,10 +373,11 @@ def run_dtail_experiment(cfg: DictConfig) -> dict[str, Any]:
     column = str(cfg.get("table_experiment") or name)  # which thesis-table column this fills
     rows = [_table_row(column, m, r) for m, r in results.items()]
     table = thesis_tables(rows)
-    (out / "results.md").write_text(
+    text = (
         f"# {name} (seed {run.seed})\n\nWall time {wall:.0f} s on this machine; "
-        f"{run.n_eval} deterministic evaluation episodes per method and task.\n\n{table}\n"
+        f"{_episodes_text(results, run.n_eval)}.\n\n{table}\n"
     )
+    atomic_write(out / "results.md", lambda f: f.write(text.encode("utf-8")))
     print(table)
     print(f"results in {out}")
     result["wall_time_s"] = wall
@@ -601,6 +656,31 @@ def _ppo_finetune(run: _Run) -> dict[str, Any]:
         env_steps=int(model.records["target"].env_steps),
         source_env_steps=int(model.records["source"].env_steps),
         source_wall_time_s=float(model.records["source"].wall_time_s),
+    )
+
+
+def _episode_counts(node: Any, found: set[int]) -> set[int]:
+    """Every ``n_episodes`` of the evaluations under `node` (an entry of result.json)."""
+    if isinstance(node, Mapping):
+        if isinstance(node.get("n_episodes"), int):
+            found.add(int(node["n_episodes"]))
+        for value in node.values():
+            _episode_counts(value, found)
+    elif isinstance(node, list | tuple):
+        for value in node:
+            _episode_counts(value, found)
+    return found
+
+
+def _episodes_text(results: Mapping[str, Any], configured: int) -> str:
+    """How many evaluation episodes the numbers of `results` come from, as they record it."""
+    counts = sorted(_episode_counts(results, set())) or [configured]
+    if len(counts) == 1:
+        return f"{counts[0]} deterministic evaluation episodes per method and task"
+    return (
+        "deterministic evaluation episodes per method and task: "
+        + ", ".join(map(str, counts))
+        + " (they differ between rows; result.json: n_episodes of each)"
     )
 
 

@@ -15,3 +15,8 @@ job: info
 seed: 0
 # Where results, checkpoints and logs go (Hydra's run folder by default).
 output_dir: ${hydra:runtime.output_dir}
+# Rerunning a command in the same run folder (hydra.run.dir=...) resumes it from its stages
+# and checkpoints; a rerun with other settings is refused, naming the keys that differ.
+# resume=false starts the folder over instead: the job's stages, checkpoints, experts and
+# results there are removed first (docs/reliability.md, "Run folders").
+resume: true

@@ -18,6 +18,12 @@ on a task (the settings where the goal "BC + 20 pp" applies), and say so in the 
 Writes result.json, results.md (one table per task) and data_efficiency.png. A multirun
 with one seed per job (`data_efficiency.seeds=[0],[1],[2]`) is merged into one table by
 `python -m dtail.experiments.data_efficiency <multirun folder>`.
+
+Each finished setting (seed, n, k) is recorded in the run folder's `stages.json`, so a rerun
+of the same command in the same folder resumes after the last finished setting. The folder
+is locked while the job runs and records the config's fingerprint (`dtail.run_folder`): a
+rerun with other settings is refused, naming the keys that differ, unless `resume=false`
+starts it over.
 """
 
 from __future__ import annotations
@@ -32,11 +38,22 @@ import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+from dtail._io import atomic_write
 from dtail.data import Demonstrations
+from dtail.run_folder import StageRecord, open_run_folder, resume_flag
 
-__all__ = ["METHODS", "merge", "run_data_efficiency", "subsample"]
+__all__ = ["DATA_EFFICIENCY_OWNED", "METHODS", "merge", "run_data_efficiency", "subsample"]
 
 METHODS = ("BC", "GAIL", "DTAIL-GAN", "DTAIL-GAN (thesis)")
+
+#: What the job writes in its run folder (globs): removed by ``resume=false``.
+DATA_EFFICIENCY_OWNED: tuple[str, ...] = (
+    "stages.json",
+    "result.json",
+    "results.md",
+    "data_efficiency.png",
+    "expert-*",
+)
 
 
 def subsample(demos: Demonstrations, every: int, *, seed: int) -> Demonstrations:
@@ -69,18 +86,16 @@ def _plain(node: Any) -> Any:
 
 
 def run_data_efficiency(cfg: DictConfig) -> dict[str, Any]:
-    """The `data_efficiency` job (see the module docstring)."""
-    from dtail.adaptation import make_schedule
-    from dtail.agents import DTAILGAN, GAIL
-    from dtail.baselines import BC
-    from dtail.eval import evaluate, write_result
-    from dtail.pipeline import _cache_dir, get_demonstrations
+    """The `data_efficiency` job (see the module docstring).
 
+    Raises:
+        SystemExit: bad settings; the run folder in use by another run
+            (`dtail.run_folder.RunFolderInUse`) or holding a run of other settings
+            (`dtail.run_folder.ConfigMismatch`, naming the keys; ``resume=false`` starts
+            over).
+    """
     t_start = time.perf_counter()
     out = Path(str(cfg.output_dir))
-    out.mkdir(parents=True, exist_ok=True)
-    if cfg.get("torch_threads"):
-        torch.set_num_threads(int(cfg.torch_threads))
     de = cfg.data_efficiency
     methods = list(de.methods)
     unknown = sorted(set(methods) - set(METHODS))
@@ -90,6 +105,32 @@ def run_data_efficiency(cfg: DictConfig) -> dict[str, Any]:
     every_list = [int(k) for k in de.subsample]
     if not n_list or min(n_list) < 1 or not every_list or min(every_list) < 1:
         raise SystemExit("dtail: data_efficiency.n_demos and .subsample need positive ints")
+    resume = resume_flag(cfg)
+    with open_run_folder(
+        out, job="data_efficiency", cfg=cfg, owned=DATA_EFFICIENCY_OWNED, resume=resume
+    ) as stages:
+        if cfg.get("torch_threads"):
+            torch.set_num_threads(int(cfg.torch_threads))
+        return _run(cfg, out, stages, methods, n_list, every_list, t_start)
+
+
+def _run(
+    cfg: DictConfig,
+    out: Path,
+    stages: StageRecord,
+    methods: list[str],
+    n_list: list[int],
+    every_list: list[int],
+    t_start: float,
+) -> dict[str, Any]:
+    """The job's work, in its locked run folder."""
+    from dtail.adaptation import make_schedule
+    from dtail.agents import DTAILGAN, GAIL
+    from dtail.baselines import BC
+    from dtail.eval import evaluate, write_result
+    from dtail.pipeline import _cache_dir, get_demonstrations
+
+    de = cfg.data_efficiency
     threshold = de.get("adversarial_where_bc_below")
     seeds = [int(s) for s in de.seeds]
     source, target = _plain(cfg.source), _plain(cfg.target)
@@ -109,22 +150,32 @@ def run_data_efficiency(cfg: DictConfig) -> dict[str, Any]:
 
     records: list[dict[str, Any]] = []
     for seed in seeds:
-        full, cap = {}, {}
-        for role, task, spec, offset, most in (
-            ("source", source, cfg.demos.source_expert, 0, int(cfg.demos.n_source)),
-            ("target", target, cfg.demos.target_expert, 1, int(cfg.demos.n_target)),
-        ):
-            cap[role] = most  # the chapter-5 run's collection (cached), of which the first n
-            full[role], _ = get_demonstrations(
-                task, _plain(spec), n=most, seed=seed + offset, cache_dir=cache, out_dir=out
-            )
+        full: dict[str, Demonstrations] = {}
         for n in n_list:
             for every in every_list:
+                key = f"setting/seed={seed}/n={n}/every={every}"
+                if stages.done(key):  # finished by an earlier run of this folder
+                    records += stages.get(key)
+                    continue
+                if not full:  # the chapter-5 run's collection (cached), of which the first n
+                    for role, task, spec, offset, most in (
+                        ("source", source, cfg.demos.source_expert, 0, int(cfg.demos.n_source)),
+                        ("target", target, cfg.demos.target_expert, 1, int(cfg.demos.n_target)),
+                    ):
+                        full[role], _ = get_demonstrations(
+                            task,
+                            _plain(spec),
+                            n=most,
+                            seed=seed + offset,
+                            cache_dir=cache,
+                            out_dir=out,
+                        )
                 demos = {
                     r: subsample(full[r][:n], every, seed=seed * 31 + n)
                     for r in ("source", "target")
                 }
-                setting = {"seed": seed, "n_demos": n, "subsample": every}
+                first = len(records)
+                setting = {"seed": seed, "n_demos": n, "subsample": every, "eval_episodes": n_eval}
                 bc_cfg = _plain(cfg.bc.get("config")) or {}
                 bc_score = {}
                 for role, task in (("source", source), ("target", target)):
@@ -136,12 +187,14 @@ def run_data_efficiency(cfg: DictConfig) -> dict[str, Any]:
                             **setting,
                             "method": "BC",
                             "task": role,
+                            "demos_used": len(demos[role]),
                             "success": bc_score[role],
                             "wall_time_s": time.perf_counter() - t0,
                         }
                     )
                 adversarial = threshold is None or min(bc_score.values()) < float(threshold)
                 if not adversarial:
+                    stages.put(key, records[first:])
                     continue
                 if "GAIL" in methods:
                     for role, task in (("source", source), ("target", target)):
@@ -156,6 +209,7 @@ def run_data_efficiency(cfg: DictConfig) -> dict[str, Any]:
                                 **setting,
                                 "method": "GAIL",
                                 "task": role,
+                                "demos_used": len(demos[role]),
                                 "success": success(g, task, 0, seed),
                                 "wall_time_s": time.perf_counter() - t0,
                             }
@@ -187,11 +241,13 @@ def run_data_efficiency(cfg: DictConfig) -> dict[str, Any]:
                                 **setting,
                                 "method": method,
                                 "task": role,
+                                "demos_used": len(demos[role]),
                                 "success": success(a, task, index, seed),
                                 "wall_time_s": wall,
                             }
                         )
                     a.close()
+                stages.put(key, records[first:])
                 print(
                     f"[data_efficiency] seed {seed} n={n} every={every}: "
                     + ", ".join(
@@ -205,11 +261,11 @@ def run_data_efficiency(cfg: DictConfig) -> dict[str, Any]:
         summary,
         source=str(source["name"]),
         target=str(target["name"]),
-        n_eval=n_eval,
+        episodes=_episodes_text(records),
         seeds=seeds,
         threshold=threshold,
     )
-    (out / "results.md").write_text(table)
+    atomic_write(out / "results.md", lambda f: f.write(table.encode("utf-8")))
     _plot(summary, out / "data_efficiency.png", labels=(str(source["name"]), str(target["name"])))
     wall = time.perf_counter() - t_start
     write_result(
@@ -223,6 +279,22 @@ def run_data_efficiency(cfg: DictConfig) -> dict[str, Any]:
     )
     print(table)
     return {"records": records, "summary": summary, "wall_time_s": wall}
+
+
+def _episodes_text(records: list[dict[str, Any]]) -> str:
+    """How many evaluation episodes each seed's numbers come from, as the records say."""
+    by_count: dict[Any, set[int]] = {}
+    for r in records:
+        by_count.setdefault(r.get("eval_episodes"), set()).add(int(r["seed"]))
+    if len(by_count) == 1:
+        (count,) = by_count
+        if count is not None:
+            return f"{count} deterministic evaluation episodes per seed"
+    parts = [
+        f"{'an unrecorded number' if c is None else c} (seeds {sorted(s)})"
+        for c, s in sorted(by_count.items(), key=lambda kv: min(kv[1]))
+    ]
+    return "deterministic evaluation episodes per seed: " + ", ".join(parts)
 
 
 def _summarize(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -251,17 +323,17 @@ def _markdown(
     *,
     source: str,
     target: str,
-    n_eval: int,
+    episodes: str,
     seeds: list[int],
     threshold: Any,
 ) -> str:
     lines = [
         "# Data efficiency: success (%) against the number of demonstrations",
         "",
-        f"{n_eval} deterministic evaluation episodes per seed on held-out seeds; seeds "
+        f"{episodes} on held-out seeds; seeds "
         f"{seeds}; mean ± std over seeds. 'every k': each demonstration keeps every k-th "
         "transition (the GAIL paper's subsampling). A task uses at most demos.n_source / "
-        "demos.n_target demonstrations (result.json: demos_used)."
+        "demos.n_target demonstrations (result.json: demos_used of each record)."
         + (
             f" Adversarial methods ran only where BC was below {100 * float(threshold):.0f} %"
             " on a task of that seed; — elsewhere; (k of n): the seeds where they ran."
@@ -348,12 +420,12 @@ def merge(folder: str | Path, *, out: str | Path | None = None) -> str:
         metrics = data.get("metrics", {})
         if "records" not in metrics:
             continue
-        records += metrics["records"]
         cfg = data.get("config", {})
+        n_eval = cfg.get("eval", {}).get("episodes")  # for records that do not say it
+        records += [{"eval_episodes": n_eval, **r} for r in metrics["records"]]
         meta = {
             "source": cfg.get("source", {}).get("name", "source"),
             "target": cfg.get("target", {}).get("name", "target"),
-            "n_eval": cfg.get("eval", {}).get("episodes"),
             "threshold": metrics.get("adversarial_where_bc_below"),
         }
     if not records:
@@ -364,13 +436,13 @@ def merge(folder: str | Path, *, out: str | Path | None = None) -> str:
         summary,
         source=meta["source"],
         target=meta["target"],
-        n_eval=meta["n_eval"],
+        episodes=_episodes_text(records),
         seeds=seeds,
         threshold=meta["threshold"],
     )
     dest = Path(out) if out is not None else folder
     dest.mkdir(parents=True, exist_ok=True)
-    (dest / "results.md").write_text(table)
+    atomic_write(dest / "results.md", lambda f: f.write(table.encode("utf-8")))
     _plot(summary, dest / "data_efficiency.png", labels=(meta["source"], meta["target"]))
     return table
 

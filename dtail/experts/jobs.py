@@ -17,6 +17,11 @@ Experts by ``expert.algo``:
 Demonstration episodes are seeded ``collect_seed + i`` with ``collect_seed = seed + 10000``
 unless ``+collect_seed=`` is given, so they never start from a training env's first seed
 (training sub-env i starts from ``seed + i``).
+
+The run folder is locked while the job runs and records the config's fingerprint
+(`dtail.run_folder`): rerunning with other settings in the same folder is refused, naming the
+keys that differ, unless ``resume=false`` starts it over (its expert, demonstrations and
+result are removed first); rerunning with the same settings reuses its ``expert.zip``.
 """
 
 from __future__ import annotations
@@ -30,11 +35,22 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from dtail._io import atomic_write
+from dtail.run_folder import open_run_folder, resume_flag
 
-__all__ = ["COLLECT_SEED_OFFSET", "format_summary", "run_collect"]
+__all__ = ["COLLECT_OWNED", "COLLECT_SEED_OFFSET", "format_summary", "run_collect"]
 
 #: Offset between the run's seed and the first demonstration episode's seed.
 COLLECT_SEED_OFFSET = 10_000
+
+#: What the ``collect`` job writes in its run folder (globs): removed by ``resume=false``.
+COLLECT_OWNED: tuple[str, ...] = (
+    "stages.json",
+    "expert.zip",
+    "expert_vecnormalize.pkl",
+    "demos.npz",
+    "result.json",
+    "tensorboard",
+)
 
 
 def _plain(value: Any) -> Any:
@@ -132,15 +148,27 @@ def run_collect(cfg: DictConfig) -> dict[str, Any]:
         success_rate (of the episodes run), return_mean, return_std (of the kept ones),
         wall_seconds, collect_seconds, seconds_per_episode, demos_path, ...}`` plus the
         expert's ``train_seconds`` / ``expert_path`` where it has them.
+
+    Raises:
+        SystemExit: the run folder is in use by another run
+            (`dtail.run_folder.RunFolderInUse`) or holds a run of other settings
+            (`dtail.run_folder.ConfigMismatch`, naming the keys; ``resume=false`` starts
+            over).
     """
+    out_dir = Path(str(cfg.output_dir))
+    with open_run_folder(
+        out_dir, job="collect", cfg=cfg, owned=COLLECT_OWNED, resume=resume_flag(cfg)
+    ):
+        return _run_collect(cfg, out_dir)
+
+
+def _run_collect(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     from dtail.data import save_demos
     from dtail.experts.collect import collect_with_stats
 
     start = time.perf_counter()
     name = str(cfg.env.name)
     physics = _plain(cfg.env.get("physics")) or None
-    out_dir = Path(str(cfg.output_dir))
-    out_dir.mkdir(parents=True, exist_ok=True)
     expert, info = _get_expert(cfg, name, physics, out_dir)
     seed = int(cfg.seed)
     collect_seed = int(cfg.get("collect_seed") or seed + COLLECT_SEED_OFFSET)

@@ -182,7 +182,7 @@ def test_unknown_method_is_refused_before_work(tmp_path) -> None:
 
 def test_pipeline_refuses_a_run_folder_of_another_configuration(tmp_path) -> None:
     run_dtail_experiment(compose_tiny(tmp_path))
-    with pytest.raises(SystemExit, match="another agent configuration"):
+    with pytest.raises(SystemExit, match=r"other settings(.|\n)*agent\.lr: 0\.001 → 0\.123"):
         run_dtail_experiment(compose_tiny(tmp_path, "agent.lr=0.123"))
 
 
