@@ -30,15 +30,47 @@ def as_f32(x: Any, name: str) -> F32:
         raise TypeError(f"{name} must be an array of numbers: {e}") from e
 
 
+I64_MIN = -(2**63)
+"""Smallest int64."""
+I64_MAX = 2**63 - 1
+"""Largest int64."""
+
+
+def _int64_range_error(name: str, value: Any) -> ValueError:
+    return ValueError(f"{name} must be an integer in [{I64_MIN}, {I64_MAX}] (int64), got {value}")
+
+
 def as_i64(x: Any, name: str) -> I64:
-    """`x` as a C-contiguous int64 array; floats must hold whole numbers."""
+    """`x` as a C-contiguous int64 array; floats must hold whole numbers.
+
+    Values outside int64 (Python ints beyond ±2**63, uint64 values above 2**63 − 1, floats
+    beyond ±2**63) are a `ValueError` naming `name` and the range: nothing wraps around.
+    """
     if isinstance(x, np.ndarray) and x.dtype == np.int64 and x.flags.c_contiguous:
         return x
-    arr = np.asarray(x)
+    try:
+        arr = np.asarray(x)
+    except OverflowError as e:  # e.g. a list mixing ints beyond uint64 with others
+        raise ValueError(f"{name} must hold int64 integers: {e}") from e
+    if arr.dtype == object:
+        flat = arr.reshape(-1)
+        if flat.size and all(isinstance(v, int | np.integer) for v in flat):
+            bad = next((int(v) for v in flat if not I64_MIN <= int(v) <= I64_MAX), None)
+            if bad is not None:
+                raise _int64_range_error(name, bad)
+            return np.asarray(flat.astype(np.int64).reshape(arr.shape), order="C")
+        raise TypeError(f"{name} must hold integers, got dtype {arr.dtype}")
     if arr.dtype.kind == "f":
         if not np.all(np.isfinite(arr)) or not np.all(arr == np.round(arr)):
             raise ValueError(f"{name} must hold whole numbers, got {arr.dtype} values")
-    elif arr.dtype.kind not in "biu":
+        # 2**63 is exact in every float dtype; I64_MAX is not
+        out = (arr < float(I64_MIN)) | (arr >= 2.0**63)
+        if np.any(out):
+            raise _int64_range_error(name, arr[out].reshape(-1)[0])
+    elif arr.dtype.kind == "u":
+        if arr.size and int(arr.max()) > I64_MAX:
+            raise _int64_range_error(name, int(arr.max()))
+    elif arr.dtype.kind not in "bi":
         raise TypeError(f"{name} must hold integers, got dtype {arr.dtype}")
     return np.asarray(arr, dtype=np.int64, order="C")
 

@@ -216,10 +216,10 @@ impl ReplayStorage {
     }
 
     /// Checks that a sample of `n` rows fits [`limits::MAX_ALLOC_BYTES`].
-    pub fn check_batch_size(&self, n: usize) -> CoreResult<()> {
+    pub fn check_batch_size(&self, n: u128) -> CoreResult<()> {
         check_bytes(
             &format!("batch_size {n}"),
-            n as u128,
+            n,
             self.sample_bytes_per_row() as u128,
         )
         .map(|_| ())
@@ -319,7 +319,7 @@ impl ReplayStorage {
         if n == 0 {
             return Err(CoreError::value("batch_size must be positive, got 0"));
         }
-        self.check_batch_size(n)?;
+        self.check_batch_size(n as u128)?;
         if self.len == 0 {
             return Err(CoreError::value("cannot sample from an empty buffer"));
         }
@@ -842,7 +842,10 @@ mod tests {
             let err = s.sample_indices(n, Selector::All).unwrap_err();
             assert!(matches!(err, CoreError::Value(_)));
             let msg = err.to_string();
-            assert!(msg.contains("batch_size") && msg.contains("MAX_ALLOC_BYTES"), "{msg}");
+            assert!(
+                msg.contains("batch_size") && msg.contains("MAX_ALLOC_BYTES"),
+                "{msg}"
+            );
             assert!(s
                 .sample_indices(n, Selector::Aligned { t: 0, task: None })
                 .is_err());

@@ -5,6 +5,7 @@
 //! into one caller-provided float32 array.
 
 use crate::error::{CoreError, CoreResult};
+use crate::limits::check_dim;
 
 /// The sizes of one task.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -47,6 +48,9 @@ impl Layout {
                     t.obs_dim, t.act_dim
                 )));
             }
+            // bounded dims keep `width()` (a sum of two) from overflowing
+            check_dim(&format!("tasks[{k}].obs_dim"), t.obs_dim)?;
+            check_dim(&format!("tasks[{k}].act_dim"), t.act_dim)?;
         }
         let max_obs = tasks.iter().map(|t| t.obs_dim).max().unwrap_or(0);
         let max_act = tasks.iter().map(|t| t.act_dim).max().unwrap_or(0);

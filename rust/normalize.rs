@@ -1,6 +1,7 @@
 //! Running mean and variance (Welford / Chan et al. parallel merge) in float64.
 
 use crate::error::{CoreError, CoreResult};
+use crate::limits::{check_dim, try_vec};
 
 /// Mean and population variance of everything seen, per dimension.
 #[derive(Debug, Clone, PartialEq)]
@@ -16,9 +17,10 @@ impl RunningMeanStd {
         if dim == 0 {
             return Err(CoreError::value("shape must have at least one element"));
         }
+        check_dim("dim", dim)?;
         Ok(RunningMeanStd {
-            mean: vec![0.0; dim],
-            var: vec![0.0; dim],
+            mean: try_vec("dim", dim, 0.0)?,
+            var: try_vec("dim", dim, 0.0)?,
             count: 0.0,
         })
     }
@@ -32,6 +34,7 @@ impl RunningMeanStd {
                 var.len()
             )));
         }
+        check_dim("mean", mean.len())?;
         if !count.is_finite() || count < 0.0 {
             return Err(CoreError::value(format!(
                 "count must be a finite number >= 0, got {count}"

@@ -3,6 +3,15 @@
 //! Every wrapper validates dtype (by its signature: pyo3 names the argument on a
 //! mismatch), shape and contiguity, converts kernel errors into Python exceptions, and
 //! releases the GIL around loops that take more than a few microseconds.
+//!
+//! Every entry also
+//! - converts its integer arguments itself ([`int_arg`]): an out-of-range value (negative,
+//!   above int64 / uint64, NumPy unsigned values that would wrap) is a `ValueError` naming
+//!   the argument and its range, never a silent wrap nor a bare `OverflowError`;
+//! - checks what it is about to allocate against [`crate::limits`] before allocating it;
+//! - runs its body under [`guard`], so that a Rust panic (a bug) reaches Python as a
+//!   `RuntimeError` instead of pyo3's `PanicException` (a `BaseException` that
+//!   `except Exception` misses).
 
 use numpy::ndarray::{
     arr0, Array2, ArrayD, ArrayView1, ArrayView2, Dimension, IntoDimension, Ix2, IxDyn,
@@ -12,13 +21,19 @@ use numpy::{
     Element, PyArray, PyArray0, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArray,
     PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArrayDyn, PyUntypedArrayMethods,
 };
-use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyTypeError, PyValueError};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use pyo3::exceptions::{
+    PyFileNotFoundError, PyMemoryError, PyOSError, PyOverflowError, PyRuntimeError, PyTypeError,
+    PyValueError,
+};
 use pyo3::prelude::*;
 use pyo3::types::{PyFloat, PyInt, PyTuple};
 
 use crate::buffer::{ReplayStorage, Rows, RowsMut, Selector};
 use crate::error::CoreError;
 use crate::features::{self, Layout, Normalizer, TaskIds, TaskShape};
+use crate::limits::{self, check_bytes, try_vec, MAX_DIM};
 use crate::mlp::{self, Activation, Dense};
 use crate::normalize::RunningMeanStd;
 use crate::rewards::{self, RewardKind};
@@ -29,6 +44,7 @@ impl From<CoreError> for PyErr {
         match e {
             CoreError::Value(m) => PyValueError::new_err(m),
             CoreError::Type(m) => PyTypeError::new_err(m),
+            CoreError::Memory(m) => PyMemoryError::new_err(m),
             CoreError::Io {
                 message,
                 not_found: true,
@@ -40,6 +56,135 @@ impl From<CoreError> for PyErr {
 
 /// Work (in elements) above which a wrapper releases the GIL.
 const RELEASE_GIL_ABOVE: usize = 16_384;
+
+/// Runs an entry's body; a Rust panic (always a bug: bad input is an error, never a panic)
+/// becomes a `RuntimeError` naming it instead of crossing into Python as `PanicException`.
+fn guard<R>(body: impl FnOnce() -> PyResult<R>) -> PyResult<R> {
+    match catch_unwind(AssertUnwindSafe(body)) {
+        Ok(result) => result,
+        Err(payload) => {
+            let what = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".to_string());
+            Err(PyRuntimeError::new_err(format!(
+                "internal error in dtail's Rust core (a bug, please report it): {what}"
+            )))
+        }
+    }
+}
+
+/// The int `obj` (a Python int or anything with `__index__`, e.g. a NumPy integer) when it
+/// lies in `[lo, hi]`; else a `ValueError` naming `name` and the range (`TypeError` when it
+/// is no integer at all). `range` describes the range in the message, e.g. "int64".
+fn int_arg(obj: &Bound<'_, PyAny>, name: &str, lo: i128, hi: i128, range: &str) -> PyResult<i128> {
+    let type_error = || {
+        PyTypeError::new_err(format!(
+            "{name} must be an int, got {}",
+            obj.get_type()
+                .name()
+                .map(|n| n.to_string())
+                .unwrap_or_else(|_| "an object".to_string())
+        ))
+    };
+    if obj.is_instance_of::<PyFloat>() {
+        return Err(type_error());
+    }
+    let value = match obj.extract::<i128>() {
+        Ok(v) => Some(v),
+        Err(e) if e.is_instance_of::<PyOverflowError>(obj.py()) => None,
+        Err(_) => return Err(type_error()),
+    };
+    match value {
+        Some(v) if (lo..=hi).contains(&v) => Ok(v),
+        _ => {
+            let shown = obj
+                .str()
+                .map(|s| s.to_string())
+                .unwrap_or_else(|_| "?".to_string());
+            Err(PyValueError::new_err(format!(
+                "{name} must be an integer in [{lo}, {hi}] ({range}), got {shown}"
+            )))
+        }
+    }
+}
+
+/// An int64 argument.
+fn i64_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<i64> {
+    let v = int_arg(obj, name, i64::MIN.into(), i64::MAX.into(), "int64")?;
+    Ok(v as i64)
+}
+
+/// An optional int64 argument.
+fn opt_i64_arg(obj: Option<&Bound<'_, PyAny>>, name: &str) -> PyResult<Option<i64>> {
+    match obj {
+        Some(o) if !o.is_none() => Ok(Some(i64_arg(o, name)?)),
+        _ => Ok(None),
+    }
+}
+
+/// A uint64 argument (seeds, generator words, counters).
+fn u64_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<u64> {
+    let v = int_arg(obj, name, 0, u64::MAX.into(), "uint64")?;
+    Ok(v as u64)
+}
+
+/// A dimension in `[1, MAX_DIM]`.
+fn dim_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<usize> {
+    let v = int_arg(obj, name, 1, MAX_DIM as i128, "dtail's MAX_DIM")?;
+    Ok(v as usize)
+}
+
+/// A positive count (a batch size), as u128 so that the limit check sees its true value.
+fn count_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<u128> {
+    match int_arg(obj, name, i128::MIN, i128::MAX, "int") {
+        Ok(v) if v <= 0 => Err(PyValueError::new_err(format!(
+            "{name} must be positive, got {v}"
+        ))),
+        Ok(v) => Ok(v as u128),
+        Err(e) if e.is_instance_of::<PyValueError>(obj.py()) => {
+            // beyond ±2^127: far negative or far above any limit
+            let shown = obj.str().map(|s| s.to_string()).unwrap_or_default();
+            if obj.lt(0).unwrap_or(false) {
+                Err(PyValueError::new_err(format!(
+                    "{name} must be positive, got {shown}"
+                )))
+            } else {
+                Err(PyValueError::new_err(format!(
+                    "{name} {shown} is above {}",
+                    limits::limit_text()
+                )))
+            }
+        }
+        Err(e) => Err(e),
+    }
+}
+
+/// The generator state: a sequence of four uint64 words.
+fn rng_state_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<[u64; 4]> {
+    let items: Vec<Bound<'_, PyAny>> = obj.extract().map_err(|_| {
+        PyTypeError::new_err(format!("{name} must be a sequence of four uint64 ints"))
+    })?;
+    if items.len() != 4 {
+        return Err(PyValueError::new_err(format!(
+            "{name} must hold four uint64 ints, got {}",
+            items.len()
+        )));
+    }
+    let mut out = [0u64; 4];
+    for (k, item) in items.iter().enumerate() {
+        out[k] = u64_arg(item, &format!("{name}[{k}]"))?;
+    }
+    Ok(out)
+}
+
+/// Checks that `elems` float32 / int64 values fit the per-call limit (`what` names the
+/// argument that sizes them).
+fn check_elems(what: &str, elems: usize, elem_bytes: usize) -> PyResult<()> {
+    check_bytes(what, elems as u128, elem_bytes as u128)?;
+    Ok(())
+}
 
 fn contiguous<'a, T: Element, D: numpy::ndarray::Dimension>(
     a: &'a PyReadonlyArray<'_, T, D>,
@@ -114,19 +259,19 @@ fn f32_column(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<f32>
 /// An int64 column of `n` values from a (n,) int64 array or one int for every row.
 fn i64_column(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<i64>> {
     if obj.is_instance_of::<PyInt>() {
-        return Ok(vec![obj.extract::<i64>()?; n]);
+        return Ok(vec![i64_arg(obj, name)?; n]);
     }
     if let Ok(a) = obj.cast::<PyArray1<i64>>() {
         return column(a, name, n);
     }
-    match obj.extract::<i64>() {
-        Ok(v) if !obj.hasattr("shape")? || obj.getattr("ndim")?.extract::<usize>()? == 0 => {
-            Ok(vec![v; n])
-        }
-        _ => Err(PyTypeError::new_err(format!(
-            "{name} must be an int64 array of shape ({n},) or an int"
-        ))),
+    let scalar = !obj.hasattr("shape")? || obj.getattr("ndim")?.extract::<usize>()? == 0;
+    if scalar && !obj.is_instance_of::<PyFloat>() && obj.hasattr("__index__")? {
+        // a NumPy integer scalar: range-checked (np.uint64(2**64 - 1) is no -1)
+        return Ok(vec![i64_arg(obj, name)?; n]);
     }
+    Err(PyTypeError::new_err(format!(
+        "{name} must be an int64 array of shape ({n},) or an int"
+    )))
 }
 
 /// Rows of a (n, width) array or of a single (width,) row.
@@ -141,6 +286,58 @@ fn rows_of(name: &str, shape: &[usize], width: usize) -> PyResult<usize> {
 }
 
 impl PyReplayBuffer {
+    /// `add`'s body (run under `guard`).
+    #[allow(clippy::too_many_arguments)]
+    fn add_rows(
+        &mut self,
+        obs: PyReadonlyArrayDyn<'_, f32>,
+        act: PyReadonlyArrayDyn<'_, f32>,
+        rew: &Bound<'_, PyAny>,
+        next_obs: PyReadonlyArrayDyn<'_, f32>,
+        done: &Bound<'_, PyAny>,
+        episode: &Bound<'_, PyAny>,
+        t: &Bound<'_, PyAny>,
+        task: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
+        let (od, ad) = (self.inner.obs_dim(), self.inner.act_dim());
+        let n = rows_of("obs", obs.shape(), od)?;
+        let want = |name: &str, shape: &[usize], w: usize| -> PyResult<()> {
+            let m = rows_of(name, shape, w)?;
+            if m != n {
+                return Err(PyValueError::new_err(format!(
+                    "{name} has {m} rows but obs has {n}"
+                )));
+            }
+            Ok(())
+        };
+        want("act", act.shape(), ad)?;
+        want("next_obs", next_obs.shape(), od)?;
+        let (rew_v, done_v) = (f32_column(rew, "rew", n)?, f32_column(done, "done", n)?);
+        let (ep_v, t_v, task_v) = (
+            i64_column(episode, "episode", n)?,
+            i64_column(t, "t", n)?,
+            i64_column(task, "task", n)?,
+        );
+        let rows = Rows {
+            obs: contiguous(&obs, "obs")?,
+            act: contiguous(&act, "act")?,
+            rew: &rew_v,
+            next_obs: contiguous(&next_obs, "next_obs")?,
+            done: &done_v,
+            episode: &ep_v,
+            t: &t_v,
+            task: &task_v,
+        };
+        Ok(self.inner.add(&rows)?)
+    }
+
+    /// A checked batch size: positive, and a sample of that many rows fits the limit.
+    fn batch_size(&self, obj: &Bound<'_, PyAny>) -> PyResult<usize> {
+        let n = count_arg(obj, "batch_size")?;
+        self.inner.check_batch_size(n)?;
+        Ok(n as usize)
+    }
+
     fn sample_with<'py>(
         &mut self,
         py: Python<'py>,
@@ -214,22 +411,22 @@ impl PyReplayBuffer {
 impl PyReplayBuffer {
     #[new]
     #[pyo3(signature = (capacity, obs_dim, act_dim, seed))]
-    fn new(capacity: i64, obs_dim: i64, act_dim: i64, seed: u64) -> PyResult<Self> {
-        let positive = |name: &str, v: i64| -> PyResult<usize> {
-            if v <= 0 {
-                return Err(PyValueError::new_err(format!(
-                    "{name} must be positive, got {v}"
-                )));
-            }
-            Ok(v as usize)
-        };
-        Ok(PyReplayBuffer {
-            inner: ReplayStorage::new(
-                positive("capacity", capacity)?,
-                positive("obs_dim", obs_dim)?,
-                positive("act_dim", act_dim)?,
-                seed,
-            )?,
+    fn new(
+        capacity: &Bound<'_, PyAny>,
+        obs_dim: &Bound<'_, PyAny>,
+        act_dim: &Bound<'_, PyAny>,
+        seed: &Bound<'_, PyAny>,
+    ) -> PyResult<Self> {
+        guard(|| {
+            let positive = |name: &str, v: &Bound<'_, PyAny>| -> PyResult<usize> {
+                let n = count_arg(v, name)?;
+                Ok(usize::try_from(n).unwrap_or(usize::MAX))
+            };
+            let capacity = positive("capacity", capacity)?;
+            let (obs_dim, act_dim) = (positive("obs_dim", obs_dim)?, positive("act_dim", act_dim)?);
+            Ok(PyReplayBuffer {
+                inner: ReplayStorage::new(capacity, obs_dim, act_dim, u64_arg(seed, "seed")?)?,
+            })
         })
     }
 
@@ -254,8 +451,8 @@ impl PyReplayBuffer {
     }
 
     /// The ids of the tasks stored, sorted.
-    fn tasks(&mut self) -> Vec<i64> {
-        self.inner.tasks()
+    fn tasks(&mut self) -> PyResult<Vec<i64>> {
+        guard(|| Ok(self.inner.tasks()))
     }
 
     #[getter]
@@ -263,8 +460,11 @@ impl PyReplayBuffer {
         self.inner.rng_state()
     }
     #[setter]
-    fn set_rng_state(&mut self, state: [u64; 4]) -> PyResult<()> {
-        Ok(self.inner.set_rng_state(state)?)
+    fn set_rng_state(&mut self, state: &Bound<'_, PyAny>) -> PyResult<()> {
+        guard(|| {
+            let state = rng_state_arg(state, "rng_state")?;
+            Ok(self.inner.set_rng_state(state)?)
+        })
     }
 
     /// Appends n rows. `obs`, `act`, `next_obs`: float32 (n, dim) or one (dim,) row;
@@ -282,36 +482,7 @@ impl PyReplayBuffer {
         t: &Bound<'_, PyAny>,
         task: &Bound<'_, PyAny>,
     ) -> PyResult<()> {
-        let (od, ad) = (self.inner.obs_dim(), self.inner.act_dim());
-        let n = rows_of("obs", obs.shape(), od)?;
-        let want = |name: &str, shape: &[usize], w: usize| -> PyResult<()> {
-            let m = rows_of(name, shape, w)?;
-            if m != n {
-                return Err(PyValueError::new_err(format!(
-                    "{name} has {m} rows but obs has {n}"
-                )));
-            }
-            Ok(())
-        };
-        want("act", act.shape(), ad)?;
-        want("next_obs", next_obs.shape(), od)?;
-        let (rew_v, done_v) = (f32_column(rew, "rew", n)?, f32_column(done, "done", n)?);
-        let (ep_v, t_v, task_v) = (
-            i64_column(episode, "episode", n)?,
-            i64_column(t, "t", n)?,
-            i64_column(task, "task", n)?,
-        );
-        let rows = Rows {
-            obs: contiguous(&obs, "obs")?,
-            act: contiguous(&act, "act")?,
-            rew: &rew_v,
-            next_obs: contiguous(&next_obs, "next_obs")?,
-            done: &done_v,
-            episode: &ep_v,
-            t: &t_v,
-            task: &task_v,
-        };
-        Ok(self.inner.add(&rows)?)
+        guard(|| self.add_rows(obs, act, rew, next_obs, done, episode, t, task))
     }
 
     /// Samples `batch_size` rows, of one task when `task` is given. Returns the tuple
@@ -320,19 +491,17 @@ impl PyReplayBuffer {
     fn sample<'py>(
         &mut self,
         py: Python<'py>,
-        batch_size: i64,
-        task: Option<i64>,
+        batch_size: &Bound<'py, PyAny>,
+        task: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Sample<'py>> {
-        if batch_size <= 0 {
-            return Err(PyValueError::new_err(format!(
-                "batch_size must be positive, got {batch_size}"
-            )));
-        }
-        let selector = match task {
-            None => Selector::All,
-            Some(k) => Selector::Task(k),
-        };
-        self.sample_with(py, batch_size as usize, selector)
+        guard(|| {
+            let n = self.batch_size(batch_size)?;
+            let selector = match opt_i64_arg(task, "task")? {
+                None => Selector::All,
+                Some(k) => Selector::Task(k),
+            };
+            self.sample_with(py, n, selector)
+        })
     }
 
     /// Samples `batch_size` rows whose step index is `t` (the nearest stored one when
@@ -341,68 +510,74 @@ impl PyReplayBuffer {
     fn sample_aligned<'py>(
         &mut self,
         py: Python<'py>,
-        batch_size: i64,
-        t: i64,
-        task: Option<i64>,
+        batch_size: &Bound<'py, PyAny>,
+        t: &Bound<'py, PyAny>,
+        task: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Sample<'py>> {
-        if batch_size <= 0 {
-            return Err(PyValueError::new_err(format!(
-                "batch_size must be positive, got {batch_size}"
-            )));
-        }
-        self.sample_with(py, batch_size as usize, Selector::Aligned { t, task })
+        guard(|| {
+            let n = self.batch_size(batch_size)?;
+            let t = i64_arg(t, "t")?;
+            let task = opt_i64_arg(task, "task")?;
+            self.sample_with(py, n, Selector::Aligned { t, task })
+        })
     }
 
     /// A read-only zero-copy view of the stored rows of `field`, in storage order
     /// (strided: rows are records holding every field).
     fn view<'py>(slf: Bound<'py, Self>, field: &str) -> PyResult<Bound<'py, PyAny>> {
-        use numpy::ndarray::ShapeBuilder;
-        let this = slf.borrow();
-        let len = this.inner.len();
-        let l = this.inner.field_layout(field)?;
-        let container = slf.clone().into_any();
-        let shape_err = |e: numpy::ndarray::ShapeError| PyValueError::new_err(e.to_string());
-        let two_d = matches!(field, "obs" | "act" | "next_obs");
-        let out = if l.is_int {
-            let data = &this.inner.ints()[l.offset..];
-            let view =
-                ArrayView1::from_shape((len,).strides((l.row_stride,)), data).map_err(shape_err)?;
-            // SAFETY: the storage is allocated once and never reallocated, and the view
-            // keeps the buffer object (its owner) alive.
-            let arr = unsafe { PyArray1::borrow_from_array(&view, container) };
-            read_only(&arr);
-            arr.into_any()
-        } else if two_d {
-            let data = &this.inner.floats()[l.offset..];
-            let view = ArrayView2::from_shape((len, l.width).strides((l.row_stride, 1)), data)
-                .map_err(shape_err)?;
-            // SAFETY: as above.
-            let arr = unsafe { PyArray2::borrow_from_array(&view, container) };
-            read_only(&arr);
-            arr.into_any()
-        } else {
-            let data = &this.inner.floats()[l.offset..];
-            let view =
-                ArrayView1::from_shape((len,).strides((l.row_stride,)), data).map_err(shape_err)?;
-            // SAFETY: as above.
-            let arr = unsafe { PyArray1::borrow_from_array(&view, container) };
-            read_only(&arr);
-            arr.into_any()
-        };
-        Ok(out)
+        guard(|| {
+            use numpy::ndarray::ShapeBuilder;
+            let this = slf.borrow();
+            let len = this.inner.len();
+            let l = this.inner.field_layout(field)?;
+            let container = slf.clone().into_any();
+            let shape_err = |e: numpy::ndarray::ShapeError| PyValueError::new_err(e.to_string());
+            let two_d = matches!(field, "obs" | "act" | "next_obs");
+            let out = if l.is_int {
+                let data = &this.inner.ints()[l.offset..];
+                let view = ArrayView1::from_shape((len,).strides((l.row_stride,)), data)
+                    .map_err(shape_err)?;
+                // SAFETY: the storage is allocated once and never reallocated, and the view
+                // keeps the buffer object (its owner) alive.
+                let arr = unsafe { PyArray1::borrow_from_array(&view, container) };
+                read_only(&arr);
+                arr.into_any()
+            } else if two_d {
+                let data = &this.inner.floats()[l.offset..];
+                let view = ArrayView2::from_shape((len, l.width).strides((l.row_stride, 1)), data)
+                    .map_err(shape_err)?;
+                // SAFETY: as above.
+                let arr = unsafe { PyArray2::borrow_from_array(&view, container) };
+                read_only(&arr);
+                arr.into_any()
+            } else {
+                let data = &this.inner.floats()[l.offset..];
+                let view = ArrayView1::from_shape((len,).strides((l.row_stride,)), data)
+                    .map_err(shape_err)?;
+                // SAFETY: as above.
+                let arr = unsafe { PyArray1::borrow_from_array(&view, container) };
+                read_only(&arr);
+                arr.into_any()
+            };
+            Ok(out)
+        })
     }
 
     /// Writes the buffer to `path` atomically.
     fn save(&self, py: Python<'_>, path: &str) -> PyResult<()> {
-        let inner = &self.inner;
-        Ok(py.detach(|| inner.save(path))?)
+        guard(|| {
+            let inner = &self.inner;
+            Ok(py.detach(|| inner.save(path))?)
+        })
     }
 
     /// Reads a buffer written by `save`.
     #[staticmethod]
     fn load(py: Python<'_>, path: &str) -> PyResult<Self> {
-        let inner = py.detach(|| ReplayStorage::load(path))?;
-        Ok(PyReplayBuffer { inner })
+        guard(|| {
+            let inner = py.detach(|| ReplayStorage::load(path))?;
+            Ok(PyReplayBuffer { inner })
+        })
     }
 }
 
@@ -423,39 +598,43 @@ fn gae<'py>(
     gamma: f64,
     gae_lambda: f64,
 ) -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyArray2<f32>>)> {
-    let shape = [rewards.shape()[0], rewards.shape()[1]];
-    let (n_steps, n_envs) = (shape[0], shape[1]);
-    expect_shape("values", values.shape(), &shape)?;
-    expect_shape("episode_starts", episode_starts.shape(), &shape)?;
-    expect_shape("last_values", last_values.shape(), &[n_envs])?;
-    expect_shape("last_dones", last_dones.shape(), &[n_envs])?;
-    let (r, v, s) = (
-        contiguous(&rewards, "rewards")?,
-        contiguous(&values, "values")?,
-        contiguous(&episode_starts, "episode_starts")?,
-    );
-    let (lv, ld) = (
-        contiguous(&last_values, "last_values")?,
-        contiguous(&last_dones, "last_dones")?,
-    );
-    let mut adv = vec![0.0f32; n_steps * n_envs];
-    let mut ret = vec![0.0f32; n_steps * n_envs];
-    let run = |adv: &mut [f32], ret: &mut [f32]| {
-        crate::gae::gae(
-            r, v, s, lv, ld, n_steps, n_envs, gamma, gae_lambda, adv, ret,
-        )
-    };
-    if n_steps * n_envs > RELEASE_GIL_ABOVE {
-        py.detach(|| run(&mut adv, &mut ret))?;
-    } else {
-        run(&mut adv, &mut ret)?;
-    }
-    let to_arr = |v: Vec<f32>| -> PyResult<Bound<'py, PyArray2<f32>>> {
-        let a = Array2::from_shape_vec((n_steps, n_envs), v)
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
-        Ok(PyArray2::from_owned_array(py, a))
-    };
-    Ok((to_arr(adv)?, to_arr(ret)?))
+    guard(|| {
+        let shape = [rewards.shape()[0], rewards.shape()[1]];
+        let (n_steps, n_envs) = (shape[0], shape[1]);
+        expect_shape("values", values.shape(), &shape)?;
+        expect_shape("episode_starts", episode_starts.shape(), &shape)?;
+        expect_shape("last_values", last_values.shape(), &[n_envs])?;
+        expect_shape("last_dones", last_dones.shape(), &[n_envs])?;
+        let (r, v, s) = (
+            contiguous(&rewards, "rewards")?,
+            contiguous(&values, "values")?,
+            contiguous(&episode_starts, "episode_starts")?,
+        );
+        let (lv, ld) = (
+            contiguous(&last_values, "last_values")?,
+            contiguous(&last_dones, "last_dones")?,
+        );
+        let what = format!("rewards of shape ({n_steps}, {n_envs}) (advantages and returns)");
+        check_elems(&what, n_steps * n_envs, 2 * 4)?;
+        let mut adv = try_vec(&what, n_steps * n_envs, 0.0f32)?;
+        let mut ret = try_vec(&what, n_steps * n_envs, 0.0f32)?;
+        let run = |adv: &mut [f32], ret: &mut [f32]| {
+            crate::gae::gae(
+                r, v, s, lv, ld, n_steps, n_envs, gamma, gae_lambda, adv, ret,
+            )
+        };
+        if n_steps * n_envs > RELEASE_GIL_ABOVE {
+            py.detach(|| run(&mut adv, &mut ret))?;
+        } else {
+            run(&mut adv, &mut ret)?;
+        }
+        let to_arr = |v: Vec<f32>| -> PyResult<Bound<'py, PyArray2<f32>>> {
+            let a = Array2::from_shape_vec((n_steps, n_envs), v)
+                .map_err(|e| PyValueError::new_err(e.to_string()))?;
+            Ok(PyArray2::from_owned_array(py, a))
+        };
+        Ok((to_arr(adv)?, to_arr(ret)?))
+    })
 }
 
 /// Learner rewards from discriminator logits: `"gail"` softplus(ℓ), `"airl"` ℓ.
@@ -466,13 +645,19 @@ fn rewards_from_logits<'py>(
     logits: PyReadonlyArrayDyn<'py, f32>,
     kind: &str,
 ) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
-    let kind = RewardKind::parse(kind)?;
-    let x = contiguous(&logits, "logits")?;
-    let mut out = vec![0.0f32; x.len()];
-    rewards::from_logits(x, kind, &mut out)?;
-    let a = ArrayD::from_shape_vec(IxDyn(logits.shape()), out)
-        .map_err(|e| PyValueError::new_err(e.to_string()))?;
-    Ok(PyArrayDyn::from_owned_array(py, a))
+    guard(|| {
+        let kind = RewardKind::parse(kind)?;
+        let x = contiguous(&logits, "logits")?;
+        let mut out = try_vec(
+            &format!("logits of {} values (the rewards)", x.len()),
+            x.len(),
+            0.0f32,
+        )?;
+        rewards::from_logits(x, kind, &mut out)?;
+        let a = ArrayD::from_shape_vec(IxDyn(logits.shape()), out)
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        Ok(PyArrayDyn::from_owned_array(py, a))
+    })
 }
 
 fn rows_2d(a: &PyReadonlyArray2<'_, f32>) -> (usize, usize) {
@@ -490,6 +675,16 @@ fn loss_and_grad<'py, D: Dimension>(
     shape: impl IntoDimension<Dim = D>,
     kernel: impl FnOnce(&mut [f32]) -> Result<f32, CoreError>,
 ) -> PyResult<LossAndGrad<'py, D>> {
+    let shape = shape.into_dimension();
+    let elems = shape
+        .slice()
+        .iter()
+        .try_fold(1usize, |a, &d| a.checked_mul(d));
+    check_elems(
+        &format!("an input of shape {:?} (the gradient)", shape.slice()),
+        elems.unwrap_or(usize::MAX),
+        4,
+    )?;
     // SAFETY: C-contiguous and fully written by `kernel` (above) before it is returned.
     let grad = unsafe { PyArray::<f32, D>::new(py, shape, false) };
     // SAFETY: nobody else holds the fresh array.
@@ -508,13 +703,15 @@ fn contrastive_cosine<'py>(
     same_task: PyReadonlyArray1<'py, bool>,
     eps: f32,
 ) -> PyResult<LossAndGrad<'py>> {
-    let (b, d) = rows_2d(&z);
-    expect_shape("z_other", z_other.shape(), &[b, d])?;
-    expect_shape("same_task", same_task.shape(), &[b])?;
-    let (z, z_other) = (contiguous(&z, "z")?, contiguous(&z_other, "z_other")?);
-    let same_task = contiguous(&same_task, "same_task")?;
-    loss_and_grad(py, [b, d], |g| {
-        crate::losses::contrastive_cosine(z, z_other, same_task, d, eps, g)
+    guard(|| {
+        let (b, d) = rows_2d(&z);
+        expect_shape("z_other", z_other.shape(), &[b, d])?;
+        expect_shape("same_task", same_task.shape(), &[b])?;
+        let (z, z_other) = (contiguous(&z, "z")?, contiguous(&z_other, "z_other")?);
+        let same_task = contiguous(&same_task, "same_task")?;
+        loss_and_grad(py, [b, d], |g| {
+            crate::losses::contrastive_cosine(z, z_other, same_task, d, eps, g)
+        })
     })
 }
 
@@ -527,11 +724,13 @@ fn feature_distance<'py>(
     f_b: PyReadonlyArray2<'py, f32>,
     p: f64,
 ) -> PyResult<LossAndGrad<'py>> {
-    let (b, d) = rows_2d(&f_a);
-    expect_shape("f_b", f_b.shape(), &[b, d])?;
-    let (f_a, f_b) = (contiguous(&f_a, "f_a")?, contiguous(&f_b, "f_b")?);
-    loss_and_grad(py, [b, d], |g| {
-        crate::losses::feature_distance(f_a, f_b, b, d, p, g)
+    guard(|| {
+        let (b, d) = rows_2d(&f_a);
+        expect_shape("f_b", f_b.shape(), &[b, d])?;
+        let (f_a, f_b) = (contiguous(&f_a, "f_a")?, contiguous(&f_b, "f_b")?);
+        loss_and_grad(py, [b, d], |g| {
+            crate::losses::feature_distance(f_a, f_b, b, d, p, g)
+        })
     })
 }
 
@@ -543,13 +742,15 @@ fn bce_with_logits<'py>(
     logits: PyReadonlyArrayDyn<'py, f32>,
     targets: PyReadonlyArrayDyn<'py, f32>,
 ) -> PyResult<LossAndGrad<'py, IxDyn>> {
-    expect_shape("targets", targets.shape(), logits.shape())?;
-    let (x, y) = (
-        contiguous(&logits, "logits")?,
-        contiguous(&targets, "targets")?,
-    );
-    loss_and_grad(py, IxDyn(logits.shape()), |g| {
-        crate::losses::bce_with_logits(x, y, g)
+    guard(|| {
+        expect_shape("targets", targets.shape(), logits.shape())?;
+        let (x, y) = (
+            contiguous(&logits, "logits")?,
+            contiguous(&targets, "targets")?,
+        );
+        loss_and_grad(py, IxDyn(logits.shape()), |g| {
+            crate::losses::bce_with_logits(x, y, g)
+        })
     })
 }
 
@@ -565,9 +766,11 @@ pub struct PyRunningMeanStd {
 #[pymethods]
 impl PyRunningMeanStd {
     #[new]
-    fn new(dim: usize) -> PyResult<Self> {
-        Ok(PyRunningMeanStd {
-            inner: RunningMeanStd::new(dim)?,
+    fn new(dim: &Bound<'_, PyAny>) -> PyResult<Self> {
+        guard(|| {
+            Ok(PyRunningMeanStd {
+                inner: RunningMeanStd::new(dim_arg(dim, "dim")?)?,
+            })
         })
     }
 
@@ -590,18 +793,20 @@ impl PyRunningMeanStd {
 
     /// Adds a batch of rows (float64, shape (n, dim)).
     fn update(&mut self, batch: PyReadonlyArray2<'_, f64>) -> PyResult<()> {
-        expect_shape(
-            "batch",
-            batch.shape(),
-            &[batch.shape()[0], self.inner.dim()],
-        )?;
-        let rows = batch.shape()[0];
-        Ok(self.inner.update(contiguous(&batch, "batch")?, rows)?)
+        guard(|| {
+            expect_shape(
+                "batch",
+                batch.shape(),
+                &[batch.shape()[0], self.inner.dim()],
+            )?;
+            let rows = batch.shape()[0];
+            Ok(self.inner.update(contiguous(&batch, "batch")?, rows)?)
+        })
     }
 
     /// Merges `other`'s statistics into these.
     fn merge(&mut self, other: PyRef<'_, PyRunningMeanStd>) -> PyResult<()> {
-        Ok(self.inner.merge(&other.inner)?)
+        guard(|| Ok(self.inner.merge(&other.inner)?))
     }
 
     /// `(x − mean) / sqrt(var + eps)` for float32 rows, clipped when `clip` is given.
@@ -613,29 +818,40 @@ impl PyRunningMeanStd {
         eps: f64,
         clip: Option<f32>,
     ) -> PyResult<Bound<'py, PyArray2<f32>>> {
-        expect_shape("x", x.shape(), &[x.shape()[0], self.inner.dim()])?;
-        let mut out = Array2::<f32>::zeros((x.shape()[0], self.inner.dim()));
-        self.inner.normalize(
-            contiguous(&x, "x")?,
-            out.as_slice_mut()
-                .ok_or_else(|| PyValueError::new_err("alloc"))?,
-            eps,
-            clip,
-        )?;
-        Ok(PyArray2::from_owned_array(py, out))
+        guard(|| {
+            expect_shape("x", x.shape(), &[x.shape()[0], self.inner.dim()])?;
+            let (rows, dim) = (x.shape()[0], self.inner.dim());
+            let values = try_vec(
+                &format!("x of shape ({rows}, {dim}) (the normalized rows)"),
+                rows * dim,
+                0.0f32,
+            )?;
+            let mut out = Array2::from_shape_vec((rows, dim), values)
+                .map_err(|e| PyValueError::new_err(e.to_string()))?;
+            self.inner.normalize(
+                contiguous(&x, "x")?,
+                out.as_slice_mut()
+                    .ok_or_else(|| PyValueError::new_err("alloc"))?,
+                eps,
+                clip,
+            )?;
+            Ok(PyArray2::from_owned_array(py, out))
+        })
     }
 
     /// Replaces the statistics.
     fn set_state(&mut self, mean: Vec<f64>, var: Vec<f64>, count: f64) -> PyResult<()> {
-        if mean.len() != self.inner.dim() {
-            return Err(PyValueError::new_err(format!(
-                "mean must have {} values, got {}",
-                self.inner.dim(),
-                mean.len()
-            )));
-        }
-        self.inner = RunningMeanStd::from_parts(mean, var, count)?;
-        Ok(())
+        guard(|| {
+            if mean.len() != self.inner.dim() {
+                return Err(PyValueError::new_err(format!(
+                    "mean must have {} values, got {}",
+                    self.inner.dim(),
+                    mean.len()
+                )));
+            }
+            self.inner = RunningMeanStd::from_parts(mean, var, count)?;
+            Ok(())
+        })
     }
 }
 
@@ -652,17 +868,22 @@ pub struct PyFeatureLayout {
 impl PyFeatureLayout {
     #[new]
     #[pyo3(signature = (tasks, include_action=true))]
-    fn new(tasks: Vec<(usize, usize, bool)>, include_action: bool) -> PyResult<Self> {
-        let shapes = tasks
-            .into_iter()
-            .map(|(obs_dim, act_dim, discrete)| TaskShape {
-                obs_dim,
-                act_dim,
-                discrete,
+    fn new(
+        tasks: Vec<(Bound<'_, PyAny>, Bound<'_, PyAny>, bool)>,
+        include_action: bool,
+    ) -> PyResult<Self> {
+        guard(|| {
+            let mut shapes = Vec::with_capacity(tasks.len());
+            for (k, (obs_dim, act_dim, discrete)) in tasks.iter().enumerate() {
+                shapes.push(TaskShape {
+                    obs_dim: dim_arg(obs_dim, &format!("tasks[{k}].obs_dim"))?,
+                    act_dim: dim_arg(act_dim, &format!("tasks[{k}].act_dim"))?,
+                    discrete: *discrete,
+                });
+            }
+            Ok(PyFeatureLayout {
+                inner: Layout::new(shapes, include_action)?,
             })
-            .collect();
-        Ok(PyFeatureLayout {
-            inner: Layout::new(shapes, include_action)?,
         })
     }
     #[getter]
@@ -700,49 +921,52 @@ fn build_inputs(
     layout: PyRef<'_, PyFeatureLayout>,
     obs: PyReadonlyArray2<'_, f32>,
     act: Option<PyReadonlyArray2<'_, f32>>,
-    task: i64,
+    task: &Bound<'_, PyAny>,
     task_ids: Option<PyReadonlyArray1<'_, i64>>,
     obs_rms: Option<PyRef<'_, PyRunningMeanStd>>,
     eps: f64,
     clip: Option<f32>,
     out: Bound<'_, PyArray2<f32>>,
 ) -> PyResult<()> {
-    let rows = obs.shape()[0];
-    expect_shape("out", out.shape(), &[rows, layout.inner.width()])?;
-    let obs_s = contiguous(&obs, "obs")?;
-    let act_s = match &act {
-        Some(a) => Some((contiguous(a, "act")?, a.shape()[1])),
-        None => None,
-    };
-    let ids = match &task_ids {
-        Some(ids) => TaskIds::PerRow(contiguous(ids, "task")?),
-        None => TaskIds::One(task),
-    };
-    let stats = obs_rms.map(|r| {
-        let mean: Vec<f32> = r.inner.mean().iter().map(|m| *m as f32).collect();
-        (mean, r.inner.inv_std(eps))
-    });
-    let norm = stats.as_ref().map(|(m, s)| Normalizer {
-        mean: m,
-        inv_std: s,
-        clip: clip.unwrap_or(f32::INFINITY),
-    });
-    let mut out_rw = out
-        .try_readwrite()
-        .map_err(|_| PyValueError::new_err("out is already borrowed"))?;
-    let out_s = out_rw
-        .as_slice_mut()
-        .map_err(|_| PyValueError::new_err("out must be a C-contiguous array"))?;
-    let l = &layout.inner;
-    let cols = obs.shape()[1];
-    let run =
-        |o: &mut [f32]| features::build_inputs(l, obs_s, cols, act_s, ids, norm.as_ref(), rows, o);
-    if rows * l.width() > RELEASE_GIL_ABOVE {
-        py.detach(|| run(out_s))?;
-    } else {
-        run(out_s)?;
-    }
-    Ok(())
+    guard(|| {
+        let rows = obs.shape()[0];
+        expect_shape("out", out.shape(), &[rows, layout.inner.width()])?;
+        let obs_s = contiguous(&obs, "obs")?;
+        let act_s = match &act {
+            Some(a) => Some((contiguous(a, "act")?, a.shape()[1])),
+            None => None,
+        };
+        let ids = match &task_ids {
+            Some(ids) => TaskIds::PerRow(contiguous(ids, "task")?),
+            None => TaskIds::One(i64_arg(task, "task")?),
+        };
+        let stats = obs_rms.map(|r| {
+            let mean: Vec<f32> = r.inner.mean().iter().map(|m| *m as f32).collect();
+            (mean, r.inner.inv_std(eps))
+        });
+        let norm = stats.as_ref().map(|(m, s)| Normalizer {
+            mean: m,
+            inv_std: s,
+            clip: clip.unwrap_or(f32::INFINITY),
+        });
+        let mut out_rw = out
+            .try_readwrite()
+            .map_err(|_| PyValueError::new_err("out is already borrowed"))?;
+        let out_s = out_rw
+            .as_slice_mut()
+            .map_err(|_| PyValueError::new_err("out must be a C-contiguous array"))?;
+        let l = &layout.inner;
+        let cols = obs.shape()[1];
+        let run = |o: &mut [f32]| {
+            features::build_inputs(l, obs_s, cols, act_s, ids, norm.as_ref(), rows, o)
+        };
+        if rows * l.width() > RELEASE_GIL_ABOVE {
+            py.detach(|| run(out_s))?;
+        } else {
+            run(out_s)?;
+        }
+        Ok(())
+    })
 }
 
 /// A compiled inference plan of an MLP over borrowed float32 parameter arrays.
@@ -763,45 +987,47 @@ impl PyMlpPlan {
         biases: Vec<Option<Py<PyArray1<f32>>>>,
         activations: Vec<String>,
     ) -> PyResult<Self> {
-        if weights.len() != biases.len() || weights.len() != activations.len() {
-            return Err(PyValueError::new_err(format!(
-                "weights, biases and activations must have the same length, got {}, {} and {}",
-                weights.len(),
-                biases.len(),
-                activations.len()
-            )));
-        }
-        let acts = activations
-            .iter()
-            .map(|a| Activation::parse(a))
-            .collect::<Result<Vec<_>, _>>()?;
-        let mut dims = Vec::with_capacity(weights.len());
-        for (k, w) in weights.iter().enumerate() {
-            let w = w.bind(py);
-            if !w.is_c_contiguous() {
+        guard(|| {
+            if weights.len() != biases.len() || weights.len() != activations.len() {
                 return Err(PyValueError::new_err(format!(
-                    "weights[{k}] must be C-contiguous"
+                    "weights, biases and activations must have the same length, got {}, {} and {}",
+                    weights.len(),
+                    biases.len(),
+                    activations.len()
                 )));
             }
-            let (n_out, n_in) = (w.shape()[0], w.shape()[1]);
-            if let Some(b) = &biases[k] {
-                let b = b.bind(py);
-                if !b.is_c_contiguous() || b.shape() != [n_out] {
+            let acts = activations
+                .iter()
+                .map(|a| Activation::parse(a))
+                .collect::<Result<Vec<_>, _>>()?;
+            let mut dims = Vec::with_capacity(weights.len());
+            for (k, w) in weights.iter().enumerate() {
+                let w = w.bind(py);
+                if !w.is_c_contiguous() {
                     return Err(PyValueError::new_err(format!(
-                        "biases[{k}] must be a C-contiguous array of shape ({n_out},)"
+                        "weights[{k}] must be C-contiguous"
                     )));
                 }
+                let (n_out, n_in) = (w.shape()[0], w.shape()[1]);
+                if let Some(b) = &biases[k] {
+                    let b = b.bind(py);
+                    if !b.is_c_contiguous() || b.shape() != [n_out] {
+                        return Err(PyValueError::new_err(format!(
+                            "biases[{k}] must be a C-contiguous array of shape ({n_out},)"
+                        )));
+                    }
+                }
+                dims.push((n_in, n_out));
             }
-            dims.push((n_in, n_out));
-        }
-        let plan = PyMlpPlan {
-            weights,
-            biases,
-            activations: acts,
-            dims,
-        };
-        plan.with_layers(py, mlp::check_layers)?;
-        Ok(plan)
+            let plan = PyMlpPlan {
+                weights,
+                biases,
+                activations: acts,
+                dims,
+            };
+            plan.with_layers(py, mlp::check_layers)?;
+            Ok(plan)
+        })
     }
 
     /// Number of inputs of the first layer.
@@ -826,23 +1052,39 @@ impl PyMlpPlan {
         py: Python<'py>,
         x: PyReadonlyArray2<'py, f32>,
     ) -> PyResult<Bound<'py, PyArray2<f32>>> {
-        let rows = x.shape()[0];
-        expect_shape("x", x.shape(), &[rows, self.n_in()])?;
-        let xs = contiguous(&x, "x")?;
-        let n_out = self.n_out();
-        let mut out = Array2::<f32>::zeros((rows, n_out));
-        let o = out
-            .as_slice_mut()
-            .ok_or_else(|| PyValueError::new_err("alloc"))?;
-        let big = rows * self.flops_per_row() > 64 * RELEASE_GIL_ABOVE;
-        self.with_layers(py, |layers| {
-            if big {
-                py.detach(|| mlp::forward(layers, xs, rows, o))
-            } else {
-                mlp::forward(layers, xs, rows, o)
-            }
-        })?;
-        Ok(PyArray2::from_owned_array(py, out))
+        guard(|| {
+            let rows = x.shape()[0];
+            expect_shape("x", x.shape(), &[rows, self.n_in()])?;
+            let xs = contiguous(&x, "x")?;
+            let n_out = self.n_out();
+            // the output plus two intermediate activations of the widest layer
+            let widest = self
+                .dims
+                .iter()
+                .map(|(i, o)| (*i).max(*o))
+                .max()
+                .unwrap_or(0);
+            check_bytes(
+                &format!("x with {rows} rows (the activations of the forward pass)"),
+                rows as u128,
+                4 * (n_out as u128 + 2 * widest as u128),
+            )?;
+            let values = try_vec(&format!("x with {rows} rows"), rows * n_out, 0.0f32)?;
+            let mut out = Array2::from_shape_vec((rows, n_out), values)
+                .map_err(|e| PyValueError::new_err(e.to_string()))?;
+            let o = out
+                .as_slice_mut()
+                .ok_or_else(|| PyValueError::new_err("alloc"))?;
+            let big = rows * self.flops_per_row() > 64 * RELEASE_GIL_ABOVE;
+            self.with_layers(py, |layers| {
+                if big {
+                    py.detach(|| mlp::forward(layers, xs, rows, o))
+                } else {
+                    mlp::forward(layers, xs, rows, o)
+                }
+            })?;
+            Ok(PyArray2::from_owned_array(py, out))
+        })
     }
 }
 
@@ -905,13 +1147,15 @@ pub struct PyBernoulli {
 impl PyBernoulli {
     #[new]
     #[pyo3(signature = (lam, seed))]
-    fn new(lam: f64, seed: u64) -> PyResult<Self> {
-        Ok(PyBernoulli {
-            inner: Bernoulli::new(lam, seed)?,
+    fn new(lam: f64, seed: &Bound<'_, PyAny>) -> PyResult<Self> {
+        guard(|| {
+            Ok(PyBernoulli {
+                inner: Bernoulli::new(lam, u64_arg(seed, "seed")?)?,
+            })
         })
     }
-    fn step(&mut self) -> bool {
-        self.inner.step()
+    fn step(&mut self) -> PyResult<bool> {
+        guard(|| Ok(self.inner.step()))
     }
     #[getter]
     fn lam(&self) -> f64 {
@@ -930,9 +1174,22 @@ impl PyBernoulli {
         self.inner.rng_state()
     }
     /// Restores (lam, rng_state, steps, reviews).
-    fn restore(&mut self, lam: f64, rng_state: [u64; 4], steps: u64, reviews: u64) -> PyResult<()> {
-        self.inner = Bernoulli::from_parts(lam, rng_state, steps, reviews)?;
-        Ok(())
+    fn restore(
+        &mut self,
+        lam: f64,
+        rng_state: &Bound<'_, PyAny>,
+        steps: &Bound<'_, PyAny>,
+        reviews: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
+        guard(|| {
+            self.inner = Bernoulli::from_parts(
+                lam,
+                rng_state_arg(rng_state, "rng_state")?,
+                u64_arg(steps, "steps")?,
+                u64_arg(reviews, "reviews")?,
+            )?;
+            Ok(())
+        })
     }
 }
 
@@ -947,12 +1204,14 @@ impl PyForgettingCurve {
     #[new]
     #[pyo3(signature = (initial_strength, growth, threshold))]
     fn new(initial_strength: f64, growth: f64, threshold: f64) -> PyResult<Self> {
-        Ok(PyForgettingCurve {
-            inner: ForgettingCurve::new(initial_strength, growth, threshold)?,
+        guard(|| {
+            Ok(PyForgettingCurve {
+                inner: ForgettingCurve::new(initial_strength, growth, threshold)?,
+            })
         })
     }
-    fn step(&mut self) -> bool {
-        self.inner.step()
+    fn step(&mut self) -> PyResult<bool> {
+        guard(|| Ok(self.inner.step()))
     }
     #[getter]
     fn retention(&self) -> f64 {
@@ -994,20 +1253,22 @@ impl PyForgettingCurve {
         growth: f64,
         threshold: f64,
         strength: f64,
-        since_review: u64,
-        steps: u64,
-        reviews: u64,
+        since_review: &Bound<'_, PyAny>,
+        steps: &Bound<'_, PyAny>,
+        reviews: &Bound<'_, PyAny>,
     ) -> PyResult<()> {
-        self.inner = ForgettingCurve::from_parts(
-            initial_strength,
-            growth,
-            threshold,
-            strength,
-            since_review,
-            steps,
-            reviews,
-        )?;
-        Ok(())
+        guard(|| {
+            self.inner = ForgettingCurve::from_parts(
+                initial_strength,
+                growth,
+                threshold,
+                strength,
+                u64_arg(since_review, "since_review")?,
+                u64_arg(steps, "steps")?,
+                u64_arg(reviews, "reviews")?,
+            )?;
+            Ok(())
+        })
     }
 }
 
@@ -1028,5 +1289,7 @@ fn _rust(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(bce_with_logits, m)?)?;
     m.add_function(wrap_pyfunction!(build_inputs, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("MAX_ALLOC_BYTES", limits::MAX_ALLOC_BYTES)?;
+    m.add("MAX_DIM", limits::MAX_DIM)?;
     Ok(())
 }

@@ -4,6 +4,17 @@
 use crate::error::{CoreError, CoreResult};
 use crate::rng::Rng;
 
+/// Checks restored counters: neither the reviews nor the steps since the last review can
+/// outnumber the steps.
+fn check_counts(steps: u64, reviews: u64, since_review: u64) -> CoreResult<()> {
+    if reviews > steps || since_review > steps {
+        return Err(CoreError::value(format!(
+            "inconsistent schedule state: steps {steps}, reviews {reviews}, since_review {since_review} (neither may exceed steps)"
+        )));
+    }
+    Ok(())
+}
+
 /// Review with probability λ at every iteration.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Bernoulli {
@@ -31,6 +42,7 @@ impl Bernoulli {
     /// Restores a schedule from its parts (see the accessors).
     pub fn from_parts(lam: f64, rng_state: [u64; 4], steps: u64, reviews: u64) -> CoreResult<Self> {
         let mut s = Bernoulli::new(lam, 0)?;
+        check_counts(steps, reviews, 0)?;
         s.rng = Rng::from_state(rng_state)?;
         s.steps = steps;
         s.reviews = reviews;
@@ -38,9 +50,9 @@ impl Bernoulli {
     }
 
     pub fn step(&mut self) -> bool {
-        self.steps += 1;
+        self.steps = self.steps.saturating_add(1);
         let review = self.rng.next_f64() < self.lam;
-        self.reviews += review as u64;
+        self.reviews = self.reviews.saturating_add(review as u64);
         review
     }
 
@@ -116,6 +128,7 @@ impl ForgettingCurve {
                 "strength must be a finite number > 0, got {strength}"
             )));
         }
+        check_counts(steps, reviews, since_review)?;
         s.strength = strength;
         s.since_review = since_review;
         s.steps = steps;
@@ -129,12 +142,12 @@ impl ForgettingCurve {
     }
 
     pub fn step(&mut self) -> bool {
-        self.steps += 1;
-        self.since_review += 1;
+        self.steps = self.steps.saturating_add(1);
+        self.since_review = self.since_review.saturating_add(1);
         if self.retention() < self.threshold {
             self.since_review = 0;
             self.strength *= self.growth;
-            self.reviews += 1;
+            self.reviews = self.reviews.saturating_add(1);
             true
         } else {
             false
