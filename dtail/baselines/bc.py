@@ -27,6 +27,8 @@ from dtail.agents.core.checkpoint import (
     demos_bytes,
     demos_from_bytes,
     read_checkpoint,
+    require_keys,
+    restoring,
     write_checkpoint,
 )
 from dtail.agents.core.config import ConfigDict
@@ -235,16 +237,41 @@ class BC(PolicyPredictor):
     def load(cls, path: str | os.PathLike[str]) -> BC:
         """Restores a model written by `save` (another file raises `ValueError`)."""
         state = read_checkpoint(path, fmt=_FORMAT, versions=(1,), what="BC")
-        demos = [demos_from_bytes(t["demos"]) for t in state["tasks"]]
-        model = cls(state["tasks"][0]["ref"], demos[0], config=state["config"], seed=state["seed"])
-        for t, d in zip(state["tasks"][1:], demos[1:], strict=True):
-            model.add_task(t["ref"], d)
-        model.policy.load_state_dict(state["policy"])
-        model.optimizer.load_state_dict(state["optimizer"])
-        model._rng.bit_generator.state = state["rng"]
-        model.epochs = list(state["epochs"])
-        model.losses = list(state["losses"])
-        model.wall_time_s = float(state["wall_time_s"])
+        keys: dict[str, type | tuple[type, ...]] = {
+            "config": dict,
+            "seed": int,
+            "tasks": list,
+            "policy": dict,
+            "optimizer": dict,
+            "rng": dict,
+            "epochs": list,
+            "losses": list,
+            "wall_time_s": (int, float),
+        }
+        require_keys(state, keys, path=path, what="BC")
+        torch_rng = torch.get_rng_state()
+        try:
+            with restoring(path, "BC"):
+                demos = [
+                    demos_from_bytes(
+                        t["demos"], source=f"{str(path)!r} (demonstrations of task {i})"
+                    )
+                    for i, t in enumerate(state["tasks"])
+                ]
+                model = cls(
+                    state["tasks"][0]["ref"], demos[0], config=state["config"], seed=state["seed"]
+                )
+                for t, d in zip(state["tasks"][1:], demos[1:], strict=True):
+                    model.add_task(t["ref"], d)
+                model.policy.load_state_dict(state["policy"])
+                model.optimizer.load_state_dict(state["optimizer"])
+                model._rng.bit_generator.state = state["rng"]
+                model.epochs = list(state["epochs"])
+                model.losses = list(state["losses"])
+                model.wall_time_s = float(state["wall_time_s"])
+        except BaseException:
+            torch.set_rng_state(torch_rng)  # a failed load leaves no global state behind
+            raise
         return model
 
     def __repr__(self) -> str:

@@ -25,6 +25,7 @@ import io
 import json
 import numbers
 import time
+import warnings
 import zipfile
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass
@@ -38,6 +39,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnv
 
 import dtail
+from dtail._io import atomic_write
 from dtail.baselines._hyperparams import PPOSettings, load_config, resolve_hyperparams
 from dtail.baselines._normalize import (
     NativeVecNormalize,
@@ -54,6 +56,7 @@ from dtail.baselines.padding import (
 )
 from dtail.envs import get_task, make_env
 from dtail.envs.physics import Physics
+from dtail.experts.safe_load import safe_sb3_load, verify_zip, with_checksum_comment
 
 __all__ = ["PPOFineTune", "PhaseRecord"]
 
@@ -455,46 +458,16 @@ class PPOFineTune:
         path.parent.mkdir(parents=True, exist_ok=True)
         buffer = io.BytesIO()
         self.model.save(buffer)
-        tmp = path.with_name(f".{path.name}.tmp")
-        try:
-            with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as archive:
-                archive.writestr(
-                    "meta.json", json.dumps(self._meta(), indent=2, default=_json_default)
-                )
-                archive.writestr("ppo.zip", buffer.getvalue())
-            tmp.replace(path)
-        finally:
-            tmp.unlink(missing_ok=True)
-        return path
+        out = io.BytesIO()
+        with zipfile.ZipFile(out, "w", compression=zipfile.ZIP_DEFLATED) as archive:
+            archive.writestr("meta.json", json.dumps(self._meta(), indent=2, default=_json_default))
+            archive.writestr("ppo.zip", buffer.getvalue())
+        blob = with_checksum_comment(out.getvalue())
+        return atomic_write(path, lambda f: f.write(blob))
 
     @classmethod
-    def load(cls, path: str | Path, *, device: str | None = None) -> PPOFineTune:
-        """Load a model written by `save`; training can continue where it stopped.
-
-        Args:
-            path: the file `save` wrote.
-            device: torch device; ``None``: the saved one.
-
-        Raises:
-            FileNotFoundError: no such file.
-            ValueError: not a `PPOFineTune` file, or one of another format version.
-        """
-        path = Path(path)
-        if not path.exists() and not path.suffix and path.with_suffix(".zip").exists():
-            path = path.with_suffix(".zip")
-        if not path.exists():
-            raise FileNotFoundError(f"no PPOFineTune file at {str(path)!r}")
-        try:
-            with zipfile.ZipFile(path) as archive:
-                meta = json.loads(archive.read("meta.json"))
-                model_bytes = archive.read("ppo.zip")
-        except (zipfile.BadZipFile, KeyError, json.JSONDecodeError) as exc:
-            raise ValueError(f"{str(path)!r} is not a PPOFineTune file: {exc}") from exc
-        if meta.get("format") != _FORMAT or meta.get("format_version") != _FORMAT_VERSION:
-            raise ValueError(
-                f"{str(path)!r} is not a {_FORMAT} file of format version {_FORMAT_VERSION} "
-                f"(got {meta.get('format')!r} version {meta.get('format_version')!r})"
-            )
+    def _from_meta(cls, meta: dict[str, Any], device: str | None) -> PPOFineTune:
+        """An instance with everything of `meta` but the SB3 model (`load`)."""
         obj = cls.__new__(cls)
         obj.seed = int(meta["seed"])
         obj.n_envs = int(meta["n_envs"])
@@ -528,7 +501,57 @@ class PPOFineTune:
         obj._normalizers = {}
         obj._normalizer_states = {int(k): v for k, v in meta["normalizers"].items()}
         obj._new_phase = False
-        obj.model = PPO.load(io.BytesIO(model_bytes), device=obj.device)
+        return obj
+
+    @classmethod
+    def load(cls, path: str | Path, *, device: str | None = None) -> PPOFineTune:
+        """Load a model written by `save`; training can continue where it stopped.
+
+        Args:
+            path: the file `save` wrote.
+            device: torch device; ``None``: the saved one.
+
+        Raises:
+            FileNotFoundError: no such file.
+            ValueError: not a `PPOFineTune` file (a damaged one: CRC-32 or checksum, a
+                missing key, pickled code inside), or one of another format version; the
+                message names `path`.
+        """
+        path = Path(path)
+        if not path.exists() and not path.suffix and path.with_suffix(".zip").exists():
+            path = path.with_suffix(".zip")
+        if not path.exists():
+            raise FileNotFoundError(f"no PPOFineTune file at {str(path)!r}")
+        name = repr(str(path))
+        what = "PPOFineTune file"
+        with verify_zip(path.read_bytes(), name=name, what=what) as archive:
+            if archive.comment == b"":
+                warnings.warn(
+                    f"{name} was saved by an older dtail without a checksum; its members "
+                    "pass their CRC-32 checks, save it again to add one",
+                    stacklevel=2,
+                )
+            try:
+                meta = json.loads(archive.read("meta.json"))
+                model_bytes = archive.read("ppo.zip")
+            except (KeyError, ValueError) as exc:
+                raise ValueError(f"{name} is not a {what}: {exc}") from exc
+        if not isinstance(meta, dict):
+            raise ValueError(f"{name} is not a {what}: meta.json is not a JSON object")
+        if meta.get("format") != _FORMAT or meta.get("format_version") != _FORMAT_VERSION:
+            raise ValueError(
+                f"{str(path)!r} is not a {_FORMAT} file of format version {_FORMAT_VERSION} "
+                f"(got {meta.get('format')!r} version {meta.get('format_version')!r})"
+            )
+        try:
+            obj = cls._from_meta(meta, device)
+        except KeyError as exc:
+            raise ValueError(f"{name}: meta.json has no key {exc.args[0]!r}") from exc
+        except (TypeError, ValueError, IndexError, AttributeError) as exc:
+            raise ValueError(f"{name}: meta.json is inconsistent ({exc})") from exc
+        obj.model = safe_sb3_load(  # type: ignore[assignment]
+            PPO, model_bytes, name=f"{name} (its ppo.zip)", device=obj.device
+        )
         if obj.phase is not None:
             # Re-attach the env of the current phase so that train_* continues; the step
             # counter continues too (its rollout restarts from a fresh reset).

@@ -10,12 +10,11 @@ written, fsynced and renamed over the target, so a crash never leaves a partial 
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import math
 import os
 import warnings
-import zipfile
-import zlib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -26,7 +25,7 @@ from numpy.typing import NDArray
 from dtail._io import atomic_write
 from dtail.data.trajectory import Demonstrations, Domain, Trajectory
 
-__all__ = ["FORMAT_NAME", "FORMAT_VERSION", "load_demos", "save_demos"]
+__all__ = ["FORMAT_NAME", "FORMAT_VERSION", "demos_from_buffer", "load_demos", "save_demos"]
 
 FORMAT_NAME = "dtail.demonstrations"
 """Value of the ``format`` key: tells a dtail demonstrations file from any other ``.npz``."""
@@ -187,35 +186,39 @@ def save_demos(
     return atomic_write(path, lambda f: save(f, **arrays))  # type: ignore[arg-type]
 
 
-def _bad(path: Path, why: str) -> ValueError:
-    return ValueError(f"{str(path)!r} is not a readable dtail demonstrations file: {why}")
+def _bad(name: str, why: str) -> ValueError:
+    return ValueError(f"{name} is not a readable dtail demonstrations file: {why}")
 
 
-def _read_arrays(path: Path) -> dict[str, NDArray[Any]]:
+def _read_arrays(source: Path | io.BytesIO, name: str) -> dict[str, NDArray[Any]]:
+    """Every array of the archive; any failure of the zip or ``.npy`` layers (a truncated
+    file, a flipped bit in a zip header or an array header: `zipfile.BadZipFile`,
+    `RuntimeError` for an "encrypted" flag, `tokenize.TokenError`, `zlib.error`, ...) is a
+    `ValueError` naming `name`. Pickled (object) arrays are refused."""
     try:
-        loaded = np.load(path, allow_pickle=False)
+        loaded = np.load(source, allow_pickle=False)
     except FileNotFoundError:
         raise
-    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as e:
+    except Exception as e:
         raise _bad(
-            path, f"not an .npz archive, or a truncated one ({type(e).__name__}: {e})"
+            name, f"not an .npz archive, or a truncated one ({type(e).__name__}: {e})"
         ) from e
     if not isinstance(loaded, np.lib.npyio.NpzFile):
-        raise _bad(path, "it holds a single .npy array, not an .npz archive")
+        raise _bad(name, "it holds a single .npy array, not an .npz archive")
     with loaded:
         keys = set(loaded.files)
         if "format" not in keys:
-            raise _bad(path, "no 'format' key, so it was not written by dtail's save_demos")
+            raise _bad(name, "no 'format' key, so it was not written by dtail's save_demos")
         try:
             out = {key: loaded[key] for key in loaded.files}
-        except (ValueError, OSError, EOFError, zipfile.BadZipFile, zlib.error, KeyError) as e:
-            raise _bad(path, f"truncated or corrupted ({type(e).__name__}: {e})") from e
+        except Exception as e:  # zip/npy layers of a damaged file raise many types
+            raise _bad(name, f"truncated or corrupted ({type(e).__name__}: {e})") from e
     return out
 
 
-def _str_of(arr: NDArray[Any], key: str, path: Path) -> str:
+def _str_of(arr: NDArray[Any], key: str, name: str) -> str:
     if arr.shape != () or arr.dtype.kind != "U":
-        raise _bad(path, f"{key!r} must be a string, got dtype {arr.dtype} shape {arr.shape}")
+        raise _bad(name, f"{key!r} must be a string, got dtype {arr.dtype} shape {arr.shape}")
     return str(arr[()])
 
 
@@ -225,44 +228,55 @@ def load_demos(path: str | os.PathLike[str]) -> Demonstrations:
     Raises:
         FileNotFoundError: `path` does not exist.
         ValueError: the file is not a dtail demonstrations file (another ``.npz``, a text
-            file), is truncated or was modified (checksum mismatch), or was written by a
-            newer dtail with a format version this one can't read.
+            file), is truncated or was modified (checksum mismatch, or any damage to the
+            zip or array headers), or was written by a newer dtail with a format version
+            this one can't read. The message names `path`.
     """
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"no demonstrations file at {str(path)!r}")
-    arrays = _read_arrays(path)
-    fmt = _str_of(arrays["format"], "format", path)
+    return _load(path, repr(str(path)))
+
+
+def demos_from_buffer(data: bytes, *, source: str) -> Demonstrations:
+    """Reads the bytes of a file written by `save_demos` (e.g. kept inside a checkpoint),
+    with the checks of `load_demos`; error messages name `source`."""
+    return _load(io.BytesIO(data), source)
+
+
+def _load(source: Path | io.BytesIO, name: str) -> Demonstrations:
+    arrays = _read_arrays(source, name)
+    fmt = _str_of(arrays["format"], "format", name)
     if fmt != FORMAT_NAME:
-        raise _bad(path, f"its format is {fmt!r}, not {FORMAT_NAME!r}")
+        raise _bad(name, f"its format is {fmt!r}, not {FORMAT_NAME!r}")
     if "format_version" not in arrays or arrays["format_version"].shape != ():
-        raise _bad(path, "no scalar 'format_version' key")
+        raise _bad(name, "no scalar 'format_version' key")
     version_arr = arrays["format_version"]
     if version_arr.dtype.kind not in "iu":
-        raise _bad(path, f"'format_version' must be an integer, got dtype {version_arr.dtype}")
+        raise _bad(name, f"'format_version' must be an integer, got dtype {version_arr.dtype}")
     version = int(version_arr)
     if version > FORMAT_VERSION:
         raise ValueError(
-            f"{str(path)!r} has format version {version}, newer than the {FORMAT_VERSION} "
+            f"{name} has format version {version}, newer than the {FORMAT_VERSION} "
             "this dtail reads; upgrade dtail to load it"
         )
     if version < 1:
-        raise _bad(path, f"unknown format version {version}")
+        raise _bad(name, f"unknown format version {version}")
     missing = [key for key in (*_ARRAY_KEYS, "checksum") if key not in arrays]
     if missing:
-        raise _bad(path, f"missing keys {missing}")
-    stored = _str_of(arrays["checksum"], "checksum", path)
+        raise _bad(name, f"missing keys {missing}")
+    stored = _str_of(arrays["checksum"], "checksum", name)
     actual = _checksum(arrays)
     if stored != actual:
         raise _bad(
-            path,
+            name,
             f"checksum mismatch (stored sha256 {stored[:16]}…, contents hash to "
             f"{actual[:16]}…): the file was modified or corrupted",
         )
     try:
         return _decode(arrays)
-    except (ValueError, TypeError, KeyError, json.JSONDecodeError) as e:
-        raise _bad(path, f"inconsistent contents ({type(e).__name__}: {e})") from e
+    except (ValueError, TypeError, KeyError, IndexError, UnicodeDecodeError) as e:
+        raise _bad(name, f"inconsistent contents ({type(e).__name__}: {e})") from e
 
 
 def _decode(arrays: Mapping[str, NDArray[Any]]) -> Demonstrations:

@@ -15,7 +15,6 @@ import functools
 import json
 import numbers
 import time
-import zipfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -219,29 +218,40 @@ def train_expert(
 def save_expert(model: BaseAlgorithm, path: str | Path) -> Path:
     """Save ``model`` as a zip and, if it has one, its VecNormalize beside it.
 
+    Both files are written atomically (temporary file + rename); the zip's comment holds a
+    SHA-256 of its members and of the VecNormalize file, verified by `load_expert`.
+
     Returns:
         The path of the zip.
     """
+    import io
+    import pickle
+
+    from dtail._io import atomic_write
+    from dtail.experts.safe_load import with_checksum_comment
+
     path = Path(path)
     if path.suffix != ".zip":
         path = path.with_name(path.name + ".zip")
     path.parent.mkdir(parents=True, exist_ok=True)
-    model.save(path)
+    buf = io.BytesIO()
+    model.save(buf)
+    stats = b""
     vec_normalize = model.get_vec_normalize_env()
     if vec_normalize is not None:
-        vec_normalize.save(str(vecnormalize_path(path)))
+        stats = pickle.dumps(vec_normalize)  # what VecNormalize.save writes
+        atomic_write(vecnormalize_path(path), lambda f: f.write(stats))
+    else:
+        vecnormalize_path(path).unlink(missing_ok=True)  # stale statistics of another model
+    blob = with_checksum_comment(buf.getvalue(), extra=stats)
+    atomic_write(path, lambda f: f.write(blob))
     return path
 
 
-def _read_zip_data(path: Path) -> dict[str, Any]:
-    try:
-        with zipfile.ZipFile(path) as archive:
-            data = json.loads(archive.read("data"))
-    except (zipfile.BadZipFile, KeyError, json.JSONDecodeError) as e:
-        raise ValueError(f"{path} is not a stable-baselines3 model zip: {e}") from e
-    if not isinstance(data, dict):
-        raise ValueError(f"{path} is not a stable-baselines3 model zip (bad 'data' member)")
-    return data
+def _read_zip_data(path: Path, extra: bytes | None = None) -> dict[str, Any]:
+    from dtail.experts.safe_load import read_sb3_zip
+
+    return read_sb3_zip(path, name=str(path), extra=extra)
 
 
 def load_expert(
@@ -273,7 +283,11 @@ def load_expert(
         path = path.with_name(path.name + ".zip")
     if not path.is_file():
         raise FileNotFoundError(f"no expert model at {path}")
-    data = _read_zip_data(path)
+    from dtail.experts.safe_load import safe_sb3_load, safe_vecnormalize_load
+
+    stats = vecnormalize_path(path)
+    stats_bytes = stats.read_bytes() if stats.is_file() else None
+    data = _read_zip_data(path, stats_bytes)
     if algo is None:
         algo = data.get("dtail_algo")
         if algo is None:
@@ -282,20 +296,19 @@ def load_expert(
                 f"{' | '.join(repr(a) for a in RL_ALGOS)}"
             )
     cls = _algo_class(str(algo))
-    stats = vecnormalize_path(path)
-    if not stats.is_file():
-        return cls.load(path, device=device)
+    if stats_bytes is None:
+        return safe_sb3_load(cls, path, name=str(path), device=device)
     task = data.get("dtail_task")
     if task is None:
         raise ValueError(
             f"{path} has VecNormalize statistics ({stats}) but records no dtail task to "
             "rebuild its env"
         )
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+    from stable_baselines3.common.vec_env import DummyVecEnv
 
     physics = data.get("dtail_physics") or None
     venv = DummyVecEnv([functools.partial(_monitored_env, str(task), 0, physics)])
-    vec_normalize = VecNormalize.load(str(stats), venv)
+    vec_normalize = safe_vecnormalize_load(stats_bytes, venv, name=str(stats))
     vec_normalize.training = False
     vec_normalize.norm_reward = False
-    return cls.load(path, env=vec_normalize, device=device)
+    return safe_sb3_load(cls, path, name=str(path), env=vec_normalize, device=device)

@@ -37,6 +37,8 @@ from dtail.agents.core.checkpoint import (
     demos_bytes,
     demos_from_bytes,
     read_checkpoint,
+    require_keys,
+    restoring,
     write_checkpoint,
 )
 from dtail.agents.core.config import ConfigDict
@@ -788,7 +790,10 @@ class AdversarialAgent(PolicyPredictor):
         state = read_checkpoint(
             path, fmt=cls.checkpoint_format, versions=cls.checkpoint_versions, what=cls.name
         )
-        saved = cls.config_class.from_dict(state["config"])
+        what = cls.name
+        require_keys(state, cls._checkpoint_keys(), path=path, what=what)
+        with restoring(path, what):
+            saved = cls.config_class.from_dict(state["config"])
         if config is not None:
             want = cls.config_class.from_dict(config) if isinstance(config, Mapping) else config
             diff = {k: (v, w) for k, v in saved.to_dict().items() if (w := want.to_dict()[k]) != v}
@@ -796,15 +801,63 @@ class AdversarialAgent(PolicyPredictor):
                 raise ValueError(
                     f"{path} is a checkpoint of another configuration: {diff} (saved, given)"
                 )
-        demos = [demos_from_bytes(t["demos"]) for t in state["tasks"]]
-        agent = cls(
-            state["tasks"][0]["ref"],
-            demos[0],
-            config=saved,
-            seed=state["seed"],
-            tensorboard_log=tensorboard_log,
-            verbose=verbose,
-        )
+        with restoring(path, what):
+            demos = [
+                demos_from_bytes(t["demos"], source=f"{str(path)!r} (demonstrations of task {i})")
+                for i, t in enumerate(state["tasks"])
+            ]
+            replays = {
+                int(c): buffer_from_bytes(b, source=f"{str(path)!r} (replay buffer of task {c})")
+                for c, b in state["agent_replays"].items()
+            }
+        torch_rng = torch.get_rng_state()
+        agent: A | None = None
+        try:
+            with restoring(path, what):
+                agent = cls(
+                    state["tasks"][0]["ref"],
+                    demos[0],
+                    config=saved,
+                    seed=state["seed"],
+                    tensorboard_log=tensorboard_log,
+                    verbose=verbose,
+                )
+                agent._restore(state, demos, replays)
+        except BaseException:
+            torch.set_rng_state(torch_rng)  # a failed load leaves no global state behind
+            if agent is not None:
+                agent.close()
+            raise
+        return agent
+
+    @classmethod
+    def _checkpoint_keys(cls) -> dict[str, type | tuple[type, ...]]:
+        """The top-level entries a checkpoint of this agent must hold, with their types."""
+        return {
+            "config": dict,
+            "seed": int,
+            "tasks": list,
+            "embedding": dict,
+            "log_std": torch.Tensor,
+            "critic": dict,
+            "discriminators": list,
+            "disc_optimizers": list,
+            "policy_optimizer": dict,
+            "rng": dict,
+            "torch_rng": torch.Tensor,
+            "counters": dict,
+            "history": list,
+            "agent_replays": dict,
+        }
+
+    def _restore(
+        self,
+        state: Mapping[str, Any],
+        demos: list[Demonstrations],
+        replays: dict[int, ReplayBuffer],
+    ) -> None:
+        """Puts a checkpoint's state into this freshly built agent (`load`)."""
+        agent = self
         for t, d in zip(state["tasks"][1:], demos[1:], strict=True):
             agent._add_task(t["ref"], d)
         pol = agent.policy
@@ -813,24 +866,28 @@ class AdversarialAgent(PolicyPredictor):
             pol.generators.load_state_dict(state["generators"])
         else:  # DTAIL-GAN checkpoints written before per-task generators existed
             pol.generators[0].load_state_dict(state["generator"])
+        if state["log_std"].shape != pol.log_std.shape:
+            raise ValueError(
+                f"'log_std' has shape {tuple(state['log_std'].shape)}, "
+                f"expected {tuple(pol.log_std.shape)}"
+            )
         with torch.no_grad():
             pol.log_std.copy_(state["log_std"])
         pol.critic.load_state_dict(state["critic"])
-        agent.discriminators.load_state_dict(state)
+        agent.discriminators.load_state_dict(dict(state))
         agent.policy_optimizer.load_state_dict(state["policy_optimizer"])
         for s, t in zip(agent.tasks, state["tasks"], strict=True):
             if t["buffer_rng"] is not None and s.buffer is not None:
                 s.buffer.set_rng_state(t["buffer_rng"])
         agent._rng.bit_generator.state = state["rng"]
-        torch.set_rng_state(state["torch_rng"])
-        agent.counters.iteration = state["counters"]["iteration"]
+        agent.counters.iteration = int(state["counters"]["iteration"])
         agent.counters.phases = {k: Phase(**v) for k, v in state["counters"]["phases"].items()}
         agent.history = list(state["history"])
-        agent._replays = {int(c): buffer_from_bytes(b) for c, b in state["agent_replays"].items()}
+        agent._replays = replays
         agent.best = state.get("best")
         agent._reward_stats = {int(k): dict(v) for k, v in state.get("reward_stats", {}).items()}
         agent._load_extra_state(state)
-        return agent
+        torch.set_rng_state(state["torch_rng"])
 
     def close(self) -> None:
         """Closes the agent's envs and TensorBoard writer."""
