@@ -193,9 +193,11 @@ def verify_zip(blob: bytes, *, name: str, what: str, extra: bytes | None = None)
         elif comment:
             raise ValueError("its zip comment is not a dtail checksum")
     except ValueError as e:
-        raise ValueError(f"{name} is not a readable {what}: {e}") from e
+        raise ValueError(f"{name} is not a {what}, or a damaged one: {e}") from e
     except Exception as e:  # BadZipFile, RuntimeError (encrypted flag), zlib.error, ...
-        raise ValueError(f"{name} is not a readable {what}: {type(e).__name__}: {e}") from e
+        raise ValueError(
+            f"{name} is not a {what}, or a damaged one: {type(e).__name__}: {e}"
+        ) from e
     return archive
 
 
@@ -214,10 +216,10 @@ def read_sb3_zip(
             data = json.loads(archive.read("data"))
         except Exception as e:
             raise ValueError(
-                f"{name} is not a readable {what}: no JSON 'data' member ({type(e).__name__}: {e})"
+                f"{name} is not a {what}: no JSON 'data' member ({type(e).__name__}: {e})"
             ) from e
     if not isinstance(data, dict):
-        raise ValueError(f"{name} is not a readable {what}: its 'data' member is not a dict")
+        raise ValueError(f"{name} is not a {what}: its 'data' member is not a dict")
     return data
 
 
@@ -257,11 +259,13 @@ def safe_sb3_load(
             warnings.filterwarnings("ignore", message="Could not deserialize object")
             return cls.load(file, custom_objects=custom, **kwargs)
     except (KeyError, TypeError, AttributeError, RuntimeError, AssertionError) as e:
-        raise ValueError(f"{name} is not a readable {what}: {type(e).__name__}: {e}") from e
+        raise ValueError(
+            f"{name} is not a {what}, or a damaged one: {type(e).__name__}: {e}"
+        ) from e
     except ValueError as e:
         if name in str(e):
             raise
-        raise ValueError(f"{name} is not a readable {what}: {e}") from e
+        raise ValueError(f"{name} is not a {what}, or a damaged one: {e}") from e
 
 
 def safe_vecnormalize_load(data: bytes, venv: VecEnv, *, name: str) -> VecNormalize:

@@ -311,4 +311,6 @@ def load_expert(
     vec_normalize = safe_vecnormalize_load(stats_bytes, venv, name=str(stats))
     vec_normalize.training = False
     vec_normalize.norm_reward = False
-    return safe_sb3_load(cls, path, name=str(path), env=vec_normalize, device=device)
+    return safe_sb3_load(
+        cls, path, name=str(path), extra=stats_bytes, env=vec_normalize, device=device
+    )

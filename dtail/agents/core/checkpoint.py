@@ -193,7 +193,13 @@ def _read_container(path: Path, data: bytes, *, fmt: str, what: str) -> Any:
             f"checksum mismatch (stored sha256 {str(header['payload_sha256'])[:16]}…, contents "
             f"hash to {actual[:16]}…): the file was modified or corrupted"
         )
-    return safe_torch_load(io.BytesIO(payload))
+    state = safe_torch_load(io.BytesIO(payload))
+    if isinstance(state, dict) and state.get("format_version") != header["format_version"]:
+        raise bad(
+            f"its header says format version {header['format_version']!r}, its payload "
+            f"{state.get('format_version')!r}: corrupted"
+        )
+    return state
 
 
 def read_checkpoint(
