@@ -57,8 +57,30 @@ def run_info(cfg: DictConfig) -> dict[str, Any]:
     return {}
 
 
-def run_job(cfg: DictConfig) -> dict[str, Any]:
-    """Runs `cfg.job` and returns its result."""
+def _command_line_overrides() -> list[str] | None:
+    """The Hydra overrides of the running `dtail` command (None outside one)."""
+    from hydra.core.hydra_config import HydraConfig
+
+    if not HydraConfig.initialized():
+        return None
+    try:
+        return [str(o) for o in HydraConfig.get().overrides.task]
+    except Exception:  # a config composed without its hydra node
+        return None
+
+
+def run_job(cfg: DictConfig, *, overrides: list[str] | None = None) -> dict[str, Any]:
+    """Checks the whole config (`dtail.validation.validate_config`), then runs `cfg.job` and
+    returns its result. Every problem of the config is reported at once, as a `SystemExit`
+    with one message, before any expert, demonstration or training work.
+
+    Args:
+        cfg: the composed config.
+        overrides: the command line's overrides (default: those of the running Hydra app,
+            if any); they tell which config groups were chosen.
+    """
+    from dtail.validation import ConfigProblems, validate_config
+
     job = cfg.get("job")
     if job not in JOBS:
         raise SystemExit(f"dtail: unknown job {job!r}; known jobs: {', '.join(sorted(JOBS))}")
@@ -67,6 +89,12 @@ def run_job(cfg: DictConfig) -> dict[str, Any]:
         fn = getattr(importlib.import_module(module), func)
     except ImportError as e:
         raise SystemExit(f"dtail: job {job!r} is not available in this installation: {e}") from e
+    try:
+        validate_config(
+            cfg, overrides=_command_line_overrides() if overrides is None else overrides
+        )
+    except ConfigProblems as e:
+        raise SystemExit(str(e)) from None
     return fn(cfg)
 
 

@@ -93,13 +93,16 @@ class DTAILGANConfig(AdversarialConfig):
         "distill_weight",
     )
 
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        if self.learner == "trpo" and (self.ppo_bc_weight > 0 or self.distill_weight > 0):
-            raise ValueError(
+    def _value_problems(self, skip: set[str]) -> list[str]:
+        problems = super()._value_problems(skip)
+        if not skip & {"learner", "ppo_bc_weight", "distill_weight"} and (
+            self.learner == "trpo" and (self.ppo_bc_weight > 0 or self.distill_weight > 0)
+        ):
+            problems.append(
                 "ppo_bc_weight and distill_weight are terms of the PPO loss; "
                 "set them to 0 with learner='trpo'"
             )
+        return problems
 
 
 class DTAILGAN(AdversarialAgent):
@@ -344,7 +347,7 @@ class DTAILGAN(AdversarialAgent):
             callback: called after every iteration with the agent and its stats; returning
                 False stops training.
         """
-        self._check_steps(total_timesteps)
+        self._check_steps(total_timesteps, checkpoint_every)
         if self.target is not None:
             raise RuntimeError(
                 "train() is the source phase; this agent is already adapting (use adapt())"
@@ -372,7 +375,7 @@ class DTAILGAN(AdversarialAgent):
         schedule given must then be of the kind it was checkpointed with, and its saved
         state is restored into it.
         """
-        self._check_steps(total_timesteps)
+        self._check_steps(total_timesteps, checkpoint_every)
         if not isinstance(schedule, Schedule):
             raise TypeError(f"schedule must be a dtail schedule, got {type(schedule).__name__}")
         ref = as_task_ref(target_task)

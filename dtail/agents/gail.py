@@ -72,7 +72,7 @@ class GAIL(AdversarialAgent):
         """Trains until the training phase has `total_timesteps` env steps (a resumed
         agent continues where it stopped). `callback(agent, stats)` runs after every
         iteration; returning False stops training."""
-        self._check_steps(total_timesteps)
+        self._check_steps(total_timesteps, checkpoint_every)
         if len(self.tasks) > 1:
             raise RuntimeError("train() is the first task's phase; this agent is fine-tuning")
         return self._loop(
@@ -92,7 +92,7 @@ class GAIL(AdversarialAgent):
         """Continues training on a second task with its own demonstrations and a fresh
         discriminator, the same policy network (zero-padded), no review of the first task:
         plain fine-tuning. `predict(..., task=0)` still acts in the first task."""
-        self._check_steps(total_timesteps)
+        self._check_steps(total_timesteps, checkpoint_every)
         ref = as_task_ref(task)
         if len(self.tasks) == 1:
             if ref == self.source.ref:

@@ -69,6 +69,7 @@ class BCConfig(ConfigDict):
     """Normalized states are clipped to ±obs_clip."""
 
     def __post_init__(self) -> None:
+        super().__post_init__()  # every field against its annotation (ConfigDict)
         for name in ("embedding_hidden", "generator_hidden"):
             setattr(self, name, tuple(int(v) for v in getattr(self, name)))
         if self.activation not in ("tanh", "relu"):

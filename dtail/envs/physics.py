@@ -27,6 +27,7 @@ from gymnasium.utils import RecordConstructorArgs
 
 __all__ = [
     "OVERRIDE_KINDS",
+    "PHYSICS_LIMITS",
     "Physics",
     "PhysicsOverrides",
     "apply_physics",
@@ -42,6 +43,15 @@ OVERRIDE_KINDS: tuple[str, ...] = ("body_mass", "geom_friction", "dof_damping")
 
 _BODY_SELECTOR = "body:"
 
+#: ``kind -> (highest value, the allowed range in words)``: the physically sensible range of
+#: each override's values (bodies a hand or a robot arm moves, MuJoCo friction
+#: coefficients, joint damping). Values outside are refused, naming the range.
+PHYSICS_LIMITS: dict[str, tuple[float, str]] = {
+    "body_mass": (1e4, "(0, 10000] kg"),
+    "geom_friction": (100.0, "[0, 100] (each coefficient)"),
+    "dof_damping": (1e4, "[0, 10000]"),
+}
+
 
 def normalize_physics(physics: Physics | None) -> dict[str, dict[str, Any]]:
     """Validate the kinds and value shapes of ``physics``; return a plain JSON-able copy.
@@ -51,7 +61,7 @@ def normalize_physics(physics: Physics | None) -> dict[str, dict[str, Any]]:
     Raises:
         ValueError: unknown kind (the message lists the kinds), a non-string name, or a value
             that is not a finite non-negative float (3 of them for ``geom_friction``;
-            masses must be positive).
+            masses must be positive) or lies outside its kind's `PHYSICS_LIMITS`.
     """
     if physics is None:
         return {}
@@ -87,6 +97,11 @@ def _normalize_value(kind: str, name: str, value: Any) -> float | list[float]:
         raise ValueError(f"{where} must be finite and non-negative, got {value!r}")
     if kind == "body_mass" and float(array) <= 0:
         raise ValueError(f"{where} must be a positive mass, got {value!r}")
+    high, allowed = PHYSICS_LIMITS[kind]
+    if np.any(array > high):
+        raise ValueError(
+            f"{where} must lie in {allowed} (dtail.envs.physics.PHYSICS_LIMITS), got {value!r}"
+        )
     return [float(x) for x in array] if expected_shape else float(array)
 
 

@@ -18,9 +18,18 @@ from typing import Any, Protocol, runtime_checkable
 import gymnasium as gym
 import numpy as np
 
-from dtail.eval.seeds import eval_seed
+from dtail.eval.seeds import EVAL_SEED_OFFSET, EVAL_SEEDS_PER_RUN, eval_seed
 
-__all__ = ["EvalResult", "Policy", "PolicyLike", "evaluate"]
+__all__ = ["MAX_ENV_SEED", "EvalResult", "Policy", "PolicyLike", "evaluate", "max_eval_base_seed"]
+
+#: The largest reset seed every env takes (NumPy's legacy seeding, e.g. Meta-World's).
+MAX_ENV_SEED: int = 2**32 - 1
+
+
+def max_eval_base_seed(n_episodes: int) -> int:
+    """The largest base seed `evaluate` takes for `n_episodes` episodes: its last episode's
+    seed ``eval_seed(seed, n_episodes - 1)`` must stay at most `MAX_ENV_SEED`."""
+    return (MAX_ENV_SEED - EVAL_SEED_OFFSET - (n_episodes - 1)) // EVAL_SEEDS_PER_RUN
 
 
 @runtime_checkable
@@ -246,8 +255,9 @@ def evaluate(
         The `EvalResult`.
 
     Raises:
-        ValueError: ``n_episodes <= 0`` or above 10,000, bad ``seed``, unknown task, an
-            action of the wrong shape.
+        ValueError: ``n_episodes <= 0`` or above 10,000, bad ``seed`` (negative, or episode
+            seeds past 2**32 - 1: see `max_eval_base_seed`) — all before any env is built —,
+            unknown task, an action of the wrong shape.
         RuntimeError: the env did not report ``info["is_success"]`` at an episode's end.
     """
     if isinstance(n_episodes, bool) or not isinstance(n_episodes, numbers.Integral):
@@ -255,6 +265,12 @@ def evaluate(
     if n_episodes <= 0:
         raise ValueError(f"n_episodes must be >= 1, got n_episodes={n_episodes}")
     seeds = [eval_seed(seed, i) for i in range(int(n_episodes))]  # validates seed and n
+    if seeds[-1] > MAX_ENV_SEED:
+        raise ValueError(
+            f"seed={seed} with n_episodes={n_episodes} derives evaluation episode seeds up to "
+            f"{seeds[-1]} (1_000_000 + 10_000 * seed + i), above 2**32 - 1, the largest seed "
+            f"an env accepts; use seed <= {max_eval_base_seed(int(n_episodes))}"
+        )
 
     from dtail.envs import get_task, make_env
 

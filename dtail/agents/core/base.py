@@ -19,11 +19,12 @@ checkpoints that resume bit-exactly and `predict` live here.
 
 from __future__ import annotations
 
+import numbers
 import os
 import time
 import warnings
 from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar, TypeVar
 
@@ -48,9 +49,10 @@ from dtail.agents.core.policy import Policy, PolicyPredictor
 from dtail.agents.core.rollout import Rollout, collect_rollout
 from dtail.agents.core.tasks import TaskSet, TaskSlot
 from dtail.data import Demonstrations, ReplayBuffer
+from dtail.eval.seeds import CURVE_BASE_SEED_OFFSET, EVAL_SEEDS_PER_RUN
 from dtail.rl import gae
 
-__all__ = ["AdversarialAgent", "AdversarialConfig"]
+__all__ = ["AGENT_SEED_LIMIT", "AdversarialAgent", "AdversarialConfig", "check_agent_seed"]
 
 A = TypeVar("A", bound="AdversarialAgent")
 C = TypeVar("C", bound="AdversarialConfig")
@@ -198,40 +200,40 @@ class AdversarialConfig(ConfigDict):
         "obs_clip",
     )
 
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            if f.name.endswith("_hidden"):
-                setattr(self, f.name, tuple(int(v) for v in getattr(self, f.name)))
+    def _value_problems(self, skip: set[str]) -> list[str]:
+        """The range checks (after `ConfigDict`'s type checks); `skip`: fields of the
+        wrong type, not range-checked."""
+        problems: list[str] = []
+
+        def check(name: str, ok: Callable[[Any], bool], what: str) -> None:
+            v = getattr(self, name)
+            if name not in skip and v is not None and not ok(v):
+                problems.append(f"{name} must {what}, got {v!r}")
+
         for name, allowed in self._choices.items():
-            if getattr(self, name) not in allowed:
-                raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
+            check(name, lambda v, a=allowed: v in a, f"be one of {allowed}")  # type: ignore[misc]
         for name in self._positive_ints:
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v <= 0:
-                raise ValueError(f"{name} must be a positive int, got {v!r}")
+            check(name, lambda v: v > 0, "be a positive int")
         for name in self._nonnegative_ints:
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-                raise ValueError(f"{name} must be an int >= 0, got {v!r}")
-        if self.n_steps is not None and (not isinstance(self.n_steps, int) or self.n_steps <= 0):
-            raise ValueError(f"n_steps must be a positive int or None, got {self.n_steps!r}")
+            check(name, lambda v: v >= 0, "be an int >= 0")
+        check("n_steps", lambda v: v > 0, "be a positive int or None")
         for name in self._unit:
-            v = getattr(self, name)
-            if v is not None and not 0.0 <= v <= 1.0:
-                raise ValueError(f"{name} must lie in [0, 1], got {v!r}")
+            check(name, lambda v: 0.0 <= v <= 1.0, "lie in [0, 1]")
         for name in self._positive:
-            v = getattr(self, name)
-            if v is not None and not v > 0:
-                raise ValueError(f"{name} must be > 0, got {v!r}")
+            check(name, lambda v: v > 0, "be > 0")
         for name in self._nonnegative:
-            if not getattr(self, name) >= 0:
-                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
-        if not 0.0 < self.trpo_line_search_shrink < 1.0:
-            raise ValueError(
-                f"trpo_line_search_shrink must lie in (0, 1), got {self.trpo_line_search_shrink!r}"
-            )
-        if self.selection != "final" and self.eval_every == 0:
-            raise ValueError(f"selection={self.selection!r} needs eval_every > 0")
+            check(name, lambda v: v >= 0, "be >= 0")
+        check("trpo_line_search_shrink", lambda v: 0.0 < v < 1.0, "lie in (0, 1)")
+        check(
+            "eval_episodes",
+            lambda v: v <= EVAL_SEEDS_PER_RUN,
+            f"be at most {EVAL_SEEDS_PER_RUN} (the evaluation seeds per base seed)",
+        )
+        if not skip & {"selection", "eval_every"} and (
+            self.selection != "final" and self.eval_every == 0
+        ):
+            problems.append(f"selection={self.selection!r} needs eval_every > 0")
+        return problems
 
     @classmethod
     def from_dict(cls: type[C], values: Mapping[str, Any]) -> C:
@@ -249,6 +251,29 @@ class AdversarialConfig(ConfigDict):
                 )
                 values.setdefault("selection", "oracle")
         return super().from_dict(values)
+
+
+AGENT_SEED_LIMIT = 2**32
+"""Agents' seeds lie in [0, 2**32): what every env's reset and NumPy's legacy seeding take."""
+
+
+def check_agent_seed(seed: Any, *, eval_every: int = 0) -> int:
+    """`seed` as an agent's seed: an int in [0, 2**32 - 1]; below 10,000 when the agent
+    evaluates during training (`eval_every` > 0), whose curve seeds are 10,000 + seed
+    (`dtail.eval.seeds.curve_base_seed`). Raises `ValueError` naming the range."""
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral):
+        raise ValueError(f"seed must be an int in [0, 2**32 - 1], got {seed!r}")
+    seed = int(seed)
+    if not 0 <= seed < AGENT_SEED_LIMIT:
+        raise ValueError(f"seed must be an int in [0, 2**32 - 1], got {seed}")
+    if eval_every and seed >= CURVE_BASE_SEED_OFFSET:
+        raise ValueError(
+            f"seed must be in [0, {CURVE_BASE_SEED_OFFSET - 1}] when the agent evaluates "
+            f"during training (eval_every={eval_every}): those evaluations use the curve seeds "
+            f"{CURVE_BASE_SEED_OFFSET} + seed; got seed={seed} (eval_every=0 allows seeds up to "
+            "2**32 - 1)"
+        )
+    return seed
 
 
 @dataclass
@@ -308,9 +333,7 @@ class AdversarialAgent(PolicyPredictor):
                 f"got {type(config).__name__}"
             )
         self.config: Any = config or self.config_class()
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise ValueError(f"seed must be an int >= 0, got {seed!r}")
-        self.seed = seed
+        self.seed = seed = check_agent_seed(seed, eval_every=self.config.eval_every)
         self.verbose = verbose
         self.tensorboard_log = None if tensorboard_log is None else str(tensorboard_log)
         self.logger = callbacks.TensorBoardLogger(self.tensorboard_log)
@@ -637,13 +660,15 @@ class AdversarialAgent(PolicyPredictor):
     # -- training loops -------------------------------------------------------------------
 
     @staticmethod
-    def _check_steps(total_timesteps: int) -> None:
-        if (
-            isinstance(total_timesteps, bool)
-            or not isinstance(total_timesteps, int)
-            or total_timesteps <= 0
+    def _check_steps(total_timesteps: int, checkpoint_every: int = 1) -> None:
+        """Refuses a non-positive or non-integral `total_timesteps` or `checkpoint_every`
+        (before any work)."""
+        for name, v in (
+            ("total_timesteps", total_timesteps),
+            ("checkpoint_every", checkpoint_every),
         ):
-            raise ValueError(f"total_timesteps must be a positive int, got {total_timesteps!r}")
+            if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v <= 0:
+                raise ValueError(f"{name} must be a positive int, got {v!r}")
 
     def _loop(
         self: A,
@@ -656,6 +681,7 @@ class AdversarialAgent(PolicyPredictor):
     ) -> A:
         """Iterates until `phase` has `total` env steps: `pick()` names each iteration's
         task; evaluation, selection, logging, checkpoints and the callback follow."""
+        self._check_steps(total, checkpoint_every)
         p = self.counters.phases[phase]
         bar = None
         if self.verbose:

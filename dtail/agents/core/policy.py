@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import math
+import numbers
 from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
@@ -60,6 +61,17 @@ class Policy(nn.Module):
         discrete: bool,
     ) -> None:
         super().__init__()
+        for what, sizes in (
+            ("embedding_hidden", embedding_hidden),
+            ("generator_hidden", generator_hidden),
+            ("critic_hidden", critic_hidden),
+        ):
+            if not all(_positive_int(h) for h in sizes):
+                raise ValueError(
+                    f"{what} must be a list of positive integers (layer sizes), got {list(sizes)!r}"
+                )
+        if not _positive_int(embedding_dim):
+            raise ValueError(f"embedding_dim must be a positive int, got {embedding_dim!r}")
         self.task_heads = task_heads
         self.discrete = discrete
         self.log_std_init = log_std_init
@@ -173,15 +185,26 @@ class Policy(nn.Module):
         rng: np.random.Generator,
     ) -> np.ndarray:
         """Env actions for native observations of `task` (one observation → one action,
-        a batch → a batch); a wrong observation size raises `ValueError`."""
+        a batch → a batch); a wrong observation size or a NaN / infinite value raises
+        `ValueError`."""
         c = tasks.index(task)
         s = tasks[c]
-        obs = np.asarray(observation, np.float32)
+        try:
+            obs = np.asarray(observation, np.float32)
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"observation must be an array of numbers: {e}") from e
         single = obs.ndim == 1
-        if obs.shape[-1] != s.obs_dim:
+        if obs.ndim == 0 or obs.shape[-1] != s.obs_dim:
             raise ValueError(
                 f"observation of task {s.ref.name!r} must have {s.obs_dim} values, "
                 f"got shape {obs.shape}"
+            )
+        finite = np.isfinite(obs)
+        if not finite.all():
+            bad = tuple(int(i) for i in np.argwhere(~finite)[0])
+            raise ValueError(
+                f"observation of task {s.ref.name!r} holds a non-finite value ({obs[bad]} at "
+                f"index {bad}); predict takes finite observations only"
             )
         a = self.mean_actions(tasks.encode(obs.reshape(-1, s.obs_dim), c), c)
         if not deterministic:
@@ -280,6 +303,10 @@ class PolicyPredictor:
             self.tasks, observation, task, deterministic=deterministic, rng=self._rng
         )
         return action, None
+
+
+def _positive_int(v: Any) -> bool:
+    return isinstance(v, numbers.Integral) and not isinstance(v, bool) and v > 0
 
 
 def state_copy(module: nn.Module) -> dict[str, torch.Tensor]:
