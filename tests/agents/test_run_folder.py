@@ -1,0 +1,426 @@
+"""Issue 11, run folders: a lock (a second run fails at once; a dead run's lock is taken
+over), a config fingerprint in the stage record (a rerun with other settings is refused,
+naming the keys; resume=false starts over), experts reused on rerun, the user's umask."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import stat
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from controllers import collect
+from hydra import compose, initialize_config_dir
+from test_pipeline import tiny_overrides
+
+import dtail.experts
+from dtail._io import atomic_write
+from dtail.cli import config_dir
+from dtail.data import save_demos
+from dtail.eval import write_result
+from dtail.experiments.data_efficiency import _episodes_text, merge, run_data_efficiency
+from dtail.experts.jobs import run_collect
+from dtail.pipeline import _episodes_text as pipeline_episodes_text
+from dtail.pipeline import run_dtail_experiment
+from dtail.run_folder import (
+    LOCK_NAME,
+    ConfigMismatch,
+    RunFolderError,
+    RunFolderInUse,
+    RunLock,
+    fingerprint_settings,
+    open_run_folder,
+)
+
+FAST = [  # the tiny run of test_pipeline.py, smaller still: one iteration per phase
+    "budget.source_timesteps=64",
+    "budget.adapt_timesteps=64",
+    "eval.episodes=1",
+    'methods=["DTAIL-GAN"]',
+]
+
+
+def _compose(overrides: list[str]):
+    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+        return compose(config_name="config", overrides=overrides)
+
+
+def dtail_cfg(tmp_path: Path, folder: str, *extra: str):
+    """The tiny Pendulum → CartPole `dtail` job in tmp_path/folder."""
+    return _compose([*tiny_overrides(tmp_path, *FAST, *extra), f"output_dir={tmp_path / folder}"])
+
+
+def evaluations(result: dict) -> dict:
+    entry = result["methods"]["DTAIL-GAN"]
+    return {
+        k: (entry[k]["returns"], entry[k]["successes"])
+        for k in ("source_before", "source_after", "target_after")
+    }
+
+
+@pytest.fixture
+def umask():
+    """Sets the process's umask for one test (restored after)."""
+    old = os.umask(0o022)
+    yield os.umask
+    os.umask(old)
+
+
+# -- item 4: a rerun with other settings ---------------------------------------------------
+
+
+def test_item4_rerun_with_another_seed_episodes_or_budget_is_refused_naming_the_keys(
+    tmp_path,
+) -> None:
+    first = run_dtail_experiment(dtail_cfg(tmp_path, "run"))
+    stages = (tmp_path / "run" / "stages.json").read_text()
+    for override, named in (
+        ("seed=1", "seed: 0 → 1"),
+        ("eval.episodes=3", "eval.episodes: 1 → 3"),
+        ("budget.source_timesteps=128", "budget.source_timesteps: 64 → 128"),
+    ):
+        start = time.monotonic()
+        with pytest.raises(ConfigMismatch) as err:
+            run_dtail_experiment(dtail_cfg(tmp_path, "run", override))
+        assert time.monotonic() - start < 10, "refused only after doing work"
+        assert named in str(err.value) and err.value.differences == [named]
+        assert "resume=false" in str(err.value)
+        assert (tmp_path / "run" / "stages.json").read_text() == stages, override
+    # two keys at once: both named
+    with pytest.raises(SystemExit, match=r"(?s)eval\.episodes: 1 → 2.*seed: 0 → 3"):
+        run_dtail_experiment(dtail_cfg(tmp_path, "run", "seed=3", "eval.episodes=2"))
+    # keys that do not change results are not a difference: the run resumes, nothing reruns
+    again = run_dtail_experiment(
+        dtail_cfg(tmp_path, "run", "torch_threads=2", "+table_experiment=dtail_pendulum_cartpole")
+    )
+    assert evaluations(again) == evaluations(first)
+    assert json.loads((tmp_path / "run" / "result.json").read_text())["seed"] == 0
+
+
+def test_item4_resume_false_starts_over_and_matches_a_fresh_run(tmp_path) -> None:
+    run_dtail_experiment(dtail_cfg(tmp_path, "run"))
+    folder = tmp_path / "run"
+    (folder / "notes.txt").write_text("mine")  # the user's files and Hydra's stay
+    (folder / ".hydra").mkdir()
+    (folder / ".hydra" / "config.yaml").write_text("x: 1\n")
+    over = run_dtail_experiment(dtail_cfg(tmp_path, "run", "seed=1", "resume=false"))
+    fresh = run_dtail_experiment(dtail_cfg(tmp_path, "fresh", "seed=1"))
+    assert evaluations(over) == evaluations(fresh)
+    saved = json.loads((folder / "result.json").read_text())
+    assert saved["seed"] == 1 and saved["metrics"]["methods"] == over["methods"]
+    record = json.loads((folder / "stages.json").read_text())
+    assert record["config"]["settings"]["seed"] == 1
+    assert (folder / "notes.txt").read_text() == "mine"
+    assert (folder / ".hydra" / "config.yaml").exists()
+    # and the restarted folder now resumes under its new settings only
+    with pytest.raises(ConfigMismatch, match="seed: 1 → 0"):
+        run_dtail_experiment(dtail_cfg(tmp_path, "run"))
+
+
+def test_item4_fingerprint_leaves_out_keys_that_do_not_change_results() -> None:
+    cfg = {
+        "seed": 0,
+        "output_dir": "/a",
+        "resume": True,
+        "torch_threads": 1,
+        "hydra": {"launcher": {"n_jobs": 2}},
+        "demos": {"n_source": 3, "cache_dir": "/c"},
+        "agent": {"lr": 0.1, "verbose": 1, "tensorboard_log": "/tb"},
+        "methods": ["BC", "PPO"],
+        "data_efficiency": {"seeds": [0, 1]},
+    }
+    assert fingerprint_settings(cfg) == {
+        "seed": 0,
+        "demos.n_source": 3,
+        "agent.lr": 0.1,
+        "methods": ["BC", "PPO"],
+        "data_efficiency.seeds": [0, 1],
+    }
+
+
+def test_item4_collect_and_data_efficiency_refuse_other_settings(tmp_path) -> None:
+    collect_cfg = [
+        "experiment=collect",
+        "env=window-open",
+        "expert=scripted",
+        f"output_dir={tmp_path / 'collect'}",
+    ]
+    run_collect(_compose([*collect_cfg, "n_demos=1"]))
+    with pytest.raises(ConfigMismatch, match="n_demos: 1 → 2"):
+        run_collect(_compose([*collect_cfg, "n_demos=2"]))
+    assert run_collect(_compose([*collect_cfg, "n_demos=2", "resume=false"]))["episodes"] == 2
+
+    src = save_demos(collect("pendulum", 1, 0), tmp_path / "p.npz")
+    tgt = save_demos(collect("cartpole-continuous", 1, 50), tmp_path / "c.npz")
+    de_cfg = [
+        "experiment=data_efficiency",
+        "demos.source_expert.kind=file",
+        f"+demos.source_expert.path={src}",
+        "demos.target_expert.kind=file",
+        f"+demos.target_expert.path={tgt}",
+        f"output_dir={tmp_path / 'de'}",
+        "data_efficiency.n_demos=[1]",
+        "data_efficiency.subsample=[1]",
+        "data_efficiency.seeds=[0]",
+        'data_efficiency.methods=["BC"]',
+        "bc.epochs=1",
+    ]
+    first = run_data_efficiency(_compose([*de_cfg, "eval.episodes=1"]))
+    assert {r["eval_episodes"] for r in first["records"]} == {1}
+    assert {r["demos_used"] for r in first["records"]} == {1}
+    with pytest.raises(ConfigMismatch, match=r"eval\.episodes: 1 → 2"):
+        run_data_efficiency(_compose([*de_cfg, "eval.episodes=2"]))
+    # the same settings again: every setting is read from the stage record, none rerun
+    record = json.loads((tmp_path / "de" / "stages.json").read_text())
+    assert "setting/seed=0/n=1/every=1" in record
+    again = run_data_efficiency(_compose([*de_cfg, "eval.episodes=1"]))
+    assert again["records"] == first["records"]
+
+
+def test_item12_results_texts_state_the_episodes_really_used(tmp_path) -> None:
+    # data efficiency: merged runs of different eval.episodes say so (old records that do
+    # not carry the count take it from their file's config)
+    for seed, episodes in ((0, 100), (1, 30)):
+        record = {"seed": seed, "n_demos": 1, "subsample": 1, "method": "BC"}
+        write_result(
+            tmp_path / f"s{seed}" / "result.json",
+            experiment="data_efficiency",
+            config={"eval": {"episodes": episodes}, "source": {"name": "a"}},
+            seeds=seed,
+            metrics={
+                "records": [{**record, "task": t, "success": 0.5} for t in ("source", "target")]
+            },
+            wall_time_s=1.0,
+            env_steps=0,
+        )
+    md = merge(tmp_path, out=tmp_path / "merged")
+    assert "evaluation episodes per seed: 100 (seeds [0]), 30 (seeds [1])" in md
+    one = [{"seed": 0, "eval_episodes": 7}, {"seed": 1, "eval_episodes": 7}]
+    assert _episodes_text(one) == "7 deterministic evaluation episodes per seed"
+    # the dtail job: the counts its evaluations record, not the config's
+    results = {"A": {"source_before": {"n_episodes": 5}, "target_after": {"n_episodes": 5}}}
+    assert pipeline_episodes_text(results, 100).startswith("5 deterministic")
+    results["B"] = {"source": {"n_episodes": 9}}
+    assert "5, 9" in pipeline_episodes_text(results, 100)
+
+
+# -- item 5: two runs in one folder ---------------------------------------------------------
+
+HOLDER = """
+import sys, time
+from dtail.run_folder import RunLock
+lock = RunLock(sys.argv[1], job="dtail")
+lock.acquire()
+print("locked", flush=True)
+time.sleep(120)
+"""
+
+
+def _hold(folder: Path) -> subprocess.Popen:
+    folder.mkdir(parents=True, exist_ok=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", HOLDER, str(folder)], stdout=subprocess.PIPE, text=True
+    )
+    assert proc.stdout is not None and proc.stdout.readline().strip() == "locked"
+    return proc
+
+
+def test_item5_a_second_run_in_a_locked_folder_fails_at_once_naming_pid_and_start_time(
+    tmp_path,
+) -> None:
+    folder = tmp_path / "run"
+    holder = _hold(folder)
+    try:
+        started = json.loads((folder / LOCK_NAME).read_text())["started"]
+        cfg = dtail_cfg(tmp_path, "run")
+        start = time.monotonic()
+        with pytest.raises(RunFolderInUse) as err:
+            run_dtail_experiment(cfg)
+        assert time.monotonic() - start < 5
+        assert f"pid {holder.pid}" in str(err.value) and started in str(err.value)
+        assert err.value.holder["pid"] == holder.pid
+        assert not (folder / "stages.json").exists() and not (folder / "checkpoints").exists()
+        for other in (  # the other jobs too
+            lambda: run_collect(
+                _compose(["experiment=collect", "env=window-open", f"output_dir={folder}"])
+            ),
+        ):
+            with pytest.raises(RunFolderInUse, match=f"pid {holder.pid}"):
+                other()
+    finally:
+        holder.kill()
+        holder.wait(timeout=30)
+
+
+def test_item5_the_stale_lock_of_a_killed_run_is_taken_over(tmp_path, capsys) -> None:
+    folder = tmp_path / "run"
+    holder = _hold(folder)
+    holder.send_signal(signal.SIGKILL)
+    holder.wait(timeout=30)
+    assert json.loads((folder / LOCK_NAME).read_text())["pid"] == holder.pid  # left behind
+    result = run_dtail_experiment(dtail_cfg(tmp_path, "run"))
+    assert result["methods"]["DTAIL-GAN"]["target_after"]["n_episodes"] == 1
+    assert f"stale lock of {folder}" in capsys.readouterr().err
+    assert not (folder / LOCK_NAME).exists()  # released at the end
+    # a lock file naming a pid that no longer runs (written by hand) is taken over as well
+    (folder / LOCK_NAME).write_text(json.dumps({"pid": holder.pid, "started": "earlier"}))
+    with RunLock(folder, job="x") as lock:
+        assert lock.stale is not None and lock.stale["pid"] == holder.pid
+        assert json.loads((folder / LOCK_NAME).read_text())["pid"] == os.getpid()
+        # while held, even a second lock in this very process is refused
+        with pytest.raises(RunFolderInUse, match=f"pid {os.getpid()}"):
+            RunLock(folder).acquire()
+
+
+# -- the record: interrupted clears, unrecorded files, corrupt records, old records --------
+
+
+def test_item4_interrupted_start_over_is_finished_not_resumed(tmp_path) -> None:
+    (tmp_path / "checkpoints").mkdir()
+    (tmp_path / "checkpoints" / "source.pt").write_bytes(b"old")
+    (tmp_path / "stages.json").write_text(json.dumps({"_clearing": True, "a/b": 1}))
+    owned = ["stages.json", "checkpoints"]
+    with open_run_folder(tmp_path, job="j", cfg={"seed": 0}, owned=owned) as record:
+        assert set(record.data) == {"config"}
+    assert not (tmp_path / "checkpoints").exists()
+
+
+def test_item4_files_of_an_unrecorded_run_are_refused(tmp_path) -> None:
+    (tmp_path / "checkpoints").mkdir()
+    (tmp_path / "checkpoints" / "source.pt").write_bytes(b"whose?")
+    owned = ["stages.json", "checkpoints"]
+    with (
+        pytest.raises(RunFolderError, match="not recorded"),
+        open_run_folder(tmp_path, job="j", cfg={"seed": 0}, owned=owned),
+    ):
+        pass
+    assert (tmp_path / "checkpoints" / "source.pt").exists()  # untouched
+    with open_run_folder(tmp_path, job="j", cfg={"seed": 0}, owned=owned, resume=False):
+        assert not (tmp_path / "checkpoints").exists()
+
+
+def test_item4_a_corrupt_record_is_named_and_cleared_only_on_request(tmp_path) -> None:
+    (tmp_path / "stages.json").write_text('{"config": ')
+    with (
+        pytest.raises(RunFolderError, match=r"stages\.json is not valid JSON"),
+        open_run_folder(tmp_path, job="j", cfg={"seed": 0}, owned=["stages.json"]),
+    ):
+        pass
+    with open_run_folder(
+        tmp_path, job="j", cfg={"seed": 0}, owned=["stages.json"], resume=False
+    ) as record:
+        assert record.data["config"]["settings"] == {"seed": 0}
+
+
+def test_item4_a_record_of_an_older_dtail_is_adopted_only_if_it_matches(tmp_path) -> None:
+    old = {"agent": {"lr": 1}}
+    (tmp_path / "stages.json").write_text(json.dumps({"config": old, "x/y": 2}))
+
+    def matches(entry: object) -> bool:
+        return entry == old
+
+    cfg = {"agent": {"lr": 2}}  # the old record cannot say; the caller's check decides
+    with (
+        pytest.raises(ConfigMismatch, match="older dtail"),
+        open_run_folder(
+            tmp_path, job="j", cfg=cfg, owned=[], legacy_config=lambda e: e == {"other": 1}
+        ),
+    ):
+        pass
+    with open_run_folder(tmp_path, job="j", cfg=cfg, owned=[], legacy_config=matches) as rec:
+        assert rec.get("x/y") == 2 and rec.get("config")["settings"] == {"agent.lr": 2}
+
+
+# -- item 10: the expert of a run whose collection failed ------------------------------------
+
+
+def test_item10_expert_is_loaded_not_retrained_after_collection_failed(
+    tmp_path, monkeypatch
+) -> None:
+    tgt = save_demos(collect("cartpole-continuous", 1, 50), tmp_path / "c.npz")
+    overrides = [
+        "experiment=dtail_pendulum_cartpole",
+        "source={name: cartpole, physics: null}",
+        "demos.n_source=1",
+        "demos.source_expert.kind=ppo",
+        "demos.source_expert.total_timesteps=64",
+        "+demos.source_expert.hyperparams={n_steps: 16, batch_size: 32}",
+        "demos.target_expert.kind=file",
+        f"+demos.target_expert.path={tgt}",
+        f"demos.cache_dir={tmp_path / 'cache'}",
+        "eval.episodes=1",
+        'methods=["PPO"]',
+        f"output_dir={tmp_path / 'run'}",
+    ]
+    cfg = _compose(overrides)
+    real_collect, real_train = dtail.experts.collect_demos, dtail.experts.train_expert
+    trained = []
+
+    def train(*args, **kwargs):
+        trained.append(kwargs["save_path"])
+        return real_train(*args, **kwargs)
+
+    def broken_collect(*args, **kwargs):
+        raise RuntimeError("the simulator crashed")
+
+    monkeypatch.setattr(dtail.experts, "train_expert", train)
+    monkeypatch.setattr(dtail.experts, "collect_demos", broken_collect)
+    with pytest.raises(RuntimeError, match="simulator crashed"):
+        run_dtail_experiment(cfg)
+    assert len(trained) == 1 and Path(trained[0]).exists()
+    assert "seed0" in Path(trained[0]).name  # one expert per task, kind, seed, settings
+    monkeypatch.setattr(dtail.experts, "collect_demos", real_collect)
+    result = run_dtail_experiment(cfg)
+    assert len(trained) == 1, "the expert was trained again"
+    demos = result["demos"]["source"]
+    assert demos["expert_source"] == "loaded" and demos["expert_path"] == str(trained[0])
+    assert result["methods"]["PPO"]["source"]["n_episodes"] == 1
+    # demonstrations of non-default expert settings are cached under their own name
+    assert Path(demos["cache"]).name != "cartpole-ppo-seed0-n1.npz"
+
+
+# -- item 13: the user's umask ---------------------------------------------------------------
+
+
+def _mode(path: Path) -> int:
+    return stat.S_IMODE(path.stat().st_mode)
+
+
+def test_item13_files_are_written_with_the_users_umask(tmp_path, umask) -> None:
+    for mask, expected in ((0o022, 0o644), (0o077, 0o600), (0o002, 0o664)):
+        umask(mask)
+        folder = tmp_path / f"m{mask:o}"
+        folder.mkdir()
+        atomic_write(folder / "a.bin", lambda f: f.write(b"x"))
+        save_demos(collect("pendulum", 1, 0), folder / "d.npz")
+        write_result(
+            folder / "result.json",
+            experiment="e",
+            config={},
+            seeds=0,
+            metrics={},
+            wall_time_s=0.0,
+            env_steps=0,
+        )
+        for name in ("a.bin", "d.npz", "result.json"):
+            assert _mode(folder / name) == expected, (oct(mask), name)
+    # a file that exists keeps its permission bits when rewritten
+    target = tmp_path / "m22" / "a.bin"
+    target.chmod(0o640)
+    umask(0o022)
+    atomic_write(target, lambda f: f.write(b"y"))
+    assert _mode(target) == 0o640 and target.read_bytes() == b"y"
+
+
+def test_item13_a_run_folder_is_written_with_the_users_umask(tmp_path, umask) -> None:
+    umask(0o022)
+    run_dtail_experiment(dtail_cfg(tmp_path, "run"))
+    files = [p for p in (tmp_path / "run").rglob("*") if p.is_file()]
+    names = {p.name for p in files}
+    assert {"stages.json", "result.json", "results.md", "source.pt", "adapt.pt"} <= names
+    assert {p.name: oct(_mode(p)) for p in files} == {p.name: oct(0o644) for p in files}
