@@ -6,6 +6,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 __version__: str
+MAX_ALLOC_BYTES: int
+"""The most bytes one call allocates (16 GiB); larger requests are a ValueError."""
+MAX_DIM: int
+"""The largest state / action / feature dimension (2**24)."""
 
 _F32 = NDArray[np.float32]
 _I64 = NDArray[np.int64]
@@ -148,6 +152,7 @@ def gae(
     gae_lambda: float,
 ) -> tuple[_F32, _F32]: ...
 def mlp_kernel() -> str: ...
+def _panic_for_tests(message: str) -> None: ...
 def rewards_from_logits(logits: _F32, kind: str) -> _F32: ...
 def contrastive_cosine(
     z: _F32, z_other: _F32, same_task: NDArray[np.bool_], eps: float = 1e-8

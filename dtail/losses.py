@@ -62,6 +62,8 @@ def _check_pair(a: torch.Tensor, b: torch.Tensor, name_a: str, name_b: str) -> N
         )
     if a.shape[0] == 0:
         raise ValueError(f"{name_a} must hold at least one row")
+    if a.shape[1] == 0:
+        raise ValueError(f"{name_a} must have at least one column")
 
 
 # --- contrastive cosine ---------------------------------------------------------------

@@ -41,6 +41,10 @@ pub fn gae(
     check_len("last_dones", last_dones.len(), 1, n_envs)?;
     check_len("advantages", advantages.len(), n_steps, n_envs)?;
     check_len("returns", returns.len(), n_steps, n_envs)?;
+    if n_steps == 0 || n_envs == 0 {
+        // nothing to compute (and no loop over millions of empty rows of a (n, 0) array)
+        return Ok(());
+    }
     let g = gamma as f32;
     let gl = (gamma * gae_lambda) as f32;
     let mut last = vec![0.0f32; n_envs];

@@ -263,6 +263,10 @@ pub fn feature_distance(
     if rows == 0 {
         return Err(CoreError::value("f_a must hold at least one row"));
     }
+    if dim == 0 {
+        // also keeps a (2**40, 0) array, which holds no memory, from looping 2**40 times
+        return Err(CoreError::value("f_a must have at least one column"));
+    }
     check_len("f_a", f_a.len(), rows, dim)?;
     check_len("f_b", f_b.len(), rows, dim)?;
     check_len("grad_a", grad_a.len(), rows, dim)?;

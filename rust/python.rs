@@ -709,6 +709,8 @@ fn contrastive_cosine<'py>(
         expect_shape("same_task", same_task.shape(), &[b])?;
         let (z, z_other) = (contiguous(&z, "z")?, contiguous(&z_other, "z_other")?);
         let same_task = contiguous(&same_task, "same_task")?;
+        // the kernel keeps three float32 scalars per row
+        check_elems(&format!("z of {b} rows (per-row scalars)"), b, 3 * 4)?;
         loss_and_grad(py, [b, d], |g| {
             crate::losses::contrastive_cosine(z, z_other, same_task, d, eps, g)
         })
@@ -1088,6 +1090,13 @@ impl PyMlpPlan {
     }
 }
 
+/// Panics inside [`guard`] with `message`: the self-test of the last line of defence (the
+/// tests check that it reaches Python as a `RuntimeError`, not as `PanicException`).
+#[pyfunction]
+fn _panic_for_tests(message: &str) -> PyResult<()> {
+    guard(|| panic!("{message}"))
+}
+
 /// The MLP kernel this CPU runs: "avx2+fma" or "generic".
 #[pyfunction]
 fn mlp_kernel() -> &'static str {
@@ -1283,6 +1292,7 @@ fn _rust(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyForgettingCurve>()?;
     m.add_function(wrap_pyfunction!(gae, m)?)?;
     m.add_function(wrap_pyfunction!(mlp_kernel, m)?)?;
+    m.add_function(wrap_pyfunction!(_panic_for_tests, m)?)?;
     m.add_function(wrap_pyfunction!(rewards_from_logits, m)?)?;
     m.add_function(wrap_pyfunction!(contrastive_cosine, m)?)?;
     m.add_function(wrap_pyfunction!(feature_distance, m)?)?;
