@@ -183,14 +183,57 @@ def save_demos(
     if not folder.is_dir():
         raise FileNotFoundError(f"folder {str(folder)!r} of {str(path)!r} does not exist")
     save = np.savez_compressed if compress else np.savez
-    return atomic_write(path, lambda f: save(f, **arrays))  # type: ignore[arg-type]
+
+    def write(f: Any) -> None:
+        buf = io.BytesIO()
+        save(buf, **arrays)  # type: ignore[arg-type]
+        f.write(_seal(buf.getvalue()))
+
+    return atomic_write(path, write)
+
+
+_EOCD = b"PK\x05\x06"  # the zip's end-of-central-directory record: 22 bytes + comment
+_SEAL = b"dtail-sha256:"
+_SEAL_LEN = len(_SEAL) + 64
+
+
+def _seal(zip_bytes: bytes) -> bytes:
+    """`zip_bytes` with a zip comment holding the SHA-256 of every byte before it (the
+    comment length field included), so that every flipped bit of the file is detected,
+    the zip's own headers and timestamps too."""
+    if zip_bytes[-22:-18] != _EOCD or zip_bytes[-2:] != b"\0\0":
+        raise AssertionError("numpy wrote an .npz without a plain end record")
+    head = zip_bytes[:-2] + _SEAL_LEN.to_bytes(2, "little")
+    return head + _SEAL + hashlib.sha256(head).hexdigest().encode()
+
+
+def _check_seal(data: bytes, name: str) -> None:
+    """Verifies the `_seal` of a file; files without a comment (written before dtail
+    sealed them) rely on the content checksum alone."""
+    end = data.rfind(_EOCD)
+    if end < 0 or end + 22 > len(data):
+        return  # not a zip at all: `_read_arrays` says what it is
+    field = int.from_bytes(data[end + 20 : end + 22], "little")
+    trailing = len(data) - end - 22
+    if field == 0 and trailing == 0:
+        return
+    seal = data[end + 22 :]
+    if field != trailing or trailing != _SEAL_LEN or not seal.startswith(_SEAL):
+        raise _bad(name, "its zip comment is not a dtail checksum: truncated or corrupted")
+    actual = hashlib.sha256(data[: end + 22]).hexdigest()
+    if seal[len(_SEAL) :] != actual.encode():
+        raise _bad(
+            name,
+            f"file checksum mismatch (stored sha256 {seal[len(_SEAL) : len(_SEAL) + 16]!r}…, "
+            f"the file hashes to {actual[:16]}…): the file was modified or corrupted",
+        )
 
 
 def _bad(name: str, why: str) -> ValueError:
     return ValueError(f"{name} is not a readable dtail demonstrations file: {why}")
 
 
-def _read_arrays(source: Path | io.BytesIO, name: str) -> dict[str, NDArray[Any]]:
+def _read_arrays(source: io.BytesIO, name: str) -> dict[str, NDArray[Any]]:
     """Every array of the archive; any failure of the zip or ``.npy`` layers (a truncated
     file, a flipped bit in a zip header or an array header: `zipfile.BadZipFile`,
     `RuntimeError` for an "encrypted" flag, `tokenize.TokenError`, `zlib.error`, ...) is a
@@ -235,7 +278,12 @@ def load_demos(path: str | os.PathLike[str]) -> Demonstrations:
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"no demonstrations file at {str(path)!r}")
-    return _load(path, repr(str(path)))
+    name = repr(str(path))
+    try:
+        data = path.read_bytes()
+    except IsADirectoryError as e:
+        raise _bad(name, "it is a folder") from e
+    return _load(io.BytesIO(data), name)
 
 
 def demos_from_buffer(data: bytes, *, source: str) -> Demonstrations:
@@ -244,7 +292,8 @@ def demos_from_buffer(data: bytes, *, source: str) -> Demonstrations:
     return _load(io.BytesIO(data), source)
 
 
-def _load(source: Path | io.BytesIO, name: str) -> Demonstrations:
+def _load(source: io.BytesIO, name: str) -> Demonstrations:
+    _check_seal(source.getbuffer().tobytes(), name)
     arrays = _read_arrays(source, name)
     fmt = _str_of(arrays["format"], "format", name)
     if fmt != FORMAT_NAME:
