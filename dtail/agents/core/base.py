@@ -812,7 +812,13 @@ class AdversarialAgent(PolicyPredictor):
     ) -> A:
         """Restores a checkpoint written by `save`. If `config` is given it must equal the
         checkpoint's (a checkpoint from another configuration raises `ValueError`); a
-        checkpoint of another agent type raises `ValueError` naming it."""
+        checkpoint of another agent type raises `ValueError` naming it.
+
+        Nothing in the file is executed (`read_checkpoint`: weights-only unpickling after
+        the checksum); a damaged, foreign or incomplete file (a missing or ill-typed key,
+        a tensor of the wrong shape, damaged demonstrations or buffers inside) raises
+        `ValueError` naming `path` and the key, and leaves no agent and no changed global
+        RNG state behind. A missing file raises `FileNotFoundError`."""
         state = read_checkpoint(
             path, fmt=cls.checkpoint_format, versions=cls.checkpoint_versions, what=cls.name
         )
