@@ -241,7 +241,16 @@ fn column<T: Element + Copy>(
 /// A float32 column of `n` values from a (n,) float32 array or one number for every row.
 fn f32_column(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<f32>> {
     if obj.is_instance_of::<PyFloat>() || obj.is_instance_of::<PyInt>() {
-        return Ok(vec![obj.extract::<f32>()?; n]);
+        let v = obj.extract::<f32>().map_err(|_| {
+            // an int beyond the float range: a ValueError naming the column, no OverflowError
+            PyValueError::new_err(format!(
+                "{name} must be a number within the float range, got an int of {} bits",
+                obj.call_method0("bit_length")
+                    .and_then(|b| b.extract::<u64>())
+                    .unwrap_or(0)
+            ))
+        })?;
+        return Ok(vec![v; n]);
     }
     if let Ok(a) = obj.cast::<PyArray1<f32>>() {
         return column(a, name, n);
