@@ -111,7 +111,8 @@ class ReplayBuffer:
         """Appends `n` transitions (leading dimension n; a single 1-D row is n = 1).
 
         `rew`, `done`, `episode`, `t` and `task` are `(n,)` arrays or scalars broadcast to
-        every row.
+        every row. `episode`, `t` and `task` must fit int64: a value outside (e.g.
+        `np.uint64(2**64 - 1)`) is a `ValueError` naming the field, and nothing is stored.
         """
         try:  # fast path: inputs already float32 / int64 (or plain numbers)
             self._core.add(obs, act, rew, next_obs, done, episode, t, task)
@@ -137,12 +138,17 @@ class ReplayBuffer:
         )
 
     def sample(self, batch_size: int, *, task: int | None = None) -> ReplaySample:
-        """`batch_size` rows drawn uniformly with replacement (only rows of `task` if given)."""
+        """`batch_size` rows drawn uniformly with replacement (only rows of `task` if given).
+
+        A `batch_size` whose sample would allocate more than `dtail._rust.MAX_ALLOC_BYTES`
+        (16 GiB), and a `task` outside int64, are a `ValueError` naming them.
+        """
         return ReplaySample(*self._core.sample(batch_size, task))
 
     def sample_aligned(self, batch_size: int, t: int, *, task: int | None = None) -> ReplaySample:
         """`batch_size` rows whose step index is `t`, or the nearest stored step index
-        (ties go to the smaller one) when no row has `t`."""
+        (ties go to the smaller one) when no row has `t`. Sizes and ids are checked as in
+        `sample` (`t` must fit int64)."""
         return ReplaySample(*self._core.sample_aligned(batch_size, t, task))
 
     @property
