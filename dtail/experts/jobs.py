@@ -27,6 +27,7 @@ result are removed first); rerunning with the same settings reuses its ``expert.
 from __future__ import annotations
 
 import json
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -85,9 +86,17 @@ def _get_expert(
         )
     given = cfg.get("expert_path") or expert_cfg.get("path")
     path = Path(given) if given else out_dir / "expert.zip"
+    model = None
     if path.is_file() or path.with_name(path.name + ".zip").is_file():
         start = time.perf_counter()
-        model = load_expert(path)
+        try:
+            model = load_expert(path)
+        except (OSError, ValueError) as e:
+            if given:
+                raise
+            # this folder's own expert, cut short while saving: trained again below
+            print(f"dtail: not using the saved expert {path}: {e}", file=sys.stderr)
+    if model is not None:
         info.update(expert_path=str(path), expert_source="loaded")
         info["load_seconds"] = time.perf_counter() - start
         loaded_task = getattr(model, "dtail_task", None)

@@ -424,3 +424,22 @@ def test_item13_a_run_folder_is_written_with_the_users_umask(tmp_path, umask) ->
     names = {p.name for p in files}
     assert {"stages.json", "result.json", "results.md", "source.pt", "adapt.pt"} <= names
     assert {p.name: oct(_mode(p)) for p in files} == {p.name: oct(0o644) for p in files}
+
+
+def test_item10_collect_reuses_its_expert_and_retrains_only_an_unreadable_one(tmp_path) -> None:
+    cfg = _compose(
+        [
+            "experiment=collect",
+            "env=cartpole",
+            "expert=ppo",
+            "n_demos=1",
+            "only_successful=false",
+            "expert.total_timesteps=64",
+            "+expert.hyperparams.n_steps=16",
+            f"output_dir={tmp_path}",
+        ]
+    )
+    assert run_collect(cfg)["expert_source"] == "trained"
+    assert run_collect(cfg)["expert_source"] == "loaded"
+    (tmp_path / "expert.zip").write_bytes(b"cut short while saving")
+    assert run_collect(cfg)["expert_source"] == "trained"
