@@ -31,7 +31,7 @@ def current_umask() -> int:
     return mask
 
 
-def atomic_write(path: str | os.PathLike[str], write: Callable[[BinaryIO], None]) -> Path:
+def atomic_write(path: str | os.PathLike[str], write: Callable[[BinaryIO], object]) -> Path:
     """Writes `path` through `write(file)` so that a crash, an exception or Ctrl-C never
     leaves a partial file there: a temporary file in the same folder is written, fsynced
     and renamed over `path`, then the folder is fsynced; on failure the temporary file is
