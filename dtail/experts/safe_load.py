@@ -27,7 +27,7 @@ import warnings
 import zipfile
 from collections.abc import Mapping
 from pathlib import Path
-from typing import IO, TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from stable_baselines3.common.base_class import BaseAlgorithm
@@ -251,9 +251,7 @@ def safe_sb3_load(
     are `ValueError` naming `name`."""
     data = read_sb3_zip(source, name=name, what=what, extra=extra)
     custom = _custom_objects(data, name)
-    file: str | os.PathLike[str] | IO[bytes] = (
-        io.BytesIO(source) if isinstance(source, bytes) else source
-    )
+    file: Path | io.BytesIO = io.BytesIO(source) if isinstance(source, bytes) else Path(source)
     try:
         with warnings.catch_warnings():
             warnings.filterwarnings("ignore", message="Could not deserialize object")
