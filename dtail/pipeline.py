@@ -281,6 +281,7 @@ def run_dtail_experiment(cfg: DictConfig) -> dict[str, Any]:
         owned=DTAIL_OWNED,
         resume=resume,
         legacy_config=lambda old: old == configs,  # a record of agent settings only
+        ignore=("methods",),  # every method keeps its own stages: rows may be added later
     ) as stages:
         if cfg.get("torch_threads"):
             torch.set_num_threads(int(cfg.torch_threads))

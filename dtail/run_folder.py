@@ -331,31 +331,34 @@ class StageRecord:
 # -- the fingerprint -----------------------------------------------------------------------
 
 
-def _ignored(key: str) -> bool:
+def _ignored(key: str, extra: Sequence[str]) -> bool:
     if key.rsplit(".", 1)[-1] in IGNORED_NAMES:
         return True
-    return any(key == k or key.startswith(k + ".") for k in IGNORED_KEYS)
+    return any(key == k or key.startswith(k + ".") for k in (*IGNORED_KEYS, *extra))
 
 
-def _flatten(node: Any, prefix: str, out: dict[str, Any]) -> None:
+def _flatten(node: Any, prefix: str, out: dict[str, Any], extra: Sequence[str]) -> None:
     if isinstance(node, Mapping) and node:
         for k, v in node.items():
             key = f"{prefix}.{k}" if prefix else str(k)
-            if not _ignored(key):
-                _flatten(v, key, out)
+            if not _ignored(key, extra):
+                _flatten(v, key, out, extra)
     elif prefix:
         out[prefix] = node
 
 
-def fingerprint_settings(cfg: DictConfig | Mapping[str, Any]) -> dict[str, Any]:
+def fingerprint_settings(
+    cfg: DictConfig | Mapping[str, Any], *, ignore: Sequence[str] = ()
+) -> dict[str, Any]:
     """The settings a run's results depend on: `cfg` resolved and flattened to dotted keys
-    (lists stay values), without `IGNORED_KEYS` / `IGNORED_NAMES`, as JSON values."""
+    (lists stay values), without `IGNORED_KEYS` / `IGNORED_NAMES` and the job's own
+    `ignore` keys, as JSON values."""
     if isinstance(cfg, DictConfig):
         plain: Any = OmegaConf.to_container(cfg, resolve=True)
     else:
         plain = cfg
     flat: dict[str, Any] = {}
-    _flatten(plain, "", flat)
+    _flatten(plain, "", flat, tuple(ignore))
     normal = json.loads(json.dumps(flat, sort_keys=True, default=str))
     assert isinstance(normal, dict)
     return normal
@@ -446,6 +449,7 @@ def open_run_folder(
     owned: Sequence[str],
     resume: bool = True,
     legacy_config: Callable[[Any], bool] | None = None,
+    ignore: Sequence[str] = (),
 ) -> Iterator[StageRecord]:
     """Opens `folder` for one run of `job` and yields its `StageRecord`, holding the
     folder's lock until the block ends (see the module docstring).
@@ -461,6 +465,8 @@ def open_run_folder(
         legacy_config: for a record written before fingerprints (its ``"config"`` entry
             has no ``"format"``): True if that entry matches this run; the record is then
             upgraded to a fingerprint.
+        ignore: more dotted keys this job's results do not depend on (the `dtail` job's
+            ``methods``: each method keeps its own stages, so a rerun may add or drop rows).
 
     Raises:
         RunFolderInUse: another run holds the folder.
@@ -470,7 +476,7 @@ def open_run_folder(
     """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    settings = fingerprint_settings(cfg)
+    settings = fingerprint_settings(cfg, ignore=ignore)
     entry = {"format": RECORD_FORMAT, "job": job, "sha256": _digest(settings), "settings": settings}
     with RunLock(folder, job=job):
         path = folder / RECORD_NAME

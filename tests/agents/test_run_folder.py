@@ -141,6 +141,19 @@ def test_item4_fingerprint_leaves_out_keys_that_do_not_change_results() -> None:
         "methods": ["BC", "PPO"],
         "data_efficiency.seeds": [0, 1],
     }
+    # the dtail job keeps each method's stages apart: its method list is left out
+    assert "methods" not in fingerprint_settings(cfg, ignore=("methods",))
+
+
+def test_item4_a_dtail_rerun_may_add_a_method_and_resumes_the_others(tmp_path) -> None:
+    first = run_dtail_experiment(dtail_cfg(tmp_path, "run"))
+    record = tmp_path / "run" / "stages.json"
+    before = json.loads(record.read_text())
+    more = run_dtail_experiment(dtail_cfg(tmp_path, "run", 'methods=["DTAIL-GAN","BC"]'))
+    assert evaluations(more) == evaluations(first)  # DTAIL-GAN resumed, not retrained
+    assert "BC" in more["methods"]
+    after = json.loads(record.read_text())
+    assert {k: after[k] for k in before} == before  # the earlier stages are kept as they were
 
 
 def test_item4_collect_and_data_efficiency_refuse_other_settings(tmp_path) -> None:
