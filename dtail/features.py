@@ -299,7 +299,8 @@ def mlp_forward(x: Any, module: nn.Module, *, backend: str = "auto") -> Any:
     Args:
         x: (n, in) inputs: a torch tensor (a tensor comes back) or an array-like (a float32
             NumPy array comes back).
-        module: the MLP; its CPU float32 parameters are read in place, never copied.
+        module: the MLP; its CPU float32 parameters are read in place, never copied (a
+            module on another device runs in torch there, the output coming back to x's).
         backend: "auto" (Rust up to `RUST_MLP_MAX_WORK` rows × multiply-adds, torch beyond,
             and torch for modules Rust cannot run), "rust" (TypeError if it cannot) or "torch".
     """
@@ -328,5 +329,9 @@ def mlp_forward(x: Any, module: nn.Module, *, backend: str = "auto") -> Any:
         )
     with torch.no_grad():
         xt = x if is_tensor else torch.from_numpy(as_f32(x, "x"))
-        y = module(xt)
+        first = next(module.parameters(), None)
+        if first is not None and first.device != xt.device:  # a module on a GPU
+            y = module(xt.to(first.device)).to(xt.device)
+        else:
+            y = module(xt)
     return y if is_tensor else y.numpy()

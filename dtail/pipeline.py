@@ -280,12 +280,27 @@ def run_dtail_experiment(cfg: DictConfig) -> dict[str, Any]:
         cfg=cfg,
         owned=DTAIL_OWNED,
         resume=resume,
-        legacy_config=lambda old: old == configs,  # a record of agent settings only
+        legacy_config=lambda old: _same_agent_settings(old, configs),  # agents' only
         ignore=("methods",),  # every method keeps its own stages: rows may be added later
     ) as stages:
         if cfg.get("torch_threads"):
             torch.set_num_threads(int(cfg.torch_threads))
         return _run_dtail(cfg, out, stages, methods, t_start)
+
+
+def _same_agent_settings(old: Any, configs: Mapping[str, Any]) -> bool:
+    """Whether a record of an older dtail (the agents' settings only) matches `configs`:
+    fields added since (e.g. `device`) count as their defaults."""
+    from dtail.agents import DTAILGANConfig, GAILConfig
+
+    if not isinstance(old, Mapping) or set(old) != set(configs):
+        return False
+    kinds = {"agent": DTAILGANConfig, "thesis_agent": DTAILGANConfig, "gail_agent": GAILConfig}
+    try:
+        filled = {k: kinds[k].from_dict(v).to_dict() if k in kinds else v for k, v in old.items()}
+    except (TypeError, ValueError):
+        return False
+    return filled == dict(configs)
 
 
 def _run_dtail(

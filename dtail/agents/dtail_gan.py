@@ -27,6 +27,7 @@ from torch import nn
 from dtail import losses
 from dtail.adaptation.schedules import Schedule
 from dtail.agents.core import AdversarialAgent, AdversarialConfig, TaskSlot, as_task_ref
+from dtail.agents.core.device import tensor
 from dtail.agents.core.learners import adam
 from dtail.agents.core.policy import state_copy
 from dtail.data import Demonstrations
@@ -242,11 +243,12 @@ class DTAILGAN(AdversarialAgent):
         pool = self.anchor["obs"]
         x = pool[self._rng.integers(0, len(pool), cfg.distill_batch_size)]
         x[:, :d] += self._rng.standard_normal((len(x), d)).astype(np.float32) * scale
-        xt = torch.from_numpy(x)
+        xt = tensor(x, self.device)
         with torch.no_grad():
             a0 = teacher(xt)
         mean = self.head(0)(self.embedding(xt))
-        return cfg.distill_weight * ((mean - a0).pow(2) * self.tasks.masks[0]).sum(1).mean()
+        mask = self.tasks.masks[0].to(mean.device)
+        return cfg.distill_weight * ((mean - a0).pow(2) * mask).sum(1).mean()
 
     def _make_anchor(self, own_states: np.ndarray) -> None:
         """Freezes the actor and collects the distillation states (demos + own rollouts)."""
@@ -282,19 +284,19 @@ class DTAILGAN(AdversarialAgent):
         totals = {"aux/contrastive": 0.0, "aux/generator_adv": 0.0, "aux/bc": 0.0}
         for _ in range(cfg.aux_steps):
             d = slot.buffer.sample(cfg.aux_batch_size)
-            x = torch.from_numpy(d.obs)
+            x = tensor(d.obs, self.device)
             z = self.embedding(x)
             loss = torch.zeros(())
             if cfg.contrastive_weight > 0:
                 eps = self._rng.standard_normal(d.obs.shape).astype(np.float32) * scale
                 with torch.no_grad():
-                    z_pos = self.embedding(torch.from_numpy(d.obs + eps))
+                    z_pos = self.embedding(tensor(d.obs + eps, self.device))
                 con = losses.contrastive_cosine(z, z_pos, torch.ones(len(z), dtype=torch.bool))
                 for o in others:
                     assert o.buffer is not None
                     with torch.no_grad():
                         z_neg = self.embedding(
-                            torch.from_numpy(o.buffer.sample(cfg.aux_batch_size).obs)
+                            tensor(o.buffer.sample(cfg.aux_batch_size).obs, self.device)
                         )
                     con = con + losses.contrastive_cosine(
                         z, z_neg, torch.zeros(len(z), dtype=torch.bool)

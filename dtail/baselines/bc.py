@@ -23,6 +23,7 @@ import numpy as np
 import torch
 
 from dtail.agents.core import Policy, TaskSet, as_task_ref
+from dtail.agents.core.base import check_agent_seed
 from dtail.agents.core.checkpoint import (
     demos_bytes,
     demos_from_bytes,
@@ -32,6 +33,7 @@ from dtail.agents.core.checkpoint import (
     write_checkpoint,
 )
 from dtail.agents.core.config import ConfigDict
+from dtail.agents.core.device import DEVICES, is_device_name, resolve_device, tensor
 from dtail.agents.core.learners import adam
 from dtail.agents.core.policy import PolicyPredictor
 from dtail.data import Demonstrations
@@ -67,6 +69,9 @@ class BCConfig(ConfigDict):
     """Added to the demos' state variance before normalizing."""
     obs_clip: float = 10.0
     """Normalized states are clipped to ±obs_clip."""
+    device: str = "cpu"
+    """Where the network trains: "cpu", "cuda", "cuda:N" or "auto" (see
+    `dtail.agents.core.device`)."""
 
     def __post_init__(self) -> None:
         super().__post_init__()  # every field against its annotation (ConfigDict)
@@ -80,6 +85,8 @@ class BCConfig(ConfigDict):
                 raise ValueError(f"{name} must be a positive int, got {v!r}")
         if not self.lr > 0:
             raise ValueError(f"lr must be > 0, got {self.lr!r}")
+        if not is_device_name(self.device):
+            raise ValueError(f"device must be one of {DEVICES}, got {self.device!r}")
         for name in ("weight_decay", "obs_norm_epsilon", "obs_clip"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
@@ -106,12 +113,11 @@ class BC(PolicyPredictor):
         if isinstance(config, Mapping):
             config = BCConfig.from_dict(config)
         self.config = config or BCConfig()
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise ValueError(f"seed must be an int >= 0, got {seed!r}")
-        self.seed = seed
+        self.seed = seed = check_agent_seed(seed)
+        c = self.config
+        self.device = resolve_device(c.device)
         torch.manual_seed(seed)
         self._rng = np.random.default_rng(seed)
-        c = self.config
         self.tasks = TaskSet(
             seed=seed, obs_norm_epsilon=c.obs_norm_epsilon, obs_clip=c.obs_clip, allow_discrete=True
         )
@@ -127,7 +133,7 @@ class BC(PolicyPredictor):
             log_std_init=-0.5,
             task_heads=c.task_heads,
             discrete=self.tasks.discrete,
-        )
+        ).to(self.device)
         self.epochs: list[int] = [0]
         """Epochs trained, per task."""
         self.losses: list[dict[str, float]] = []
@@ -154,7 +160,7 @@ class BC(PolicyPredictor):
         return slot.index
 
     def _loss(self, c: int, x: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
-        mask = self.tasks.masks[c]
+        mask = self.tasks.masks[c].to(x.device)
         dist = self.policy.distribution(x, c, mask)
         if self.tasks.discrete:
             return -self.policy.log_prob(dist, a, mask).mean()
@@ -175,7 +181,7 @@ class BC(PolicyPredictor):
             buf = self.tasks[c].buffer
             assert buf is not None
             data.append(
-                (c, torch.from_numpy(np.array(buf.obs)), torch.from_numpy(np.array(buf.act)))
+                (c, tensor(np.array(buf.obs), self.device), tensor(np.array(buf.act), self.device))
             )
         bs = self.config.batch_size
         t0 = time.perf_counter()
@@ -186,7 +192,7 @@ class BC(PolicyPredictor):
             for b in range(n_batches):
                 loss = torch.zeros(())
                 for (c, x, a), perm in zip(data, perms, strict=True):
-                    j = torch.from_numpy(perm[(b * bs) % len(perm) :][:bs])
+                    j = tensor(perm[(b * bs) % len(perm) :][:bs], self.device)
                     term = self._loss(c, x[j], a[j])
                     sums[c] += float(term.detach()) / n_batches
                     loss = loss + term
@@ -210,7 +216,7 @@ class BC(PolicyPredictor):
         buf = self.tasks[c].buffer
         assert buf is not None
         with torch.no_grad():
-            x, a = torch.from_numpy(np.array(buf.obs)), torch.from_numpy(np.array(buf.act))
+            x, a = tensor(np.array(buf.obs), self.device), tensor(np.array(buf.act), self.device)
             return float(self._loss(c, x, a))
 
     def save(self, path: str | os.PathLike[str]) -> Path:
@@ -235,8 +241,9 @@ class BC(PolicyPredictor):
         )
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str]) -> BC:
-        """Restores a model written by `save` (another file raises `ValueError`)."""
+    def load(cls, path: str | os.PathLike[str], *, device: str | None = None) -> BC:
+        """Restores a model written by `save` (another file raises `ValueError`), on
+        `device` if given (else the saved config's)."""
         state = read_checkpoint(path, fmt=_FORMAT, versions=(1,), what="BC")
         keys: dict[str, type | tuple[type, ...]] = {
             "config": dict,
@@ -259,9 +266,10 @@ class BC(PolicyPredictor):
                     )
                     for i, t in enumerate(state["tasks"])
                 ]
-                model = cls(
-                    state["tasks"][0]["ref"], demos[0], config=state["config"], seed=state["seed"]
-                )
+                config = dict(state["config"])
+                if device is not None:
+                    config["device"] = device
+                model = cls(state["tasks"][0]["ref"], demos[0], config=config, seed=state["seed"])
                 for t, d in zip(state["tasks"][1:], demos[1:], strict=True):
                     model.add_task(t["ref"], d)
                 model.policy.load_state_dict(state["policy"])

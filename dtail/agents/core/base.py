@@ -24,7 +24,7 @@ import os
 import time
 import warnings
 from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, ClassVar, TypeVar
 
@@ -43,6 +43,7 @@ from dtail.agents.core.checkpoint import (
     write_checkpoint,
 )
 from dtail.agents.core.config import ConfigDict
+from dtail.agents.core.device import DEVICES, is_device_name, resolve_device, tensor
 from dtail.agents.core.discriminator import Discriminators
 from dtail.agents.core.learners import PPOStats, adam, ppo_update, trpo_update
 from dtail.agents.core.policy import Policy, PolicyPredictor
@@ -157,6 +158,9 @@ class AdversarialConfig(ConfigDict):
     ("demo_loss", "oracle") runs at the same points."""
     eval_episodes: int = 10
     """Episodes per task of each evaluation during training (held-out seeds)."""
+    device: str = "cpu"
+    """Where the torch parts (networks, updates) run: "cpu", "cuda", "cuda:N" or "auto"
+    (CUDA when present). Rollouts and evaluation exchange NumPy arrays either way."""
 
     _label: ClassVar[str] = "adversarial-agent"
     _choices: ClassVar[dict[str, tuple[str, ...]]] = {
@@ -224,6 +228,7 @@ class AdversarialConfig(ConfigDict):
         for name in self._nonnegative:
             check(name, lambda v: v >= 0, "be >= 0")
         check("trpo_line_search_shrink", lambda v: 0.0 < v < 1.0, "lie in (0, 1)")
+        check("device", is_device_name, f"be one of {DEVICES}")
         check(
             "eval_episodes",
             lambda v: v <= EVAL_SEEDS_PER_RUN,
@@ -337,9 +342,10 @@ class AdversarialAgent(PolicyPredictor):
         self.verbose = verbose
         self.tensorboard_log = None if tensorboard_log is None else str(tensorboard_log)
         self.logger = callbacks.TensorBoardLogger(self.tensorboard_log)
+        c = self.config
+        self.device = resolve_device(c.device)
         torch.manual_seed(seed)
         self._rng = np.random.default_rng(seed)
-        c = self.config
         self.tasks = TaskSet(
             seed=seed,
             obs_norm_epsilon=c.obs_norm_epsilon,
@@ -358,13 +364,14 @@ class AdversarialAgent(PolicyPredictor):
             log_std_init=c.log_std_init,
             task_heads=bool(getattr(c, "task_heads", False)),
             discrete=self.tasks.discrete,
-        )
+        ).to(self.device)  # initialized on the CPU: the same weights on every device
         self.discriminators = Discriminators(
             self.tasks,
             inputs=c.disc_input,
             hidden=c.disc_hidden,
             activation=c.activation,
             lr=c.disc_lr,
+            device=self.device,
         )
         self.discriminators.new()
         self.counters = Counters(phases={k: Phase() for k in self.phase_names})
@@ -582,13 +589,14 @@ class AdversarialAgent(PolicyPredictor):
         cfg = self.config
         mask = self.tasks.masks[c]
         x = ro.flat("inputs")
+        dev = self.device
         batch = {
-            "inputs": torch.from_numpy(x),
-            "critic_inputs": torch.from_numpy(self.policy.critic_inputs(x, c)),
-            "actions": torch.from_numpy(ro.flat("actions")),
-            "old_log_probs": torch.from_numpy(ro.flat("log_probs")),
-            "advantages": torch.from_numpy(adv.reshape(-1)),
-            "returns": torch.from_numpy(ret.reshape(-1)),
+            "inputs": tensor(x, dev),
+            "critic_inputs": tensor(self.policy.critic_inputs(x, c), dev),
+            "actions": tensor(ro.flat("actions"), dev),
+            "old_log_probs": tensor(ro.flat("log_probs"), dev),
+            "advantages": tensor(adv.reshape(-1), dev),
+            "returns": tensor(ret.reshape(-1), dev),
         }
         if cfg.learner == "trpo":
             pol = self.policy
@@ -642,16 +650,18 @@ class AdversarialAgent(PolicyPredictor):
         demos = self.tasks[c].buffer
         assert demos is not None
         d = demos.sample(self.config.batch_size)
-        x = torch.from_numpy(d.obs)
+        x = tensor(d.obs, self.device)
         if self.tasks.discrete:
             dist = self.policy.distribution(x, c, self.tasks.masks[c])
-            return -self.policy.log_prob(dist, torch.from_numpy(d.act), self.tasks.masks[c]).mean()
+            act = tensor(d.act, self.device)
+            return -self.policy.log_prob(dist, act, self.tasks.masks[c]).mean()
         return self._bc_term(self.policy.head(c)(self.policy.embedding(x)), d.act, c)
 
     def _bc_term(self, actions: torch.Tensor, demo_actions: np.ndarray, c: int) -> torch.Tensor:
         """mean ‖a − a_demo‖² over task c's real action dimensions."""
-        mask = self.tasks.masks[c]
-        return ((actions - torch.from_numpy(demo_actions)).pow(2) * mask).sum(1).mean()
+        mask = self.tasks.masks[c].to(actions.device)
+        demo = tensor(demo_actions, actions.device)
+        return ((actions - demo).pow(2) * mask).sum(1).mean()
 
     def _auxiliary_update(self, c: int, phase: str) -> dict[str, float]:
         """6. The agent's own update after the policy's (nothing here)."""
@@ -759,7 +769,7 @@ class AdversarialAgent(PolicyPredictor):
         tasks = [
             {
                 "ref": s.ref.to_dict(),
-                "demos": demos_bytes(s.demos),
+                "demos": None if s.demos is None else demos_bytes(s.demos),
                 "buffer_rng": s.buffer.get_rng_state() if s.buffer else None,
             }
             for s in self.tasks
@@ -809,10 +819,13 @@ class AdversarialAgent(PolicyPredictor):
         config: AdversarialConfig | Mapping[str, Any] | None = None,
         tensorboard_log: str | os.PathLike[str] | None = None,
         verbose: int = 1,
+        device: str | None = None,
     ) -> A:
         """Restores a checkpoint written by `save`. If `config` is given it must equal the
         checkpoint's (a checkpoint from another configuration raises `ValueError`); a
-        checkpoint of another agent type raises `ValueError` naming it.
+        checkpoint of another agent type raises `ValueError` naming it. The device is not
+        part of that comparison: the agent runs on `device` if given, else on the given
+        config's, else on the saved one's (a checkpoint trained on a GPU loads on a CPU).
 
         Nothing in the file is executed (`read_checkpoint`: weights-only unpickling after
         the checksum); a damaged, foreign or incomplete file (a missing or ill-typed key,
@@ -828,14 +841,25 @@ class AdversarialAgent(PolicyPredictor):
             saved = cls.config_class.from_dict(state["config"])
         if config is not None:
             want = cls.config_class.from_dict(config) if isinstance(config, Mapping) else config
-            diff = {k: (v, w) for k, v in saved.to_dict().items() if (w := want.to_dict()[k]) != v}
+            diff = {
+                k: (v, w)
+                for k, v in saved.to_dict().items()
+                if (w := want.to_dict()[k]) != v and k != "device"
+            }
             if diff:
                 raise ValueError(
                     f"{path} is a checkpoint of another configuration: {diff} (saved, given)"
                 )
+            saved = replace(saved, device=want.device)
+        if device is not None:
+            saved = replace(saved, device=device)
         with restoring(path, what):
             demos = [
-                demos_from_bytes(t["demos"], source=f"{str(path)!r} (demonstrations of task {i})")
+                None
+                if t["demos"] is None  # an ENV_ONLY task (a constructor given None refuses it)
+                else demos_from_bytes(
+                    t["demos"], source=f"{str(path)!r} (demonstrations of task {i})"
+                )
                 for i, t in enumerate(state["tasks"])
             ]
             replays = {
@@ -846,13 +870,8 @@ class AdversarialAgent(PolicyPredictor):
         agent: A | None = None
         try:
             with restoring(path, what):
-                agent = cls(
-                    state["tasks"][0]["ref"],
-                    demos[0],
-                    config=saved,
-                    seed=state["seed"],
-                    tensorboard_log=tensorboard_log,
-                    verbose=verbose,
+                agent = cls._construct(
+                    state, demos[0], config=saved, tensorboard_log=tensorboard_log, verbose=verbose
                 )
                 agent._restore(state, demos, replays)
         except BaseException:
@@ -861,6 +880,27 @@ class AdversarialAgent(PolicyPredictor):
                 agent.close()
             raise
         return agent
+
+    @classmethod
+    def _construct(
+        cls: type[A],
+        state: Mapping[str, Any],
+        demos: Demonstrations | None,
+        *,
+        config: AdversarialConfig,
+        tensorboard_log: str | os.PathLike[str] | None,
+        verbose: int,
+    ) -> A:
+        """The fresh agent `load` restores a checkpoint into (a subclass with other
+        constructor arguments overrides it)."""
+        return cls(
+            state["tasks"][0]["ref"],
+            demos,  # type: ignore[arg-type]  # None: refused by the constructor
+            config=config,
+            seed=state["seed"],
+            tensorboard_log=tensorboard_log,
+            verbose=verbose,
+        )
 
     @classmethod
     def _checkpoint_keys(cls) -> dict[str, type | tuple[type, ...]]:

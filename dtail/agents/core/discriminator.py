@@ -12,6 +12,7 @@ import torch
 from torch import nn
 
 from dtail import losses, rewards
+from dtail.agents.core.device import tensor
 from dtail.agents.core.learners import adam
 from dtail.agents.core.networks import build_mlp, remap_linear_inputs
 from dtail.agents.core.tasks import TaskSet
@@ -31,10 +32,18 @@ class Discriminators:
         hidden: D's hidden layers.
         activation: "tanh" or "relu".
         lr: Adam learning rate.
+        device: where the discriminators live (`dtail.agents.core.device`).
     """
 
     def __init__(
-        self, tasks: TaskSet, *, inputs: str, hidden: Sequence[int], activation: str, lr: float
+        self,
+        tasks: TaskSet,
+        *,
+        inputs: str,
+        hidden: Sequence[int],
+        activation: str,
+        lr: float,
+        device: torch.device | None = None,
     ) -> None:
         if inputs not in INPUTS:
             raise ValueError(f"disc_input must be one of {INPUTS}, got {inputs!r}")
@@ -43,6 +52,7 @@ class Discriminators:
         self.hidden = tuple(hidden)
         self.activation = activation
         self.lr = lr
+        self.device = device or torch.device("cpu")
         self.modules = nn.ModuleList()
         self.optimizers: list[torch.optim.Optimizer] = []
 
@@ -61,7 +71,7 @@ class Discriminators:
 
     def new(self) -> nn.Sequential:
         """Appends a fresh discriminator for a new task (at the current padded width)."""
-        d = build_mlp(self.width(), self.hidden, 1, activation=self.activation)
+        d = build_mlp(self.width(), self.hidden, 1, activation=self.activation).to(self.device)
         self.modules.append(d)
         return d
 
@@ -86,7 +96,7 @@ class Discriminators:
 
     def torch_inputs(self, x: torch.Tensor, a: torch.Tensor, c: int) -> torch.Tensor:
         """The differentiable counterpart of `inputs` (for a generator's adversarial loss)."""
-        a = a.clamp(-1.0, 1.0) * self.tasks.masks[c]
+        a = a.clamp(-1.0, 1.0) * self.tasks.masks[c].to(a.device)
         return a if self.kind == "action" else torch.cat([x, a], dim=1)
 
     def step(
@@ -102,8 +112,8 @@ class Discriminators:
         return discriminator_step(
             self.modules[c],
             self.optimizers[c],
-            torch.from_numpy(expert),
-            torch.from_numpy(agent),
+            tensor(expert, self.device),
+            tensor(agent, self.device),
             max_grad_norm=max_grad_norm,
             grad_penalty=grad_penalty,
         )

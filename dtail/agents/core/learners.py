@@ -72,7 +72,7 @@ def ppo_update(
     n = inputs.shape[0]
     stats: dict[str, list[float]] = {"pg": [], "vf": [], "ent": [], "kl": [], "clip": []}
     for _ in range(n_epochs):
-        perm = torch.from_numpy(rng.permutation(n))
+        perm = torch.from_numpy(rng.permutation(n)).to(inputs.device)
         kls = []
         for start in range(0, n, batch_size):
             idx = perm[start : start + batch_size]
@@ -226,7 +226,7 @@ def trpo_update(
     n = inputs.shape[0]
     vfs = []
     for _ in range(critic_epochs):
-        perm = torch.from_numpy(rng.permutation(n))
+        perm = torch.from_numpy(rng.permutation(n)).to(inputs.device)
         for start in range(0, n, batch_size):
             idx = perm[start : start + batch_size]
             vf = (returns[idx] - value(critic_inputs[idx])).pow(2).mean()

@@ -37,7 +37,8 @@ def remap_linear_inputs(seq: nn.Sequential, n_in: int, positions: list[int]) -> 
     assert isinstance(lin, nn.Linear) and len(positions) == lin.in_features
     if n_in == lin.in_features and positions == list(range(n_in)):
         return
-    new = nn.Linear(n_in, lin.out_features, bias=lin.bias is not None)
+    # initialized on the CPU (the same numbers on every device), then moved where lin lives
+    new = nn.Linear(n_in, lin.out_features, bias=lin.bias is not None).to(lin.weight.device)
     with torch.no_grad():
         new.weight.zero_()
         new.weight[:, positions] = lin.weight
@@ -56,7 +57,8 @@ def grow_linear_out(seq: nn.Sequential, n_out: int, *, init_scale: float = 0.01)
         raise ValueError(f"cannot shrink a layer from {lin.out_features} to {n_out} outputs")
     new = nn.Linear(lin.in_features, n_out, bias=lin.bias is not None)
     with torch.no_grad():
-        new.weight.normal_(0.0, init_scale)
+        new.weight.normal_(0.0, init_scale)  # drawn on the CPU: the same on every device
+        new = new.to(lin.weight.device)
         new.weight[: lin.out_features] = lin.weight
         if lin.bias is not None:
             new.bias.zero_()

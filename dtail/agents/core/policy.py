@@ -113,8 +113,9 @@ class Policy(nn.Module):
             grow_linear_out(g, n_act)
         if self.task_heads:
             self.generators.append(copy.deepcopy(self.generators[0]))
+        device = self.log_std.device
         with torch.no_grad():
-            log_std = torch.full((old_n + 1, n_act), self.log_std_init)
+            log_std = torch.full((old_n + 1, n_act), self.log_std_init, device=device)
             log_std[:old_n, :old_act] = self.log_std.detach()
         self.log_std = nn.Parameter(log_std)
         # critic input: state ⊕ one-hot(task)
@@ -157,7 +158,7 @@ class Policy(nn.Module):
             log_p = logits - _logsumexp(logits)
             lp = log_p[np.arange(len(idx)), idx].astype(np.float32)
             return _one_hot(idx, out.shape[1]), lp, self.value(x, c)
-        std = np.exp(self.log_std.detach().numpy()[c])
+        std = np.exp(self.log_std.detach().cpu().numpy()[c])
         noise = rng.standard_normal(out.shape).astype(np.float32)
         a = out + std * noise
         log_prob = (
@@ -172,7 +173,7 @@ class Policy(nn.Module):
         if self.discrete:
             idx = _gumbel_argmax(_masked_logits_np(mean, mask), rng)
             return _one_hot(idx, mean.shape[1])
-        std = np.exp(self.log_std.detach().numpy()[c])
+        std = np.exp(self.log_std.detach().cpu().numpy()[c])
         return mean + std * rng.standard_normal(mean.shape).astype(np.float32)
 
     def predict(
@@ -218,7 +219,7 @@ class Policy(nn.Module):
         """(mean, log σ) for Box actions, (masked logits,) for Discrete ones."""
         out = self.head(c)(self.embedding(x))
         if self.discrete:
-            return (out.masked_fill(mask == 0, -1e9),)
+            return (out.masked_fill(mask.to(out.device) == 0, -1e9),)
         return out, self.log_std[c]
 
     def log_prob(self, dist: Dist, a: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
@@ -226,13 +227,13 @@ class Policy(nn.Module):
             return (torch.log_softmax(dist[0], dim=1) * a).sum(dim=1)
         mean, log_std = dist
         z = (a - mean) / log_std.exp()
-        return ((-0.5 * z.pow(2) - log_std - 0.5 * _LOG_2PI) * mask).sum(dim=1)
+        return ((-0.5 * z.pow(2) - log_std - 0.5 * _LOG_2PI) * mask.to(z.device)).sum(dim=1)
 
     def entropy(self, dist: Dist, mask: torch.Tensor, n: int) -> torch.Tensor:
         if self.discrete:
             log_p = torch.log_softmax(dist[0], dim=1)
             return -(log_p.exp() * log_p).sum(dim=1)
-        return ((0.5 + 0.5 * _LOG_2PI + dist[1]) * mask).sum().expand(n)
+        return ((0.5 + 0.5 * _LOG_2PI + dist[1]) * mask.to(dist[1].device)).sum().expand(n)
 
     def kl(self, old: Dist, new: Dist, mask: torch.Tensor) -> torch.Tensor:
         """KL(old ‖ new) per sample over the task's real action dimensions."""
@@ -242,7 +243,7 @@ class Policy(nn.Module):
         (m0, s0), (m1, s1) = old, new
         var0, var1 = (2 * s0).exp(), (2 * s1).exp()
         kl = s1 - s0 + (var0 + (m0 - m1).pow(2)) / (2 * var1) - 0.5
-        return (kl * mask).sum(dim=1)
+        return (kl * mask.to(kl.device)).sum(dim=1)
 
     def evaluator(
         self, c: int, mask: torch.Tensor
