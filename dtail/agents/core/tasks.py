@@ -17,7 +17,20 @@ import torch
 from dtail.data import Demonstrations, ReplayBuffer, RunningMeanStd
 from dtail.features import FeatureLayout, TaskSpec, build_inputs
 
-__all__ = ["TaskRef", "TaskSet", "TaskSlot", "as_task_ref"]
+__all__ = ["ENV_ONLY", "TaskRef", "TaskSet", "TaskSlot", "as_task_ref"]
+
+
+class _EnvOnly:
+    """The demonstrations of a task an agent only acts in (DAIL-GAN's learner domain)."""
+
+    def __repr__(self) -> str:
+        return "ENV_ONLY"
+
+
+ENV_ONLY = _EnvOnly()
+"""Pass as a task's demonstrations for a task without any: its slot has no demonstration
+buffer and its states are normalized by the finite bounds of its observation space
+(mean (low + high) / 2, std (high − low) / 2; unbounded dimensions are left as they are)."""
 
 
 @dataclass(frozen=True)
@@ -99,7 +112,8 @@ class TaskSlot:
 
     index: int
     ref: TaskRef
-    demos: Demonstrations
+    demos: Demonstrations | None
+    """None for a task created with `ENV_ONLY` (no demonstrations)."""
     obs_dim: int
     act_dim: int
     act_low: np.ndarray
@@ -108,15 +122,22 @@ class TaskSlot:
     discrete: bool = False
     obs_rms: RunningMeanStd | None = None
     buffer: ReplayBuffer | None = None
+    obs_bounds: tuple[np.ndarray, np.ndarray] | None = None
+    """The observation space's (low, high) (what an `ENV_ONLY` task is normalized by)."""
 
     @classmethod
     def create(
-        cls, index: int, task: Any, demos: Demonstrations, *, allow_discrete: bool = False
+        cls,
+        index: int,
+        task: Any,
+        demos: Demonstrations | _EnvOnly,
+        *,
+        allow_discrete: bool = False,
     ) -> TaskSlot:
         """Checks the task's spaces and the demonstrations against each other (named
-        `ValueError` / `TypeError` before any work)."""
+        `ValueError` / `TypeError` before any work); `ENV_ONLY`: a task without any."""
         ref = as_task_ref(task)
-        if not isinstance(demos, Demonstrations):
+        if not isinstance(demos, Demonstrations | _EnvOnly):
             raise TypeError(
                 f"demonstrations must be a dtail.data.Demonstrations, got {type(demos).__name__}"
             )
@@ -145,6 +166,22 @@ class TaskSlot:
                 )
         obs_dim = int(obs_space.shape[0])
         act_dim = int(act_space.n) if discrete else int(act_space.shape[0])
+        low = np.full(act_dim, -1.0, np.float32) if discrete else act_space.low
+        high = np.full(act_dim, 1.0, np.float32) if discrete else act_space.high
+        bounds = (obs_space.low.astype(np.float64), obs_space.high.astype(np.float64))
+        if isinstance(demos, _EnvOnly):
+            return cls(
+                index=index,
+                ref=ref,
+                demos=None,
+                obs_dim=obs_dim,
+                act_dim=act_dim,
+                act_low=low.astype(np.float32),
+                act_high=high.astype(np.float32),
+                horizon=ref.horizon,
+                discrete=discrete,
+                obs_bounds=bounds,
+            )
         if len(demos) == 0:
             raise ValueError(f"task {ref.name!r}: the demonstrations are empty")
         demo_act = 1 if discrete else act_dim
@@ -167,8 +204,6 @@ class TaskSlot:
                     f"task {ref.name!r}: demonstration {i} has action indices outside "
                     f"[0, {act_dim})"
                 )
-        low = np.full(act_dim, -1.0, np.float32) if discrete else act_space.low
-        high = np.full(act_dim, 1.0, np.float32) if discrete else act_space.high
         return cls(
             index=index,
             ref=ref,
@@ -179,6 +214,7 @@ class TaskSlot:
             act_high=high.astype(np.float32),
             horizon=ref.horizon,
             discrete=discrete,
+            obs_bounds=bounds,
         )
 
     def normalize_actions(self, act: np.ndarray) -> np.ndarray:
@@ -266,6 +302,9 @@ class TaskSet:
             [TaskSpec(s.act_dim, 1) for s in self.slots], include_action=False
         )
         for s in self.slots:
+            if s.demos is None:
+                s.obs_rms = self._bounds_rms(s)
+                continue
             obs = np.concatenate([t.obs for t in s.demos]).astype(np.float32)
             padded = np.zeros((len(obs), self.max_obs), np.float32)
             padded[:, : s.obs_dim] = obs
@@ -278,6 +317,21 @@ class TaskSet:
         self.masks = [torch.zeros(self.max_act) for _ in self.slots]
         for m, s in zip(self.masks, self.slots, strict=True):
             m[: s.act_dim] = 1.0
+
+    def _bounds_rms(self, s: TaskSlot) -> RunningMeanStd:
+        """Statistics of an `ENV_ONLY` task from its observation space's finite bounds."""
+        assert s.obs_bounds is not None
+        low, high = s.obs_bounds
+        finite = np.isfinite(low) & np.isfinite(high) & (high > low)
+        mean = np.zeros(self.max_obs)
+        var = np.ones(self.max_obs) - self.obs_norm_epsilon
+        lo, hi = np.where(finite, low, -1.0), np.where(finite, high, 1.0)
+        mean[: s.obs_dim] = np.where(finite, (lo + hi) / 2, 0.0)
+        var[: s.obs_dim] = ((hi - lo) / 2) ** 2 - self.obs_norm_epsilon
+        rms = RunningMeanStd((self.max_obs,))
+        state = {"shape": [self.max_obs], "mean": mean, "var": np.maximum(var, 0.0), "count": 1.0}
+        rms.load_state_dict(state)
+        return rms
 
     def _demo_buffer(self, s: TaskSlot) -> ReplayBuffer:
         """The task's demonstrations, encoded once: network-ready states and actions."""

@@ -1,0 +1,400 @@
+"""Feature alignment across domains (DAIL-GAN, thesis chapter 3) or tasks (TAIL-GAN,
+chapter 4): a feature extractor F: (s, a) → f shared by every domain, a generator
+G: f → a of the learner's domain, a discriminator D: f → ℓ, the alignment loss
+
+    L_F = E ‖F(s_E^t, a_E^t) − F(s_L^t, G(F(s_E^t, a_E^t)))‖₂
+
+over expert and learner transitions paired at the same step index t, and the three
+updates of thesis Algorithm 2 in its order (F, then D, then G; DESIGN.md §4.2):
+
+- F descends BCE(D(F(E)), 1) + BCE(D(F(L)), 0) + λ·L_F (it *ascends* D's log-likelihood
+  minus λ·L_F: domain-specific and domain-shared features);
+- D descends the same BCE (the core's `discriminator_step`, optional R1 penalty);
+- G descends λ·L_F + BCE(D(F(s_L^t, G(f_E))), 1) (non-saturating −log D).
+
+"Domains" are indices into the list of `DomainSpec` the networks are built for: DAIL-GAN
+uses (expert domain, learner domain), TAIL-GAN (source task, target task). States and
+actions enter F already encoded (normalized states, actions in [-1, 1] or one-hot), each
+domain at its own size; `inputs="pad"` zero-pads them to the largest sizes (one input
+layer, as DTAIL-GAN's padding), `inputs="per_domain"` gives each domain its own input
+layer in front of a shared trunk.
+
+Discrete learner actions: G emits a Gumbel-softmax relaxed one-hot (temperature τ) that F
+reads like the one-hot rollout actions, so L_F's gradient reaches G.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from dtail import losses
+from dtail.agents.core.discriminator import discriminator_step
+from dtail.agents.core.learners import adam
+from dtail.agents.core.networks import build_mlp
+from dtail.data import ReplayBuffer, ReplaySample
+
+__all__ = [
+    "INPUTS",
+    "PAIRINGS",
+    "SIZES",
+    "AlignmentNetworks",
+    "DomainSpec",
+    "FeatureExtractor",
+    "Generator",
+    "aligned_steps",
+    "sample_aligned_rows",
+]
+
+SIZES: dict[str, dict[str, tuple[int, ...]]] = {
+    "low": {"feature_hidden": (32, 32), "feature": (16,), "generator": (32, 32), "disc": (32, 32)},
+    "high": {
+        "feature_hidden": (128, 128),
+        "feature": (64,),
+        "generator": (128, 64),
+        "disc": (128, 64),
+    },
+}
+"""Thesis Table 3.2: F's hidden layers and feature size, G's and D's hidden layers."""
+INPUTS = ("pad", "per_domain")
+PAIRINGS = ("normalized", "cut")
+
+
+@dataclass(frozen=True)
+class DomainSpec:
+    """A domain as F sees it: encoded state size, action size (one-hot size if Discrete),
+    whether actions are discrete, and its horizon (for time alignment)."""
+
+    obs_dim: int
+    act_dim: int
+    discrete: bool
+    horizon: int
+
+
+class FeatureExtractor(nn.Module):
+    """F: (s, a) of a domain → f (tanh hidden layers, linear output).
+
+    Args:
+        domains: the domains F reads.
+        hidden: hidden layer sizes (the first is the input layer's output).
+        feature_dim: size of f.
+        inputs: "pad" (one input layer on zero-padded (s ⊕ a)) or "per_domain" (one input
+            layer per domain on its own (s ⊕ a)).
+    """
+
+    def __init__(
+        self,
+        domains: Sequence[DomainSpec],
+        *,
+        hidden: Sequence[int],
+        feature_dim: int,
+        inputs: str,
+        activation: str = "tanh",
+    ) -> None:
+        super().__init__()
+        if inputs not in INPUTS:
+            raise ValueError(f"inputs must be one of {INPUTS}, got {inputs!r}")
+        if not hidden:
+            raise ValueError("F needs at least one hidden layer")
+        self.domains = tuple(domains)
+        self.kind = inputs
+        self.max_obs = max(d.obs_dim for d in self.domains)
+        self.max_act = max(d.act_dim for d in self.domains)
+        widths = (
+            [self.max_obs + self.max_act]
+            if inputs == "pad"
+            else [d.obs_dim + d.act_dim for d in self.domains]
+        )
+        self.input_layers = nn.ModuleList(nn.Linear(w, hidden[0]) for w in widths)
+        trunk = build_mlp(hidden[0], hidden[1:], feature_dim, activation=activation)
+        self.trunk = nn.Sequential(nn.Tanh() if activation == "tanh" else nn.ReLU(), *trunk)
+
+    def forward(self, x: torch.Tensor, a: torch.Tensor, domain: int) -> torch.Tensor:
+        """Features of encoded states x `(n, obs_dim)` and actions a `(n, act_dim)` of
+        `domain` (Box actions are clipped to [-1, 1])."""
+        spec = self.domains[domain]
+        if x.shape[1] != spec.obs_dim or a.shape[1] != spec.act_dim:
+            raise ValueError(
+                f"domain {domain} takes states (n, {spec.obs_dim}) and actions "
+                f"(n, {spec.act_dim}), got {tuple(x.shape)} and {tuple(a.shape)}"
+            )
+        if not spec.discrete:
+            a = a.clamp(-1.0, 1.0)
+        if self.kind == "pad":
+            n = len(x)
+            zx = x.new_zeros(n, self.max_obs - spec.obs_dim)
+            za = a.new_zeros(n, self.max_act - spec.act_dim)
+            return self.trunk(self.input_layers[0](torch.cat([x, zx, a, za], dim=1)))
+        return self.trunk(self.input_layers[domain](torch.cat([x, a], dim=1)))
+
+
+class Generator(nn.Module):
+    """G: f → an action of one domain: tanh-squashed (Box, in [-1, 1]) or a Gumbel-softmax
+    relaxed one-hot (Discrete)."""
+
+    def __init__(
+        self,
+        feature_dim: int,
+        spec: DomainSpec,
+        *,
+        hidden: Sequence[int],
+        tau: float,
+        activation: str = "tanh",
+    ) -> None:
+        super().__init__()
+        if not tau > 0:
+            raise ValueError(f"the Gumbel-softmax temperature must be > 0, got {tau!r}")
+        self.spec = spec
+        self.tau = tau
+        self.net = build_mlp(feature_dim, hidden, spec.act_dim, activation=activation)
+
+    def forward(self, f: torch.Tensor, gumbel: torch.Tensor | None = None) -> torch.Tensor:
+        """Actions for features f; `gumbel`: standard Gumbel noise of the output's shape
+        (Discrete only; None: the noiseless softmax)."""
+        out = self.net(f)
+        if not self.spec.discrete:
+            return torch.tanh(out)
+        if gumbel is not None:
+            out = out + gumbel
+        return torch.softmax(out / self.tau, dim=1)
+
+
+def aligned_steps(
+    t: np.ndarray, *, expert_horizon: int, learner_horizon: int, pairing: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """The learner step index paired with each expert step index `t`, and which rows are
+    kept.
+
+    - "normalized": by normalized time, t_L = ⌊t · H_L / H_E⌋ (every row kept);
+    - "cut": t_L = t, rows with t ≥ min(H_E, H_L) dropped.
+    """
+    t = np.asarray(t, np.int64)
+    if pairing == "normalized":
+        t_l = (t * learner_horizon) // expert_horizon
+        return np.minimum(t_l, learner_horizon - 1), np.ones(len(t), bool)
+    if pairing == "cut":
+        keep = t < min(expert_horizon, learner_horizon)
+        return t[keep], keep
+    raise ValueError(f"pairing must be one of {PAIRINGS}, got {pairing!r}")
+
+
+def sample_aligned_rows(buffer: ReplayBuffer, t: np.ndarray) -> ReplaySample:
+    """One row of `buffer` per entry of `t`, whose step index is that t (or the nearest
+    stored one; `ReplayBuffer.sample_aligned`), in the order of `t`: one Rust call per
+    distinct t (measured cheap enough: docs/agents.md, DAIL-GAN)."""
+    t = np.asarray(t, np.int64)
+    values, inverse, counts = np.unique(t, return_inverse=True, return_counts=True)
+    parts = [buffer.sample_aligned(int(k), int(v)) for v, k in zip(values, counts, strict=True)]
+    order = np.argsort(inverse, kind="stable")  # rows of each distinct t, in t's order
+    fields = [np.concatenate([p[i] for p in parts]) for i in range(len(ReplaySample._fields))]
+    out = [np.empty_like(f) for f in fields]
+    for o, f in zip(out, fields, strict=True):
+        o[order] = f
+    return ReplaySample(*out)
+
+
+class AlignmentNetworks(nn.Module):
+    """F, G and D with their Adam optimizers and the updates of Algorithm 2.
+
+    Args:
+        domains: the domains (DAIL-GAN: expert, learner; TAIL-GAN: source, target).
+        learner: index of the domain G acts in.
+        size: "low" or "high" (thesis Table 3.2, `SIZES`).
+        inputs: "pad" or "per_domain" (see `FeatureExtractor`).
+        lr: Adam learning rate of F, G and D.
+        tau: Gumbel-softmax temperature of G (Discrete learner actions).
+    """
+
+    def __init__(
+        self,
+        domains: Sequence[DomainSpec],
+        *,
+        learner: int,
+        size: str,
+        inputs: str,
+        lr: float,
+        tau: float = 1.0,
+        activation: str = "tanh",
+    ) -> None:
+        super().__init__()
+        if size not in SIZES:
+            raise ValueError(f"size must be one of {tuple(SIZES)}, got {size!r}")
+        s = SIZES[size]
+        self.domains = tuple(domains)
+        self.learner = learner
+        f_dim = s["feature"][0]
+        self.feature = FeatureExtractor(
+            domains,
+            hidden=s["feature_hidden"],
+            feature_dim=f_dim,
+            inputs=inputs,
+            activation=activation,
+        )
+        self.generator = Generator(
+            f_dim, self.domains[learner], hidden=s["generator"], tau=tau, activation=activation
+        )
+        self.disc = build_mlp(f_dim, s["disc"], 1, activation=activation)
+        self.optimizers = {
+            "feature": adam(self.feature.parameters(), lr=lr),
+            "disc": adam(self.disc.parameters(), lr=lr),
+            "generator": adam(self.generator.parameters(), lr=lr),
+        }
+
+    @property
+    def device(self) -> torch.device:
+        return self.disc[0].weight.device
+
+    def _t(self, x: np.ndarray) -> torch.Tensor:
+        t = torch.from_numpy(np.ascontiguousarray(x, np.float32))
+        return t if self.device.type == "cpu" else t.to(self.device)
+
+    # -- forwards ---------------------------------------------------------------------------
+
+    def logits(self, x: np.ndarray, a: np.ndarray, domain: int) -> np.ndarray:
+        """ℓ = D(F(x, a)) of encoded states and actions of `domain` (no gradients)."""
+        with torch.no_grad():
+            f = self.feature(self._t(x), self._t(a), domain)
+            return self.disc(f).reshape(-1).cpu().numpy()
+
+    def alignment_loss(
+        self, f_expert: torch.Tensor, x_paired: torch.Tensor, gumbel: torch.Tensor | None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """(L_F, f_G): L_F = mean ‖f_E − F(x_L, G(f_E))‖₂ and the features f_G = F(x_L,
+        G(f_E)) of the learner states paired with the expert rows."""
+        a_gen = self.generator(f_expert, gumbel)
+        f_gen = self.feature(x_paired, a_gen, self.learner)
+        return losses.feature_distance(f_expert.contiguous(), f_gen.contiguous()), f_gen
+
+    def _adversarial(self, f_e: torch.Tensor, f_a: torch.Tensor) -> torch.Tensor:
+        le, la = self.disc(f_e).reshape(-1), self.disc(f_a).reshape(-1)
+        return losses.bce_with_logits(le, torch.ones_like(le)) + losses.bce_with_logits(
+            la, torch.zeros_like(la)
+        )
+
+    # -- the three updates --------------------------------------------------------------------
+
+    def _step(self, name: str, loss: torch.Tensor, max_grad_norm: float | None) -> None:
+        opt = self.optimizers[name]
+        module = {"feature": self.feature, "disc": self.disc, "generator": self.generator}[name]
+        self.zero_grad(set_to_none=True)
+        loss.backward()
+        if max_grad_norm:
+            nn.utils.clip_grad_norm_(module.parameters(), max_grad_norm)
+        opt.step()
+        self.zero_grad(set_to_none=True)
+
+    def feature_step(
+        self,
+        expert: tuple[torch.Tensor, torch.Tensor, int],
+        agent: tuple[torch.Tensor, torch.Tensor, int],
+        x_paired: torch.Tensor,
+        f_rows: torch.Tensor,
+        *,
+        lam: float,
+        gumbel: torch.Tensor | None,
+        max_grad_norm: float | None = None,
+    ) -> dict[str, float]:
+        """F descends BCE(D(F(E)), 1) + BCE(D(F(L)), 0) + λ·L_F (L_F on the expert rows
+        `f_rows` that have a paired learner state `x_paired`)."""
+        f_e = self.feature(*expert)
+        f_a = self.feature(*agent)
+        adv = self._adversarial(f_e, f_a)
+        l_f, _ = self.alignment_loss(f_e[f_rows], x_paired, gumbel)
+        self._step("feature", adv + lam * l_f, max_grad_norm)
+        return {"align/feature_adv": float(adv.detach()), "align/L_F": float(l_f.detach())}
+
+    def disc_step(
+        self,
+        expert: tuple[torch.Tensor, torch.Tensor, int],
+        agent: tuple[torch.Tensor, torch.Tensor, int],
+        *,
+        grad_penalty: float = 0.0,
+        max_grad_norm: float | None = None,
+    ) -> dict[str, float]:
+        """D's BCE step on the (fixed) features: expert → 1, agent → 0."""
+        with torch.no_grad():
+            f_e, f_a = self.feature(*expert), self.feature(*agent)
+        return discriminator_step(
+            self.disc,
+            self.optimizers["disc"],
+            f_e,
+            f_a,
+            max_grad_norm=max_grad_norm,
+            grad_penalty=grad_penalty,
+        )
+
+    def generator_step(
+        self,
+        expert: tuple[torch.Tensor, torch.Tensor, int],
+        x_paired: torch.Tensor,
+        f_rows: torch.Tensor,
+        *,
+        lam: float,
+        gumbel: torch.Tensor | None,
+        max_grad_norm: float | None = None,
+    ) -> dict[str, float]:
+        """G descends λ·L_F + BCE(D(F(s_L, G(f_E))), 1)."""
+        with torch.no_grad():
+            f_e = self.feature(*expert)[f_rows]
+        l_f, f_gen = self.alignment_loss(f_e, x_paired, gumbel)
+        lg = self.disc(f_gen).reshape(-1)
+        adv = losses.bce_with_logits(lg, torch.ones_like(lg))
+        self._step("generator", lam * l_f + adv, max_grad_norm)
+        return {
+            "align/generator_adv": float(adv.detach()),
+            "align/L_F_generator": float(l_f.detach()),
+        }
+
+    def update(
+        self,
+        expert: ReplaySample,
+        expert_domain: int,
+        agent: ReplaySample,
+        paired: ReplaySample,
+        keep: np.ndarray,
+        *,
+        lam: float,
+        gumbel: np.ndarray | None,
+        grad_penalty: float,
+        max_grad_norm: float | None,
+    ) -> dict[str, float]:
+        """One round of Algorithm 2's network updates: F, then D, then G.
+
+        Args:
+            expert: expert rows (encoded states and actions of `expert_domain`).
+            agent: learner rollout rows (D's negatives).
+            paired: one learner row per kept expert row, at the aligned step index.
+            keep: which expert rows have a paired learner row (`aligned_steps`).
+            lam: λ, the weight of L_F.
+            gumbel: Gumbel noise `(keep.sum(), act_dim)` for a Discrete learner, else None.
+        """
+        e = (self._t(expert.obs), self._t(expert.act), expert_domain)
+        a = (self._t(agent.obs), self._t(agent.act), self.learner)
+        xp = self._t(paired.obs)
+        rows = torch.from_numpy(np.flatnonzero(keep)).to(self.device)
+        g = None if gumbel is None else self._t(gumbel)
+        stats = self.feature_step(e, a, xp, rows, lam=lam, gumbel=g, max_grad_norm=max_grad_norm)
+        stats.update(self.disc_step(e, a, grad_penalty=grad_penalty, max_grad_norm=max_grad_norm))
+        stats.update(
+            self.generator_step(e, xp, rows, lam=lam, gumbel=g, max_grad_norm=max_grad_norm)
+        )
+        return stats
+
+    # -- checkpoints --------------------------------------------------------------------------
+
+    def full_state(self) -> dict[str, Any]:
+        """Parameters and optimizer states."""
+        return {
+            "networks": self.state_dict(),
+            "optimizers": {k: o.state_dict() for k, o in self.optimizers.items()},
+        }
+
+    def load_full_state(self, state: dict[str, Any]) -> None:
+        self.load_state_dict(state["networks"])
+        for k, o in self.optimizers.items():
+            o.load_state_dict(state["optimizers"][k])
