@@ -19,6 +19,14 @@ What it checks, by job (`dtail.cli.JOBS`):
   (`ConfigDict.from_dict`: each field against its annotation), `bc`, `torch_threads`;
 - `data_efficiency`: the same, with `data_efficiency.*` (methods, n_demos, subsample, seeds)
   instead of `methods` and `checkpoint_every`;
+- `domain_adaptation` / `task_adaptation` (`dtail.experiments.protocols`): the two tasks
+  (`expert_domain` / `learner_domain`, or `source` / `target`), the demonstration specs
+  (`demos.n` and `demos.expert`, or `demos.n_*` and `demos.*_expert`), the budgets the chosen
+  methods read, `eval.episodes`, `checkpoint_every`, the agent rows through their config
+  classes (once the agents are installed), `bc`, `ppo_finetune`, `torch_threads`, `seed`,
+  and `dtail.experiments.protocols.protocol_problems`: the same task and physics in both
+  domains, methods the protocol cannot run (unknown, not installed, BC / GAIL across
+  different spaces, PPO + fine-tuning on Discrete actions), λ (`lam`) < 0;
 - `collect`: `env`, `expert` (algo, budget, path), `n_demos`, `max_attempts`,
   `only_successful`, `collect_seed`;
 - `info`: only that nothing else was chosen (it runs nothing).
@@ -161,6 +169,8 @@ def ignored_groups(cfg: DictConfig) -> tuple[dict[str, str], dict[str, str]]:
             "it trains no imitation agent"
         )
         return {n: why for n in nodes if n not in ("env", "expert")}, {}
+    if job in _PROTOCOL_JOBS:
+        return _protocol_ignored(cfg, job, nodes)
     if job not in ("dtail", "data_efficiency"):
         return {}, {}
     source = OmegaConf.select(cfg, "source.name", default="?")
@@ -184,6 +194,58 @@ def ignored_groups(cfg: DictConfig) -> tuple[dict[str, str], dict[str, str]]:
         for node, readers in _readers(job).items()
         if not set(readers) & set(methods)
     }
+    return always, by_methods
+
+
+_PROTOCOL_JOBS = ("domain_adaptation", "task_adaptation")
+#: The budget keys each protocol method reads (its other budgets are checked if given).
+_PROTOCOL_BUDGETS: dict[str, tuple[str, ...]] = {
+    "DAIL-GAN": ("dail_timesteps",),
+    "DAIL-GAN (thesis)": ("dail_timesteps",),
+    "GAIL": ("gail_timesteps",),
+    "TAIL-GAN": ("tail_timesteps",),
+    "TAIL-GAN (literal)": ("tail_timesteps",),
+    "PPO + fine-tuning": ("ppo_source_timesteps", "ppo_target_timesteps"),
+}
+#: Budgets that may be null (the tuned budget).
+_NULLABLE_BUDGETS = ("trpo_timesteps",)
+
+
+def _protocol_ignored(
+    cfg: DictConfig, job: str, nodes: Mapping[str, Any]
+) -> tuple[dict[str, str], dict[str, str]]:
+    """`ignored_groups` of the chapter-3/4 protocol jobs: the chapter-5 rows (`agent`,
+    `thesis_agent`, `schedule`), `env` and `expert` always; `gail_agent` unless GAIL runs."""
+    if job == "domain_adaptation":
+        tasks = ("expert_domain", "learner_domain")
+        agents = "DAIL-GAN's settings are dail_agent / dail_thesis_agent"
+        demos = "demos.expert"
+    else:
+        tasks = ("source", "target")
+        agents = "TAIL-GAN's settings are tail_agent / tail_literal_agent"
+        demos = "demos.source_expert / demos.target_expert"
+    names = ", ".join(f"{t}.name={OmegaConf.select(cfg, f'{t}.name', default='?')}" for t in tasks)
+    always = {
+        "env": f"the {job} job trains on {names}; choose the tasks there, not with env=",
+        "expert": (
+            f"the {job} job's demonstrations come from {demos} (e.g. {demos.split(' ')[0]}"
+            ".kind=trpo), not from expert="
+        ),
+    }
+    for node in ("agent", "thesis_agent", "schedule"):
+        if node in nodes:
+            always[node] = (
+                f"it belongs to the chapter-5 jobs; the {job} job never reads it ({agents})"
+            )
+    methods = _methods_of(cfg, "dtail")
+    by_methods: dict[str, str] = {}
+    if "gail_agent" in nodes:
+        if job == "task_adaptation":
+            always["gail_agent"] = f"no {job} method reads it"
+        elif methods and "GAIL" not in methods:
+            by_methods["gail_agent"] = (
+                f"no method in methods={methods} reads it (it is read by GAIL)"
+            )
     return always, by_methods
 
 
@@ -515,6 +577,93 @@ def _check_chapter5(c: _Checks, job: str) -> None:
             )
 
 
+def _protocol_agent_classes(job: str) -> dict[str, Any]:
+    """node → the config class of the protocol's adversarial agents that are installed."""
+    import dtail.agents as agents
+
+    name = "DAILGANConfig" if job == "domain_adaptation" else "TAILGANConfig"
+    cls = getattr(agents, name, None)
+    nodes = (
+        ("dail_agent", "dail_thesis_agent")
+        if job == "domain_adaptation"
+        else (
+            "tail_agent",
+            "tail_literal_agent",
+        )
+    )
+    return {} if cls is None else dict.fromkeys(nodes, cls)
+
+
+def _check_protocol(c: _Checks, job: str) -> None:
+    """The `domain_adaptation` and `task_adaptation` jobs (`dtail.experiments.protocols`)."""
+    from dtail.baselines import BCConfig
+    from dtail.eval.evaluate import max_eval_base_seed
+    from dtail.eval.seeds import CURVE_BASE_SEED_OFFSET
+    from dtail.experiments.protocols import protocol_problems
+
+    methods = c.get("methods")
+    if not isinstance(methods, list) or not methods:
+        c.add(f"methods must be a non-empty list of {job} methods, got {methods!r}")
+        methods = []
+    if job == "domain_adaptation":
+        expert = _check_task(c, "expert_domain")
+        _check_task(c, "learner_domain")
+        c.integer("demos.n", what=" (expert-domain demonstrations)")
+        _check_demo_spec(c, "demos.expert", expert)
+    else:
+        source = _check_task(c, "source")
+        target = _check_task(c, "target")
+        c.integer("demos.n_source", what=" (demonstrations of the source task)")
+        c.integer("demos.n_target", what=" (demonstrations of the target task)")
+        _check_demo_spec(c, "demos.source_expert", source)
+        _check_demo_spec(c, "demos.target_expert", target)
+    budget = c.get("budget")
+    if not isinstance(budget, Mapping):
+        c.add(f"budget must be a mapping of env-step budgets, got {budget!r}")
+        budget = {}
+    need = [k for m in methods if isinstance(m, str) for k in _PROTOCOL_BUDGETS.get(m, ())]
+    for k in dict.fromkeys([*need, *budget]):
+        c.integer(
+            f"budget.{k}",
+            what=" (env steps)" + (" or null (the tuned budget)" if k in _NULLABLE_BUDGETS else ""),
+            optional=k in _NULLABLE_BUDGETS,
+            value=budget.get(k, _MISSING),
+        )
+    episodes = c.integer("eval.episodes", maximum=10_000, what=" (evaluation episodes)")
+    c.integer("checkpoint_every", what=" (iterations between checkpoints)")
+    c.integer("torch_threads", optional=True)
+    c.integer("bc.epochs", what=" (BC epochs)")
+    c.config("bc.config", BCConfig)
+    curves = False
+    if job == "domain_adaptation":
+        from dtail.agents import GAILConfig
+
+        gail = c.config("gail_agent", GAILConfig)
+        curves = "GAIL" in methods and gail is not None and gail.eval_every != 0
+    else:
+        hyper = c.get("ppo_finetune", None)
+        if hyper is not None and hyper is not _MISSING and not isinstance(hyper, Mapping):
+            c.add(f"ppo_finetune must be null or a mapping of PPO settings, got {hyper!r}")
+    readers = {
+        "dail_agent": "DAIL-GAN",
+        "dail_thesis_agent": "DAIL-GAN (thesis)",
+        "tail_agent": "TAIL-GAN",
+        "tail_literal_agent": "TAIL-GAN (literal)",
+    }
+    for node, cls in _protocol_agent_classes(job).items():
+        parsed = c.config(node, cls)
+        if readers[node] in methods and parsed is not None and parsed.eval_every != 0:
+            curves = True
+    limit = max_eval_base_seed(episodes or 1)
+    why = f"the seeds of {episodes or 1} evaluation episodes stay below 2**32"
+    if curves:
+        limit = min(limit, CURVE_BASE_SEED_OFFSET - 1)
+        why = "training-time evaluations use the curve seeds 10_000 + seed"
+    _check_seed(c, "seed", c.get("seed"), limit=limit, why=why)
+    named = {p.split(" ", 1)[0] for p in c.problems}  # e.g. dail_agent.lam, from its class
+    c.problems += [p for p in protocol_problems(c.cfg) if p.split(" ", 1)[0] not in named]
+
+
 def _check_collect(c: _Checks) -> None:
     from dtail.eval.evaluate import MAX_ENV_SEED
     from dtail.experts.jobs import COLLECT_SEED_OFFSET
@@ -564,6 +713,8 @@ def config_problems(cfg: DictConfig, *, overrides: Sequence[str] | None = None) 
         _check_chapter5(c, str(job))
         if job == "data_efficiency":
             c.integer("seed", minimum=0)
+    elif job in _PROTOCOL_JOBS:
+        _check_protocol(c, str(job))
     elif job == "collect":
         _check_collect(c)
     c.problems += _ignored_problems(cfg, overrides)

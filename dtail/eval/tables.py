@@ -1,4 +1,4 @@
-"""Markdown tables in the layout of the thesis's Tables 5.3–5.6 (DESIGN §5).
+"""Markdown tables in the layout of the thesis's Tables 5.3–5.6, 3.3 and 4.3 (DESIGN §5).
 
 `thesis_tables(rows)` renders four tables — source success before adaptation (5.3), target
 success after adaptation (5.4), source deterioration (5.5) and adaptation time (5.6) — with
@@ -6,6 +6,11 @@ one column per experiment (Pendulum→CartPole, WindowOpen→WindowClose, Door�
 row per method. Each cell shows our figure, ``"97.0 ± 1.2"`` for a (mean, std) pair, with the
 thesis figure in brackets where the thesis has one; a missing figure is ``"—"``. The thesis
 figures live in `THESIS`, the only place they are written down in code.
+
+`table_3_3(rows)` (domain adaptation: learner-domain return, one column per pair of
+domains) and `table_4_3(rows)` (task adaptation: target success and return) do the same for
+chapters 3 and 4 (`dtail.experiments.protocols`); their thesis figures live in
+`PROTOCOL_THESIS`.
 """
 
 from __future__ import annotations
@@ -16,13 +21,21 @@ from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 __all__ = [
+    "DOMAIN_EXPERIMENTS",
+    "DOMAIN_METHODS",
     "EXPERIMENTS",
     "METHODS",
     "ORACLE_SUFFIX",
+    "PROTOCOL_GOALS",
+    "PROTOCOL_THESIS",
     "TABLES",
+    "TASK_EXPERIMENTS",
+    "TASK_METHODS",
     "THESIS",
     "experiment_key",
     "format_value",
+    "table_3_3",
+    "table_4_3",
     "thesis_tables",
 ]
 
@@ -214,5 +227,249 @@ def thesis_tables(rows: Iterable[Mapping[str, Any]]) -> str:
         f"{ORACLE_SUFFIX} chose their policy by the true success: an oracle, not an "
         "imitation result. BC and BC (joint) keep one network per task / train on both "
         "tasks at once, so their deterioration is 0 by construction."
+    )
+    return "\n".join(out) + "\n"
+
+
+# -- chapters 3 and 4: Tables 3.3 and 4.3 (dtail.experiments.protocols) ------------------
+
+#: Table 3.3's experiments (domain adaptation, expert domain → learner domain), in column order.
+DOMAIN_EXPERIMENTS: dict[str, str] = {
+    "dail_pendulum_acrobot": "Pendulum→Acrobot",
+    "dail_pendulum_cartpole": "Pendulum→CartPole",
+    "dail_acrobot_cartpole": "Acrobot→CartPole",
+}
+#: Table 3.3's rows. GAMA-PA is the thesis's figure only (not implemented here); GAIL and BC
+#: run only where both domains have the same spaces, which none of these three pairs has.
+DOMAIN_METHODS: tuple[str, ...] = ("DAIL-GAN", "DAIL-GAN (thesis)", "GAMA-PA", "GAIL", "BC", "TRPO")
+#: Table 4.3's experiments (task adaptation, source task → target task), in column order.
+TASK_EXPERIMENTS: dict[str, str] = {
+    "tail_pendulum_cartpole": "Pendulum→CartPole",
+    "tail_windowopen_windowclose": "WindowOpen→WindowClose",
+    "tail_door_hammer": "Door→Hammer",
+}
+#: Table 4.3's rows. NFQI + TA-TL is the thesis's figure only (its own issue).
+TASK_METHODS: tuple[str, ...] = (
+    "TAIL-GAN",
+    "TAIL-GAN (literal)",
+    "PPO + fine-tuning",
+    "BC",
+    "NFQI + TA-TL",
+)
+
+Figure = float | tuple[float, float]
+
+#: The thesis's figures of Tables 3.3 and 4.3 (DESIGN §5): table → method → experiment →
+#: a number or a (mean, std) pair. "4.3" holds the target success (%), "4.3 return" the
+#: target return.
+PROTOCOL_THESIS: dict[str, dict[str, dict[str, Figure]]] = {
+    "3.3": {
+        "DAIL-GAN": {
+            "dail_pendulum_acrobot": (-83.31, 32.61),
+            "dail_pendulum_cartpole": (289.74, 171.21),
+            "dail_acrobot_cartpole": (153.86, 81.79),
+        },
+        "GAMA-PA": {
+            "dail_pendulum_acrobot": (-386.31, 49.20),
+            "dail_pendulum_cartpole": (144.03, 89.09),
+            "dail_acrobot_cartpole": (93.05, 88.97),
+        },
+        "TRPO": {
+            "dail_pendulum_acrobot": (-63.18, 7.05),
+            "dail_pendulum_cartpole": (497.13, 28.56),
+            "dail_acrobot_cartpole": (497.13, 28.56),
+        },
+    },
+    "4.3": {
+        "TAIL-GAN": {
+            "tail_pendulum_cartpole": 100,
+            "tail_windowopen_windowclose": 85,
+            "tail_door_hammer": 80,
+        },
+        "PPO + fine-tuning": {
+            "tail_pendulum_cartpole": 100,
+            "tail_windowopen_windowclose": 82,
+            "tail_door_hammer": 76,
+        },
+        "NFQI + TA-TL": {
+            "tail_pendulum_cartpole": 100,
+            "tail_windowopen_windowclose": 77,
+            "tail_door_hammer": 70,
+        },
+    },
+    "4.3 return": {
+        "TAIL-GAN": {
+            "tail_pendulum_cartpole": 500.0,
+            "tail_windowopen_windowclose": (2473.1, 619.1),
+            "tail_door_hammer": (3351.7, 1957.3),
+        },
+        "NFQI + TA-TL": {
+            "tail_pendulum_cartpole": 500.0,
+            "tail_windowopen_windowclose": 1457.5,
+            "tail_door_hammer": 2840.4,
+        },
+    },
+}
+
+#: The goals of issue 12 (ours must reach them), per table and experiment.
+PROTOCOL_GOALS: dict[str, str] = {
+    "3.3": "DAIL-GAN return ≥ −70 / ≥ 450 / ≥ 450",
+    "4.3": "TAIL-GAN target success 100 / ≥ 95 / ≥ 90 %",
+}
+
+
+def _figure_text(value: Figure) -> str:
+    if isinstance(value, tuple):
+        return f"{value[0]:g} ± {value[1]:g}"
+    return f"{value:g}"
+
+
+def _protocol_index(
+    rows: Iterable[Mapping[str, Any]],
+    experiments: Mapping[str, str],
+    methods: Sequence[str],
+    table: str,
+) -> dict[tuple[str, str], Mapping[str, Any]]:
+    indexed: dict[tuple[str, str], Mapping[str, Any]] = {}
+    for i, row in enumerate(rows):
+        for key in ("experiment", "method"):
+            if key not in row:
+                raise ValueError(f"table {table}: row {i} has no {key!r} key: {dict(row)!r}")
+        experiment, method = str(row["experiment"]), str(row["method"])
+        if experiment not in experiments:
+            raise ValueError(
+                f"table {table}: row {i} has experiment {experiment!r}; "
+                f"expected one of {list(experiments)}"
+            )
+        if method.removesuffix(ORACLE_SUFFIX) not in methods:
+            raise ValueError(
+                f"table {table}: row {i} has method {method!r}; expected one of {list(methods)}"
+            )
+        if (experiment, method) in indexed:
+            raise ValueError(f"table {table}: two rows for ({experiment!r}, {method!r})")
+        indexed[(experiment, method)] = row
+    return indexed
+
+
+def _protocol_table(
+    indexed: Mapping[tuple[str, str], Mapping[str, Any]],
+    *,
+    table: str,
+    thesis_key: str,
+    title: str,
+    value_key: str,
+    experiments: Mapping[str, str],
+    methods: Sequence[str],
+) -> list[str]:
+    thesis = PROTOCOL_THESIS.get(thesis_key, {})
+    out = [
+        f"### Table {table} — {title}",
+        "",
+        "| Method | " + " | ".join(experiments.values()) + " |",
+        "|---|" + "---|" * len(experiments),
+    ]
+    shown = [
+        label
+        for m in methods
+        for label in (m, m + ORACLE_SUFFIX)
+        if (label == m and m in thesis) or any(k[1] == label for k in indexed)
+    ]
+    for method in shown:
+        base = method.removesuffix(ORACLE_SUFFIX)
+        figures = thesis.get(base.removesuffix(" (thesis)"), {})
+        cells = []
+        for experiment in experiments:
+            row = indexed.get((experiment, method), {})
+            text = format_value(row.get(value_key), what=f"{experiment} / {method} / {value_key}")
+            if experiment in figures:
+                text += f" [{_figure_text(figures[experiment])}]"
+            cells.append(text)
+        out.append(f"| {method} | " + " | ".join(cells) + " |")
+    return [*out, ""]
+
+
+def table_3_3(rows: Iterable[Mapping[str, Any]]) -> str:
+    """Markdown for Table 3.3 — the learner-domain return of domain adaptation, ours with
+    the thesis in brackets.
+
+    Args:
+        rows: dicts ``{"experiment": a key of DOMAIN_EXPERIMENTS, "method": one of
+            DOMAIN_METHODS (or with ORACLE_SUFFIX), "return": (mean, std) or a number,
+            "success": % (optional)}``.
+
+    Raises:
+        ValueError: unknown experiment or method, two rows for one (experiment, method), a
+            value that is neither a number nor a (mean, std) pair.
+    """
+    indexed = _protocol_index(rows, DOMAIN_EXPERIMENTS, DOMAIN_METHODS, "3.3")
+    out = _protocol_table(
+        indexed,
+        table="3.3",
+        thesis_key="3.3",
+        title="Return in the learner domain (mean ± std over evaluation episodes)",
+        value_key="return",
+        experiments=DOMAIN_EXPERIMENTS,
+        methods=DOMAIN_METHODS,
+    )
+    if any("success" in r and r["success"] is not None for r in indexed.values()):
+        out += _protocol_table(
+            indexed,
+            table="3.3 (success)",
+            thesis_key="3.3 success",
+            title="Success in the learner domain (%; not in the thesis)",
+            value_key="success",
+            experiments=DOMAIN_EXPERIMENTS,
+            methods=DOMAIN_METHODS,
+        )
+    out.append(
+        "Ours: return mean ± std over every evaluation episode (deterministic, held-out "
+        "seeds; pooled over the seeds of an aggregate), success % (mean ± std over seeds); "
+        "[thesis figure]; — not measured. TRPO learns from the learner domain's true reward "
+        "(the upper bound). GAIL and BC imitate the expert-domain demonstrations in the "
+        "learner domain as they are: they run only where the two domains have the same "
+        "observation and action spaces, which none of these pairs has. GAMA-PA is not "
+        f"implemented here. Goal (issue 12): {PROTOCOL_GOALS['3.3']}."
+    )
+    return "\n".join(out) + "\n"
+
+
+def table_4_3(rows: Iterable[Mapping[str, Any]]) -> str:
+    """Markdown for Table 4.3 — the target task's success (%) and return after task
+    adaptation, ours with the thesis in brackets.
+
+    Args:
+        rows: dicts ``{"experiment": a key of TASK_EXPERIMENTS, "method": one of
+            TASK_METHODS (or with ORACLE_SUFFIX), "success": % or (mean, std),
+            "return": (mean, std) or a number}``.
+
+    Raises:
+        ValueError: as `table_3_3`.
+    """
+    indexed = _protocol_index(rows, TASK_EXPERIMENTS, TASK_METHODS, "4.3")
+    out = _protocol_table(
+        indexed,
+        table="4.3",
+        thesis_key="4.3",
+        title="Target-task success (%)",
+        value_key="success",
+        experiments=TASK_EXPERIMENTS,
+        methods=TASK_METHODS,
+    )
+    out += _protocol_table(
+        indexed,
+        table="4.3 (return)",
+        thesis_key="4.3 return",
+        title="Target-task return (mean ± std over evaluation episodes)",
+        value_key="return",
+        experiments=TASK_EXPERIMENTS,
+        methods=TASK_METHODS,
+    )
+    out.append(
+        "Ours: success % (mean ± std over seeds), return mean ± std over every evaluation "
+        "episode (deterministic, held-out seeds; pooled over the seeds of an aggregate); "
+        "[thesis figure]; — not measured. PPO + fine-tuning learns from the true rewards. "
+        "NFQI + TA-TL is not implemented here (its own issue). Compare on success: the "
+        "thesis's Hammer returns are on inconsistent scales between tables. "
+        f"Goal (issue 12): {PROTOCOL_GOALS['4.3']}."
     )
     return "\n".join(out) + "\n"

@@ -4,7 +4,9 @@
 method entries by (experiment, method) and computes, across seeds, the mean and the sample
 standard deviation (ddof = 1; 0 for a single seed) of every numeric metric, nested dicts
 flattened with dots (``source_before.success_rate``). Success rates are also given in percent
-(``source_before.success_pct``). Command line::
+(``source_before.success_pct``). Domain- and task-adaptation results (chapters 3 and 4)
+also give Tables 3.3 and 4.3 (`protocol_tables`: returns pooled over every episode of every
+seed, success mean ± std over seeds). Command line::
 
     python -m dtail.eval.aggregate FOLDER [--out results.md] [--json aggregate.json]
 
@@ -25,10 +27,19 @@ from typing import Any
 
 import numpy as np
 
+from dtail.eval.aggregate.protocols import protocol_rows, protocol_tables
 from dtail.eval.results import read_result
 from dtail.eval.tables import METHODS, experiment_key, thesis_tables
 
-__all__ = ["AggregateResult", "MetricStats", "aggregate", "flatten_metrics", "main"]
+__all__ = [
+    "AggregateResult",
+    "MetricStats",
+    "aggregate",
+    "flatten_metrics",
+    "main",
+    "protocol_rows",
+    "protocol_tables",
+]
 
 #: Subtrees and leaves of a method entry that are not metrics.
 _NOT_METRICS = frozenset({"physics", "config", "seed", "seeds", "deterministic"})
@@ -294,6 +305,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     text = result.to_markdown()
     if result.thesis_rows():
         text += "\n## Thesis tables\n\n" + result.thesis_tables()
+    try:
+        chapters_3_4 = protocol_tables(args.folder)
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    if chapters_3_4:
+        text += "\n## Tables 3.3 / 4.3\n\n" + chapters_3_4
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(text, encoding="utf-8")

@@ -1,0 +1,41 @@
+# @package _global_
+# Chapter 3, domain adaptation Pendulum → Acrobot: thesis Table 3.3, first column.
+#   dtail experiment=dail_pendulum_acrobot seed=0
+#   dtail -m experiment=dail_pendulum_acrobot seed=0,1,2 hydra/launcher=joblib_local
+#   python -m dtail.eval.aggregate multirun/<date>/<time>      # Table 3.3 over the seeds
+# The other two columns (dail_pendulum_cartpole, dail_acrobot_cartpole) change only the
+# domains and the expert below.
+job: domain_adaptation
+experiment_name: dail_pendulum_acrobot
+expert_domain: {name: pendulum, physics: null}   # where the demonstrations come from
+learner_domain: {name: acrobot, physics: null}   # where the learner acts (no demonstrations)
+demos:
+  n: 20                    # successful expert-domain demonstrations (thesis: 20)
+  # The thesis's experts are TRPO. sb3-contrib TRPO with the tuned settings reached 96 %
+  # success on pendulum here (seed 0, 100 episodes), PPO 100 %: pendulum uses PPO,
+  # acrobot TRPO (100 %) — docs/experiments.md.
+  expert: {kind: ppo, total_timesteps: null}
+  cache_dir: null          # default: $DTAIL_CACHE/demos or ~/.cache/dtail/demos
+budget:
+  dail_timesteps: 500000   # DAIL-GAN (both presets); not yet measured
+  gail_timesteps: 500000   # GAIL (only where both domains have the same spaces)
+  trpo_timesteps: null     # TRPO upper bound; null: the tuned budget (expert/tuned/trpo.yaml)
+# The rows of Table 3.3 (dtail.experiments.protocols.methods("domain_adaptation")). GAIL and
+# BC imitate the expert-domain demonstrations in the learner domain as they are, which needs
+# the same spaces (pendulum Box(3)/Box(1) vs acrobot Box(6)/Discrete(3)): refused here.
+methods: ["DAIL-GAN", "DAIL-GAN (thesis)", "TRPO"]
+eval:
+  episodes: 100
+# DAIL-GAN, ours and the thesis's settings (dtail.agents.DAILGANConfig)
+dail_agent: {}
+dail_thesis_agent: {}
+# GAIL in the learner domain (dtail.agents.GAILConfig; read only when GAIL is in methods)
+gail_agent:
+  learner: trpo
+  gamma: 0.99
+# BC in the learner domain (read only when BC is in methods)
+bc:
+  epochs: 200
+  config: {}
+checkpoint_every: 10
+torch_threads: 1

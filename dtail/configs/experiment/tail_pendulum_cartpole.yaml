@@ -1,0 +1,36 @@
+# @package _global_
+# Chapter 4, task adaptation Pendulum → CartPole (continuous): thesis Table 4.3, first column.
+#   dtail experiment=tail_pendulum_cartpole seed=0
+#   dtail -m experiment=tail_pendulum_cartpole seed=0,1,2 hydra/launcher=joblib_local
+#   python -m dtail.eval.aggregate multirun/<date>/<time>      # Table 4.3 over the seeds
+job: task_adaptation
+experiment_name: tail_pendulum_cartpole
+source: {name: pendulum, physics: null}
+target: {name: cartpole-continuous, physics: null}
+demos:
+  n_source: 30
+  n_target: 15
+  # PPO experts (thesis ch. 4); the same cached collections as dtail_pendulum_cartpole
+  source_expert: {kind: ppo, total_timesteps: null}
+  target_expert: {kind: ppo, total_timesteps: null}
+  cache_dir: null          # default: $DTAIL_CACHE/demos or ~/.cache/dtail/demos
+budget:
+  tail_timesteps: 480000   # TAIL-GAN (both presets), both tasks together; not yet measured
+  ppo_source_timesteps: 200000   # PPO + fine-tuning, as in dtail_pendulum_cartpole
+  ppo_target_timesteps: 480000
+# The rows of Table 4.3 (dtail.experiments.protocols.methods("task_adaptation"))
+methods: ["PPO + fine-tuning", "BC"]
+eval:
+  episodes: 100
+# TAIL-GAN, ours (target discriminator on the 15 target demonstrations next to L_F) and the
+# literal Algorithm 3 (source-likeness reward only) (dtail.agents.TAILGANConfig)
+tail_agent: {}
+tail_literal_agent: {}
+# PPO + fine-tuning: overrides of configs/baseline/ppo_finetune.yaml (null: its settings)
+ppo_finetune: null
+# BC on the target demonstrations
+bc:
+  epochs: 200
+  config: {}
+checkpoint_every: 10
+torch_threads: 1

@@ -1,0 +1,132 @@
+"""What every protocol run shares: its config, run folder, stage record, checkpoints, the
+evaluation protocol (DESIGN §3) and the result files.
+
+A `ProtocolRun` is handed to each method's runner (`dtail.experiments.protocols.registry`).
+Each finished method's entry is kept in the folder's `stages.json` (``entry/<method>``), each
+finished evaluation too (``<key>/<role>``), so a rerun of the same command in the same folder
+returns at once for finished rows and continues an unfinished one from its checkpoint.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+from dtail.eval.tables import ORACLE_SUFFIX
+from dtail.run_folder import StageRecord
+
+__all__ = ["ProtocolRun", "entry_label", "plain", "same_spaces", "task_spaces"]
+
+
+def plain(node: Any) -> Any:
+    """A config node as plain Python (interpolations resolved)."""
+    return OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else node
+
+
+def task_spaces(task: Mapping[str, Any]) -> tuple[Any, Any]:
+    """(observation space, action space) of a task ``{"name", "physics"}`` (physics changes
+    neither)."""
+    from dtail.envs import get_task
+
+    info = get_task(str(task["name"])).info()
+    return info.observation_space, info.action_space
+
+
+def _describe_space(space: Any) -> str:
+    n = getattr(space, "n", None)
+    return f"Discrete({int(n)})" if n is not None else f"Box{tuple(space.shape)}"
+
+
+def same_spaces(a: Mapping[str, Any], b: Mapping[str, Any]) -> str | None:
+    """None when tasks `a` and `b` have the same observation and action spaces (shape and
+    kind), else the two tasks' spaces in words."""
+    (obs_a, act_a), (obs_b, act_b) = task_spaces(a), task_spaces(b)
+    same = (
+        obs_a.shape == obs_b.shape
+        and type(act_a) is type(act_b)
+        and getattr(act_a, "n", None) == getattr(act_b, "n", None)
+        and act_a.shape == act_b.shape
+    )
+    if same:
+        return None
+    return (
+        f"{a['name']}: obs {_describe_space(obs_a)}, act {_describe_space(act_a)}; "
+        f"{b['name']}: obs {_describe_space(obs_b)}, act {_describe_space(act_b)}"
+    )
+
+
+def entry_label(method: str, entry: Mapping[str, Any]) -> str:
+    """The row name of an entry: ``method``, or ``method + ORACLE_SUFFIX`` when its reported
+    policy was chosen by the true success (DESIGN §4.4)."""
+    return method + ORACLE_SUFFIX if entry.get("selection") == "oracle" else method
+
+
+class ProtocolRun:
+    """One protocol run in its locked run folder: config, stages, checkpoints, evaluation.
+
+    Args:
+        cfg: the composed config.
+        out: the run folder.
+        stages: its stage record.
+    """
+
+    def __init__(self, cfg: DictConfig, out: Path, stages: StageRecord) -> None:
+        self.cfg, self.out, self.stages = cfg, out, stages
+        self.seed = int(cfg.seed)
+        self.n_eval = int(cfg.eval.episodes)
+        self.ckpt_dir = out / "checkpoints"
+        self.tb = str(out / "tensorboard")
+        self.checkpoint_every = int(cfg.checkpoint_every)
+        self.t_start = time.perf_counter()
+
+    def settings(self, node: str) -> dict[str, Any]:
+        """A config node as a plain dict ({} when absent or null)."""
+        return dict(plain(self.cfg.get(node)) or {})
+
+    def budget(self, key: str) -> int | None:
+        """``budget.<key>`` as an int, or None when null."""
+        value = self.cfg.budget.get(key)
+        return None if value is None else int(value)
+
+    def checkpoint(self, name: str) -> Path:
+        """``checkpoints/<name>`` (the folder is created)."""
+        self.ckpt_dir.mkdir(parents=True, exist_ok=True)
+        return self.ckpt_dir / name
+
+    def evaluate(self, policy: Any, task: Mapping[str, Any], index: int | None = None) -> Any:
+        """`dtail.eval.evaluate`: ``eval.episodes`` deterministic episodes of `task` on the
+        held-out seeds of this run's seed (`index`: the agent's task, or None)."""
+        from dtail.eval import evaluate
+
+        return evaluate(
+            policy,
+            str(task["name"]),
+            n_episodes=self.n_eval,
+            seed=self.seed,
+            physics=task.get("physics") or None,
+            task=index,
+        )
+
+    def stage_eval(self, key: str, fn: Callable[[], Any]) -> Any:
+        """The `EvalResult` of stage `key`: recorded by an earlier run, or `fn()` recorded."""
+        from dtail.eval import EvalResult
+
+        if self.stages.done(key):
+            return EvalResult.from_dict(self.stages.get(key))
+        res = fn()
+        self.stages.put(key, res.to_dict())
+        print(f"[{key}] {res}")
+        return res
+
+    def stage_entry(self, method: str, fn: Callable[[], dict[str, Any]]) -> dict[str, Any]:
+        """The result.json entry of `method`: recorded by an earlier run, or `fn()` recorded."""
+        key = f"entry/{method}"
+        if self.stages.done(key):
+            return dict(self.stages.get(key))
+        entry = fn()
+        self.stages.put(key, entry)
+        return entry

@@ -1,0 +1,366 @@
+"""Chapter 3, domain adaptation (Table 3.3): the task is learnt in a *learner domain* from
+demonstrations in another, the *expert domain*; the learner domain has no demonstrations.
+
+    dtail experiment=dail_pendulum_acrobot      # Pendulum → Acrobot
+    dtail experiment=dail_pendulum_cartpole     # Pendulum → CartPole (Discrete(2))
+    dtail experiment=dail_acrobot_cartpole      # Acrobot → CartPole
+    dtail -m experiment=dail_pendulum_cartpole seed=0,1,2   # then python -m dtail.eval.aggregate
+
+Steps: `demos.n` successful expert-domain demonstrations (`dtail.pipeline.get_demonstrations`,
+cached) → every method of `methods`, each reporting the learner-domain return (mean ± std over
+`eval.episodes` deterministic episodes on held-out seeds) and success → result.json,
+results.md (Table 3.3's column of this experiment).
+
+Methods (`dtail.experiments.protocols.registry`):
+- ``DAIL-GAN`` / ``DAIL-GAN (thesis)``: `dtail.agents.DAILGAN` with `dail_agent` /
+  `dail_thesis_agent` for `budget.dail_timesteps` env steps;
+- ``GAIL`` / ``BC``: the expert-domain demonstrations imitated in the learner domain as if
+  they were its own — only where both domains have the same observation and action spaces
+  (e.g. Door → Door with friction 4); refused before any work otherwise;
+- ``TRPO``: sb3-contrib TRPO on the learner domain's true reward (`dtail.baselines.train_rl`,
+  `budget.trpo_timesteps`, null: the tuned budget) — the upper bound, not an imitation result.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+from typing import Any
+
+import torch
+from omegaconf import DictConfig
+
+from dtail._io import atomic_write
+from dtail.experiments.protocols.common import ProtocolRun, entry_label, plain, same_spaces
+from dtail.experiments.protocols.registry import (
+    DOMAIN_ADAPTATION,
+    Method,
+    Tasks,
+    methods,
+    register_method,
+)
+from dtail.run_folder import StageRecord, open_run_folder, resume_flag
+
+__all__ = ["DOMAIN_OWNED", "SB3Policy", "run_domain_adaptation"]
+
+#: What the job writes in its run folder (globs): removed by ``resume=false``.
+DOMAIN_OWNED: tuple[str, ...] = (
+    "stages.json",
+    "checkpoints",
+    "tensorboard",
+    "result.json",
+    "results.md",
+    "expert-*",
+)
+
+
+class SB3Policy:
+    """An SB3 model that applies its VecNormalize observation statistics (if any) before
+    acting — what `dtail.experts.collect_demos` does, so that `dtail.eval.evaluate` sees the
+    policy that was trained."""
+
+    def __init__(self, model: Any) -> None:
+        self.model = model
+        get = getattr(model, "get_vec_normalize_env", None)
+        self._norm = get() if callable(get) else None
+
+    def predict(self, obs: Any, deterministic: bool = True, **_: Any) -> Any:
+        """SB3's ``predict`` on the normalized observation."""
+        if self._norm is not None:
+            obs = self._norm.normalize_obs(obs)
+        return self.model.predict(obs, deterministic=deterministic)
+
+
+class DomainRun(ProtocolRun):
+    """A domain-adaptation run: the two domains and the expert-domain demonstrations."""
+
+    def __init__(self, cfg: DictConfig, out: Path, stages: StageRecord) -> None:
+        super().__init__(cfg, out, stages)
+        self.expert = plain(cfg.expert_domain)
+        self.learner = plain(cfg.learner_domain)
+        self.demos: Any = None
+        self.demo_info: dict[str, Any] = {}
+
+    def learner_demos(self) -> Any:
+        """The expert-domain demonstrations labelled with the learner domain's task name
+        (for GAIL / BC, which imitate them in the learner domain as they are)."""
+        name = str(self.learner["name"])
+        if self.demos.task == name:
+            return self.demos
+        return self.demos._with([dataclasses.replace(t, task=name) for t in self.demos])
+
+    def entry(self, res: Any, *, wall_time_s: float, env_steps: int, **extra: Any) -> dict:
+        """A method's result.json entry around its learner-domain evaluation."""
+        return {
+            "learner": res.to_dict(),
+            "wall_time_s": float(wall_time_s),
+            "env_steps": int(env_steps),
+            **extra,
+        }
+
+
+# -- the methods ------------------------------------------------------------------------
+
+
+def _dail(run: DomainRun, method: str, node: str, key: str) -> dict[str, Any]:
+    """DAIL-GAN with the settings of config node `node`, trained and evaluated."""
+    from dtail.agents import DAILGAN, DAILGANConfig  # type: ignore[attr-defined]
+
+    agent_cfg = DAILGANConfig.from_dict(run.settings(node))
+    path, tb = run.checkpoint(f"{key}.pt"), f"{run.tb}/{key}"
+    if path.exists():
+        agent = DAILGAN.load(path, config=agent_cfg, tensorboard_log=tb)
+    else:
+        agent = DAILGAN(
+            run.expert, run.demos, run.learner, config=agent_cfg, seed=run.seed, tensorboard_log=tb
+        )
+    agent.train(
+        int(run.cfg.budget.dail_timesteps),
+        checkpoint_path=path,
+        checkpoint_every=run.checkpoint_every,
+    )
+    res = run.stage_eval(f"{key}/learner", lambda: run.evaluate(agent, run.learner))
+    phase = agent.counters.phases["train"]
+    agent.close()
+    return run.entry(
+        res,
+        wall_time_s=phase.wall_time_s,
+        env_steps=phase.env_steps,
+        selection=getattr(agent_cfg, "selection", "final"),
+        agent_config=agent_cfg.to_dict(),
+    )
+
+
+def _gail(run: DomainRun) -> dict[str, Any]:
+    """GAIL in the learner domain on the expert-domain demonstrations (same spaces only)."""
+    from dtail.agents import GAIL, GAILConfig
+
+    gail_cfg = GAILConfig.from_dict(run.settings("gail_agent"))
+    path, tb = run.checkpoint("gail.pt"), f"{run.tb}/gail"
+    if path.exists():
+        agent = GAIL.load(path, config=gail_cfg, tensorboard_log=tb)
+    else:
+        agent = GAIL(
+            run.learner, run.learner_demos(), config=gail_cfg, seed=run.seed, tensorboard_log=tb
+        )
+    agent.train(
+        int(run.cfg.budget.gail_timesteps),
+        checkpoint_path=path,
+        checkpoint_every=run.checkpoint_every,
+    )
+    res = run.stage_eval("gail/learner", lambda: run.evaluate(agent, run.learner))
+    phase = agent.counters.phases["train"]
+    agent.close()
+    return run.entry(
+        res,
+        wall_time_s=phase.wall_time_s,
+        env_steps=phase.env_steps,
+        selection=gail_cfg.selection,
+        demos="expert domain, imitated in the learner domain as they are",
+    )
+
+
+def _bc(run: DomainRun) -> dict[str, Any]:
+    """BC in the learner domain on the expert-domain demonstrations (same spaces only)."""
+    from dtail.baselines import BC
+
+    epochs = int(run.cfg.bc.epochs)
+    bc_cfg = plain(run.cfg.bc.get("config")) or {}
+    path = run.checkpoint("bc.pt")
+    if path.exists():
+        model = BC.load(path)
+    else:
+        model = BC(run.learner, run.learner_demos(), config=bc_cfg, seed=run.seed).train(epochs)
+        model.save(path)
+    res = run.stage_eval("bc/learner", lambda: run.evaluate(model, run.learner))
+    return run.entry(
+        res,
+        wall_time_s=model.wall_time_s,
+        env_steps=0,
+        epochs=epochs,
+        bc_config=bc_cfg,
+        demos="expert domain, imitated in the learner domain as they are",
+    )
+
+
+def _trpo(run: DomainRun) -> dict[str, Any]:
+    """TRPO on the learner domain's true reward: the upper bound."""
+    from dtail.baselines import train_rl
+    from dtail.experts import load_expert, save_expert
+
+    path = run.checkpoint("trpo.zip")
+    if path.exists() and run.stages.done("trpo/train"):
+        model = load_expert(path)
+    else:
+        t0 = time.perf_counter()
+        model = train_rl(
+            str(run.learner["name"]),
+            algo="trpo",
+            total_timesteps=run.budget("trpo_timesteps"),
+            seed=run.seed,
+            physics=run.learner.get("physics") or None,
+        )
+        save_expert(model, path)
+        run.stages.put(
+            "trpo/train",
+            {"wall_time_s": time.perf_counter() - t0, "env_steps": int(model.num_timesteps)},
+        )
+    trained = run.stages.get("trpo/train")
+    res = run.stage_eval("trpo/learner", lambda: run.evaluate(SB3Policy(model), run.learner))
+    return run.entry(
+        res,
+        wall_time_s=trained["wall_time_s"],
+        env_steps=trained["env_steps"],
+        reward="true env reward (upper bound)",
+    )
+
+
+def _same_spaces_check(method: str) -> Any:
+    def check(tasks: Tasks) -> str | None:
+        differ = same_spaces(tasks["expert"], tasks["learner"])
+        if differ is None:
+            return None
+        return (
+            f"{method} cannot run in domain adaptation {tasks['expert']['name']} → "
+            f"{tasks['learner']['name']}: it imitates the expert-domain demonstrations in the "
+            f"learner domain as they are, which needs the same observation and action spaces "
+            f"({differ}); drop it from methods (DAIL-GAN maps between the domains)"
+        )
+
+    return check
+
+
+for _method in (
+    Method(
+        name="DAIL-GAN",
+        protocol=DOMAIN_ADAPTATION,
+        run=lambda run: _dail(run, "DAIL-GAN", "dail_agent", "dail"),
+        reads=("dail_agent",),
+        requires="dtail.agents:DAILGAN",
+        summary="DAIL-GAN, our settings (dail_agent)",
+    ),
+    Method(
+        name="DAIL-GAN (thesis)",
+        protocol=DOMAIN_ADAPTATION,
+        run=lambda run: _dail(run, "DAIL-GAN (thesis)", "dail_thesis_agent", "dail_thesis"),
+        reads=("dail_thesis_agent",),
+        requires="dtail.agents:DAILGAN",
+        summary="DAIL-GAN, the thesis's settings (dail_thesis_agent)",
+    ),
+    Method(
+        name="GAIL",
+        protocol=DOMAIN_ADAPTATION,
+        run=_gail,
+        reads=("gail_agent",),
+        check=_same_spaces_check("GAIL"),
+        summary="GAIL in the learner domain on the expert-domain demonstrations",
+    ),
+    Method(
+        name="BC",
+        protocol=DOMAIN_ADAPTATION,
+        run=_bc,
+        reads=("bc",),
+        check=_same_spaces_check("BC"),
+        summary="BC in the learner domain on the expert-domain demonstrations",
+    ),
+    Method(
+        name="TRPO",
+        protocol=DOMAIN_ADAPTATION,
+        run=_trpo,
+        summary="TRPO on the learner domain's true reward (upper bound)",
+    ),
+):
+    register_method(_method)
+
+
+# -- the job ----------------------------------------------------------------------------
+
+
+def run_domain_adaptation(cfg: DictConfig) -> dict[str, Any]:
+    """The `domain_adaptation` job (see the module docstring). Returns the result dict it
+    writes.
+
+    Raises:
+        SystemExit: what `dtail.experiments.protocols.protocol_problems` finds (the same
+            task and physics in both domains, a method the protocol cannot run or that is
+            not installed, λ < 0); the run folder in use or holding a run of other settings
+            (`dtail.run_folder`).
+    """
+    from dtail.experiments.protocols import protocol_problems
+
+    problems = protocol_problems(cfg)
+    if problems:
+        raise SystemExit(
+            "dtail: the domain_adaptation job cannot run; nothing was run:\n"
+            + "\n".join(f"  - {p}" for p in problems)
+        )
+    out = Path(str(cfg.output_dir))
+    with open_run_folder(
+        out,
+        job=DOMAIN_ADAPTATION,
+        cfg=cfg,
+        owned=DOMAIN_OWNED,
+        resume=resume_flag(cfg),
+        ignore=("methods",),  # every method keeps its own stages: rows may be added later
+    ) as stages:
+        if cfg.get("torch_threads"):
+            torch.set_num_threads(int(cfg.torch_threads))
+        return _run(DomainRun(cfg, out, stages))
+
+
+def _run(run: DomainRun) -> dict[str, Any]:
+    from dtail.eval import write_result
+    from dtail.eval.tables import table_3_3
+    from dtail.experiments.protocols import episodes_text, protocol_row
+    from dtail.pipeline import _cache_dir, get_demonstrations
+
+    cfg = run.cfg
+    name = str(cfg.experiment_name)
+    run.demos, run.demo_info = get_demonstrations(
+        run.expert,
+        plain(cfg.demos.expert),
+        n=int(cfg.demos.n),
+        seed=run.seed,
+        cache_dir=_cache_dir(cfg),
+        out_dir=run.out,
+    )
+    meta = {
+        "protocol": DOMAIN_ADAPTATION,
+        "expert_domain": run.expert,
+        "learner_domain": run.learner,
+        "demos": {
+            "n": len(run.demos),
+            "success_rate": run.demos.success_rate,
+            **{k: v for k, v in run.demo_info.items() if k != "expert"},
+        },
+    }
+    registry = methods(DOMAIN_ADAPTATION)
+    results: dict[str, Any] = {}
+    for method in list(cfg.methods):
+        registry[method].require()
+        entry = run.stage_entry(method, lambda m=method: registry[m].run(run))
+        results[entry_label(method, entry)] = entry
+    wall = time.perf_counter() - run.t_start
+    env_steps = sum(int(e.get("env_steps", 0) or 0) for e in results.values())
+    write_result(
+        run.out / "result.json",
+        experiment=name,
+        config=plain(cfg),
+        seeds=run.seed,
+        metrics={"methods": results, **meta},
+        wall_time_s=wall,
+        env_steps=env_steps,
+    )
+    column = str(cfg.get("table_experiment") or name)
+    table = table_3_3([protocol_row(DOMAIN_ADAPTATION, column, m, e) for m, e in results.items()])
+    text = (
+        f"# {name} (seed {run.seed}): {run.expert['name']} → {run.learner['name']}\n\n"
+        f"{len(run.demos)} expert-domain demonstrations ({run.demo_info.get('kind')}); "
+        f"wall time {wall:.0f} s on this machine; {episodes_text(results, run.n_eval)}.\n\n"
+        f"{table}\n"
+    )
+    atomic_write(run.out / "results.md", lambda f: f.write(text.encode("utf-8")))
+    print(table)
+    print(f"results in {run.out}")
+    return {"experiment": name, "seed": run.seed, "methods": results, **meta, "wall_time_s": wall}

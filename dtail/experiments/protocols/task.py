@@ -1,0 +1,324 @@
+"""Chapter 4, task adaptation (Table 4.3): a source task S with `demos.n_source` (30)
+demonstrations and a target task T with `demos.n_target` (15), one domain; the target task's
+success and return are reported.
+
+    dtail experiment=tail_pendulum_cartpole          # Pendulum → CartPole (continuous)
+    dtail experiment=tail_windowopen_windowclose     # WindowOpen → WindowClose
+    dtail experiment=tail_door_hammer                # Door → Hammer (MPC or Minari demos)
+    dtail -m experiment=tail_pendulum_cartpole seed=0,1,2   # then python -m dtail.eval.aggregate
+
+Steps: demonstrations of both tasks (`dtail.pipeline.get_demonstrations`, cached; the same
+collections the chapter-5 experiments use) → every method of `methods`, each evaluated on the
+target task over `eval.episodes` deterministic episodes on held-out seeds → result.json,
+results.md (Table 4.3's column of this experiment).
+
+Methods (`dtail.experiments.protocols.registry`):
+- ``TAIL-GAN`` / ``TAIL-GAN (literal)``: `dtail.agents.TAILGAN` trained on both tasks from the
+  start with `tail_agent` / `tail_literal_agent` (the literal reading of Algorithm 3:
+  source-likeness reward only) for `budget.tail_timesteps` env steps;
+- ``PPO + fine-tuning``: `dtail.baselines.PPOFineTune` on the true reward, source then
+  target (`budget.ppo_source_timesteps`, `budget.ppo_target_timesteps`; Box actions only);
+- ``BC``: behaviour cloning on the target demonstrations alone.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import torch
+from omegaconf import DictConfig
+
+from dtail._io import atomic_write
+from dtail.experiments.protocols.common import ProtocolRun, entry_label, plain, task_spaces
+from dtail.experiments.protocols.registry import (
+    TASK_ADAPTATION,
+    Method,
+    Tasks,
+    methods,
+    register_method,
+)
+from dtail.run_folder import StageRecord, open_run_folder, resume_flag
+
+__all__ = ["TASK_OWNED", "run_task_adaptation"]
+
+#: What the job writes in its run folder (globs): removed by ``resume=false``.
+TASK_OWNED: tuple[str, ...] = (
+    "stages.json",
+    "checkpoints",
+    "tensorboard",
+    "result.json",
+    "results.md",
+    "expert-*",
+)
+
+
+class TaskRun(ProtocolRun):
+    """A task-adaptation run: the two tasks and their demonstrations."""
+
+    def __init__(self, cfg: DictConfig, out: Path, stages: StageRecord) -> None:
+        super().__init__(cfg, out, stages)
+        self.source = plain(cfg.source)
+        self.target = plain(cfg.target)
+        self.demos_s: Any = None
+        self.demos_t: Any = None
+
+    def entry(self, res: Any, *, wall_time_s: float, env_steps: int, **extra: Any) -> dict:
+        """A method's result.json entry around its target-task evaluation."""
+        return {
+            "target": res.to_dict(),
+            "wall_time_s": float(wall_time_s),
+            "env_steps": int(env_steps),
+            **extra,
+        }
+
+
+# -- the methods ------------------------------------------------------------------------
+
+
+def _tail(run: TaskRun, node: str, key: str) -> dict[str, Any]:
+    """TAIL-GAN with the settings of config node `node`, trained on both tasks at once."""
+    from dtail.agents import TAILGAN, TAILGANConfig  # type: ignore[attr-defined]
+
+    agent_cfg = TAILGANConfig.from_dict(run.settings(node))
+    path, tb = run.checkpoint(f"{key}.pt"), f"{run.tb}/{key}"
+    if path.exists():
+        agent = TAILGAN.load(path, config=agent_cfg, tensorboard_log=tb)
+    else:
+        agent = TAILGAN(
+            run.source,
+            run.demos_s,
+            run.target,
+            run.demos_t,
+            config=agent_cfg,
+            seed=run.seed,
+            tensorboard_log=tb,
+        )
+    agent.train(
+        int(run.cfg.budget.tail_timesteps),
+        checkpoint_path=path,
+        checkpoint_every=run.checkpoint_every,
+    )
+    res = run.stage_eval(f"{key}/target", lambda: run.evaluate(agent, run.target, 1))
+    phase = agent.counters.phases["train"]
+    agent.close()
+    return run.entry(
+        res,
+        wall_time_s=phase.wall_time_s,
+        env_steps=phase.env_steps,
+        selection=getattr(agent_cfg, "selection", "final"),
+        agent_config=agent_cfg.to_dict(),
+    )
+
+
+def _ppo_finetune(run: TaskRun) -> dict[str, Any]:
+    """PPO on the source task's true reward, fine-tuned on the target's (weights carried)."""
+    from dtail.baselines import PPOFineTune
+
+    hyper = plain(run.cfg.get("ppo_finetune")) or None
+    source_path = run.checkpoint("ppo_finetune_source.zip")
+    target_path = run.checkpoint("ppo_finetune_target.zip")
+    if target_path.exists():
+        model = PPOFineTune.load(target_path)
+    else:
+        if source_path.exists():
+            model = PPOFineTune.load(source_path)
+        else:
+            model = PPOFineTune(
+                str(run.source["name"]),
+                str(run.target["name"]),
+                seed=run.seed,
+                hyperparams=hyper,
+                source_physics=run.source.get("physics") or None,
+                target_physics=run.target.get("physics") or None,
+            )
+            model.train_source(int(run.cfg.budget.ppo_source_timesteps))
+            model.save(source_path)
+        model.train_target(int(run.cfg.budget.ppo_target_timesteps))
+        model.save(target_path)
+    res = run.stage_eval("ppo_ft/target", lambda: run.evaluate(model, run.target, 1))
+    return run.entry(
+        res,
+        wall_time_s=float(model.records["target"].wall_time_s),
+        env_steps=int(model.records["target"].env_steps),
+        source_env_steps=int(model.records["source"].env_steps),
+        source_wall_time_s=float(model.records["source"].wall_time_s),
+        reward="true env reward",
+    )
+
+
+def _bc(run: TaskRun) -> dict[str, Any]:
+    """BC on the target demonstrations alone."""
+    from dtail.baselines import BC
+
+    epochs = int(run.cfg.bc.epochs)
+    bc_cfg = plain(run.cfg.bc.get("config")) or {}
+    path = run.checkpoint("bc_target.pt")
+    if path.exists():
+        model = BC.load(path)
+    else:
+        model = BC(run.target, run.demos_t, config=bc_cfg, seed=run.seed).train(epochs)
+        model.save(path)
+    res = run.stage_eval("bc/target", lambda: run.evaluate(model, run.target))
+    return run.entry(
+        res, wall_time_s=model.wall_time_s, env_steps=0, epochs=epochs, bc_config=bc_cfg
+    )
+
+
+def _box_actions_check(tasks: Tasks) -> str | None:
+    discrete = [
+        str(tasks[role]["name"])
+        for role in ("source", "target")
+        if getattr(task_spaces(tasks[role])[1], "n", None) is not None
+    ]
+    if not discrete:
+        return None
+    return (
+        f"PPO + fine-tuning cannot run on {', '.join(discrete)}: its zero-padded SB3 model "
+        "needs Box actions on both tasks (use cartpole-continuous for CartPole)"
+    )
+
+
+for _method in (
+    Method(
+        name="TAIL-GAN",
+        protocol=TASK_ADAPTATION,
+        run=lambda run: _tail(run, "tail_agent", "tail"),
+        reads=("tail_agent",),
+        requires="dtail.agents:TAILGAN",
+        summary="TAIL-GAN, our settings (tail_agent: target discriminator on the target demos)",
+    ),
+    Method(
+        name="TAIL-GAN (literal)",
+        protocol=TASK_ADAPTATION,
+        run=lambda run: _tail(run, "tail_literal_agent", "tail_literal"),
+        reads=("tail_literal_agent",),
+        requires="dtail.agents:TAILGAN",
+        summary="TAIL-GAN as Algorithm 3 reads (tail_literal_agent: source-likeness reward only)",
+    ),
+    Method(
+        name="PPO + fine-tuning",
+        protocol=TASK_ADAPTATION,
+        run=_ppo_finetune,
+        reads=("ppo_finetune",),
+        check=_box_actions_check,
+        summary="PPO on the source's true reward, fine-tuned on the target's",
+    ),
+    Method(
+        name="BC",
+        protocol=TASK_ADAPTATION,
+        run=_bc,
+        reads=("bc",),
+        summary="BC on the target demonstrations",
+    ),
+):
+    register_method(_method)
+
+
+# -- the job ----------------------------------------------------------------------------
+
+
+def run_task_adaptation(cfg: DictConfig) -> dict[str, Any]:
+    """The `task_adaptation` job (see the module docstring). Returns the result dict it
+    writes.
+
+    Raises:
+        SystemExit: what `dtail.experiments.protocols.protocol_problems` finds (a method
+            the protocol cannot run or that is not installed, λ < 0); the run folder in use
+            or holding a run of other settings (`dtail.run_folder`).
+    """
+    from dtail.experiments.protocols import protocol_problems
+
+    problems = protocol_problems(cfg)
+    if problems:
+        raise SystemExit(
+            "dtail: the task_adaptation job cannot run; nothing was run:\n"
+            + "\n".join(f"  - {p}" for p in problems)
+        )
+    out = Path(str(cfg.output_dir))
+    with open_run_folder(
+        out,
+        job=TASK_ADAPTATION,
+        cfg=cfg,
+        owned=TASK_OWNED,
+        resume=resume_flag(cfg),
+        ignore=("methods",),
+    ) as stages:
+        if cfg.get("torch_threads"):
+            torch.set_num_threads(int(cfg.torch_threads))
+        return _run(TaskRun(cfg, out, stages))
+
+
+def _run(run: TaskRun) -> dict[str, Any]:
+    from dtail.eval import write_result
+    from dtail.eval.tables import table_4_3
+    from dtail.experiments.protocols import episodes_text, protocol_row
+    from dtail.pipeline import _cache_dir, get_demonstrations
+
+    cfg = run.cfg
+    name = str(cfg.experiment_name)
+    cache = _cache_dir(cfg)
+    run.demos_s, info_s = get_demonstrations(
+        run.source,
+        plain(cfg.demos.source_expert),
+        n=int(cfg.demos.n_source),
+        seed=run.seed,
+        cache_dir=cache,
+        out_dir=run.out,
+    )
+    run.demos_t, info_t = get_demonstrations(
+        run.target,
+        plain(cfg.demos.target_expert),
+        n=int(cfg.demos.n_target),
+        seed=run.seed + 1,
+        cache_dir=cache,
+        out_dir=run.out,
+    )
+    meta = {
+        "protocol": TASK_ADAPTATION,
+        "source_task": run.source,
+        "target_task": run.target,
+        "demos": {
+            role: {
+                "n": len(d),
+                "success_rate": d.success_rate,
+                **{k: v for k, v in info.items() if k != "expert"},
+            }
+            for role, d, info in (
+                ("source", run.demos_s, info_s),
+                ("target", run.demos_t, info_t),
+            )
+        },
+    }
+    registry = methods(TASK_ADAPTATION)
+    results: dict[str, Any] = {}
+    for method in list(cfg.methods):
+        registry[method].require()
+        entry = run.stage_entry(method, lambda m=method: registry[m].run(run))
+        results[entry_label(method, entry)] = entry
+    wall = time.perf_counter() - run.t_start
+    env_steps = sum(
+        int(e.get("env_steps", 0) or 0) + int(e.get("source_env_steps", 0) or 0)
+        for e in results.values()
+    )
+    write_result(
+        run.out / "result.json",
+        experiment=name,
+        config=plain(cfg),
+        seeds=run.seed,
+        metrics={"methods": results, **meta},
+        wall_time_s=wall,
+        env_steps=env_steps,
+    )
+    column = str(cfg.get("table_experiment") or name)
+    table = table_4_3([protocol_row(TASK_ADAPTATION, column, m, e) for m, e in results.items()])
+    text = (
+        f"# {name} (seed {run.seed}): {run.source['name']} → {run.target['name']}\n\n"
+        f"{len(run.demos_s)} source / {len(run.demos_t)} target demonstrations; wall time "
+        f"{wall:.0f} s on this machine; {episodes_text(results, run.n_eval)}.\n\n{table}\n"
+    )
+    atomic_write(run.out / "results.md", lambda f: f.write(text.encode("utf-8")))
+    print(table)
+    print(f"results in {run.out}")
+    return {"experiment": name, "seed": run.seed, "methods": results, **meta, "wall_time_s": wall}

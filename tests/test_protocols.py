@@ -1,0 +1,383 @@
+"""The chapter-3/4 experiment protocols (`dtail.experiments.protocols`): every shipped config
+composes and validates; tiny runs of domain and task adaptation write result.json and
+results.md with Table 3.3 / 4.3 and resume from their stages; bad input is refused before
+any work; the registry, the tables and the aggregation over seeds."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+
+import dtail.baselines
+import dtail.experiments.protocols as protocols
+from dtail.cli import JOBS, config_dir, run_job
+from dtail.data import save_demos
+from dtail.eval import write_result
+from dtail.eval.aggregate import main as aggregate_main
+from dtail.eval.aggregate import protocol_rows, protocol_tables
+from dtail.eval.tables import table_3_3, table_4_3
+from dtail.experiments.protocols import (
+    DOMAIN_ADAPTATION,
+    TASK_ADAPTATION,
+    methods,
+    protocol_problems,
+    run_domain_adaptation,
+    run_task_adaptation,
+)
+from dtail.experiments.protocols.domain import run_domain_adaptation as domain_job
+from dtail.validation import config_problems
+
+sys.path.insert(0, str(Path(__file__).parent / "agents"))
+from controllers import collect  # tests/agents/controllers.py
+
+DOMAIN_CONFIGS = ("dail_pendulum_acrobot", "dail_pendulum_cartpole", "dail_acrobot_cartpole")
+TASK_CONFIGS = ("tail_pendulum_cartpole", "tail_windowopen_windowclose", "tail_door_hammer")
+
+TINY_DAIL = [
+    f"+{node}.{key}"
+    for node in ("dail_agent", "dail_thesis_agent")
+    for key in ("n_envs=2", "n_steps=32", "batch_size=32", "disc_batch_size=32", "eval_every=0")
+]
+
+
+def compose_cfg(*overrides: str):
+    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+        return compose(config_name="config", overrides=list(overrides))
+
+
+@pytest.fixture(scope="module")
+def demo_files(tmp_path_factory) -> dict[str, Path]:
+    folder = tmp_path_factory.mktemp("demos")
+    return {
+        "pendulum": save_demos(collect("pendulum", 2, 0), folder / "pendulum.npz"),
+        "cartpole-continuous": save_demos(
+            collect("cartpole-continuous", 2, 50), folder / "cartpole.npz"
+        ),
+    }
+
+
+def domain_overrides(demo_files, out: Path, *extra: str) -> list[str]:
+    """Pendulum → CartPole (Discrete) with controller demonstrations, tiny budgets."""
+    return [
+        "experiment=dail_pendulum_cartpole",
+        "demos.expert.kind=file",
+        f"+demos.expert.path={demo_files['pendulum']}",
+        "demos.n=2",
+        "budget.dail_timesteps=64",
+        "budget.trpo_timesteps=1024",
+        "eval.episodes=2",
+        f"output_dir={out}",
+        *TINY_DAIL,
+        *extra,
+    ]
+
+
+def task_overrides(demo_files, out: Path, *extra: str) -> list[str]:
+    """Pendulum → CartPole (continuous) with controller demonstrations, tiny budgets."""
+    return [
+        "experiment=tail_pendulum_cartpole",
+        "demos.source_expert.kind=file",
+        f"+demos.source_expert.path={demo_files['pendulum']}",
+        "demos.target_expert.kind=file",
+        f"+demos.target_expert.path={demo_files['cartpole-continuous']}",
+        "demos.n_source=2",
+        "demos.n_target=2",
+        "budget.ppo_source_timesteps=64",
+        "budget.ppo_target_timesteps=64",
+        "ppo_finetune={n_steps: 8, batch_size: 32, n_epochs: 1}",
+        "bc.epochs=2",
+        "eval.episodes=2",
+        f"output_dir={out}",
+        *extra,
+    ]
+
+
+# -- configs ----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", DOMAIN_CONFIGS + TASK_CONFIGS)
+def test_every_protocol_config_composes_and_validates(name) -> None:
+    cfg = compose_cfg(f"experiment={name}")
+    assert cfg.job in JOBS and cfg.experiment_name == name
+    assert config_problems(cfg, overrides=[]) == []
+    protocol = DOMAIN_ADAPTATION if name.startswith("dail_") else TASK_ADAPTATION
+    assert cfg.job == protocol
+    assert set(cfg.methods) <= set(methods(protocol))
+    assert int(cfg.eval.episodes) == 100
+    if protocol == DOMAIN_ADAPTATION:
+        assert int(cfg.demos.n) == 20 and "TRPO" in cfg.methods
+    else:
+        assert (int(cfg.demos.n_source), int(cfg.demos.n_target)) == (30, 15)
+
+
+def test_the_registry_lists_each_protocols_rows_in_table_order() -> None:
+    assert list(methods(DOMAIN_ADAPTATION)) == [
+        "DAIL-GAN",
+        "DAIL-GAN (thesis)",
+        "GAIL",
+        "BC",
+        "TRPO",
+    ]
+    assert list(methods(TASK_ADAPTATION)) == [
+        "TAIL-GAN",
+        "TAIL-GAN (literal)",
+        "PPO + fine-tuning",
+        "BC",
+    ]
+    assert methods(DOMAIN_ADAPTATION)["TRPO"].unavailable() is None
+    missing = protocols.Method(
+        name="X", protocol=TASK_ADAPTATION, run=lambda run: {}, requires="dtail.agents:NOPE"
+    )
+    assert "not available in this installation yet" in (missing.unavailable() or "")
+    with pytest.raises(SystemExit, match="X is not available in this installation yet"):
+        missing.require()
+
+
+# -- bad input, refused before any work ---------------------------------------------------
+
+
+@pytest.fixture
+def no_work(monkeypatch):
+    """The protocol jobs replaced by functions that fail the test when called."""
+
+    def refuse(cfg):
+        raise AssertionError(f"the {cfg.job} job ran although its config is invalid")
+
+    monkeypatch.setattr(protocols, "run_domain_adaptation", refuse)
+    monkeypatch.setattr(protocols, "run_task_adaptation", refuse)
+
+
+def refused(*overrides: str) -> str:
+    with pytest.raises(SystemExit) as e:
+        run_job(compose_cfg(*overrides), overrides=list(overrides))
+    return str(e.value)
+
+
+def test_the_same_domain_twice_is_refused(no_work, tmp_path) -> None:
+    message = refused("experiment=dail_pendulum_acrobot", "learner_domain.name=pendulum")
+    assert "expert_domain and learner_domain are the same task and physics (pendulum" in message
+    # the Python entry point refuses it too, before the run folder exists
+    cfg = compose_cfg(
+        "experiment=dail_pendulum_acrobot",
+        "learner_domain.name=pendulum",
+        f"output_dir={tmp_path / 'run'}",
+    )
+    with pytest.raises(SystemExit, match="same task and physics"):
+        domain_job(cfg)
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_variant_is_the_same_domain_as_its_physics_spelled_out(no_work) -> None:
+    # door-friction4 is door with the door panel's friction [4, 4, 4]: a domain-adaptation
+    # run between the two is no domain shift at all
+    cfg = compose_cfg(
+        "experiment=dail_pendulum_acrobot",
+        "expert_domain.name=door-friction4",
+        "learner_domain.name=door",
+        'methods=["TRPO"]',
+    )
+    cfg.learner_domain.physics = {"geom_friction": {"body:door": [4, 4, 4]}}
+    assert any("same task and physics (door" in p for p in protocol_problems(cfg))
+    other = compose_cfg(
+        "experiment=dail_pendulum_acrobot",
+        "expert_domain.name=door",
+        "learner_domain.name=door-friction4",
+        'methods=["BC","GAIL","TRPO"]',
+    )
+    assert protocol_problems(other) == []  # same spaces: BC and GAIL can run there
+
+
+def test_bc_and_gail_across_different_spaces_are_refused(no_work) -> None:
+    message = refused("experiment=dail_pendulum_acrobot", 'methods=["BC","GAIL","TRPO"]')
+    for method in ("BC", "GAIL"):
+        assert f"{method} cannot run in domain adaptation pendulum → acrobot" in message
+    assert "acrobot: obs Box(6,), act Discrete(3)" in message
+    assert "TRPO cannot" not in message
+
+
+def test_negative_lambda_and_unknown_methods_are_refused(no_work) -> None:
+    message = refused("experiment=dail_pendulum_cartpole", "+dail_agent.lam=-0.5")
+    assert "dail_agent.lam must be >= 0" in message and "-0.5" in message
+    message = refused("experiment=tail_pendulum_cartpole", "+tail_agent.lam=-1")
+    assert "tail_agent.lam must be a finite number >= 0" in message
+    message = refused("experiment=tail_pendulum_cartpole", 'methods=["TRPO"]')
+    assert "'TRPO' is not a task_adaptation method" in message
+
+
+def test_ppo_finetune_on_discrete_actions_and_ignored_groups_are_refused(no_work) -> None:
+    message = refused("experiment=tail_pendulum_cartpole", "target.name=cartpole")
+    assert "PPO + fine-tuning cannot run on cartpole" in message
+    message = refused("experiment=dail_pendulum_cartpole", "agent.lr=0.5")
+    assert "agent.lr=0.5 is ignored" in message and "dail_agent" in message
+
+
+def test_a_method_whose_agent_is_missing_is_refused(no_work, monkeypatch) -> None:
+    import dtail.agents
+
+    monkeypatch.delattr(dtail.agents, "DAILGAN")
+    message = refused("experiment=dail_pendulum_cartpole")
+    assert "DAIL-GAN is not available in this installation yet" in message
+    assert "DAIL-GAN (thesis) is not available" in message
+    # only when it is asked for
+    cfg = compose_cfg("experiment=dail_pendulum_cartpole", 'methods=["TRPO"]')
+    assert config_problems(cfg, overrides=[]) == []
+
+
+# -- tiny runs ----------------------------------------------------------------------------
+
+
+def test_domain_adaptation_runs_writes_table_3_3_and_resumes(
+    demo_files, tmp_path, monkeypatch
+) -> None:
+    out = tmp_path / "run"
+    cfg = compose_cfg(*domain_overrides(demo_files, out))
+    assert config_problems(cfg, overrides=[]) == []
+    result = run_domain_adaptation(cfg)
+    for name in ("result.json", "results.md", "stages.json", "checkpoints/trpo.zip"):
+        assert (out / name).exists(), name
+    saved = json.loads((out / "result.json").read_text())
+    entries = saved["metrics"]["methods"]
+    assert list(entries) == ["DAIL-GAN", "DAIL-GAN (thesis)", "TRPO"]
+    for entry in entries.values():
+        learner = entry["learner"]
+        assert learner["env_name"] == "cartpole" and learner["n_episodes"] == 2
+        assert len(learner["returns"]) == 2
+    assert entries["TRPO"]["env_steps"] >= 1024
+    assert entries["DAIL-GAN"]["env_steps"] >= 64
+    assert saved["metrics"]["protocol"] == DOMAIN_ADAPTATION
+    assert saved["metrics"]["demos"]["n"] == 2
+    md = (out / "results.md").read_text()
+    assert "Table 3.3" in md and "Pendulum→CartPole" in md and "[289.74 ± 171.21]" in md
+    trpo = entries["TRPO"]["learner"]
+    assert f"{trpo['mean_return']:.1f} ± {trpo['std_return']:.1f} [497.13 ± 28.56]" in md
+    # a rerun in the same folder trains nothing: every row is a finished stage
+    stages = json.loads((out / "stages.json").read_text())
+
+    def no_training(*args, **kwargs):
+        raise AssertionError("a finished row was trained again")
+
+    monkeypatch.setattr(dtail.baselines, "train_rl", no_training)
+    again = run_domain_adaptation(cfg)
+    assert json.loads((out / "stages.json").read_text()) == stages
+    assert again["methods"] == result["methods"]
+    # a row interrupted after its training resumes from its checkpoint and stages
+    del stages["entry/TRPO"], stages["trpo/learner"]
+    (out / "stages.json").write_text(json.dumps(stages))
+    resumed = run_domain_adaptation(cfg)["methods"]["TRPO"]
+    for key in ("returns", "successes", "seeds"):
+        assert resumed["learner"][key] == result["methods"]["TRPO"]["learner"][key]
+    assert resumed["env_steps"] == result["methods"]["TRPO"]["env_steps"]
+    # other settings in the same folder are refused, naming the key
+    with pytest.raises(SystemExit, match=r"budget\.trpo_timesteps"):
+        run_domain_adaptation(
+            compose_cfg(*domain_overrides(demo_files, out), "budget.trpo_timesteps=2048")
+        )
+
+
+def test_task_adaptation_runs_writes_table_4_3_and_resumes(
+    demo_files, tmp_path, monkeypatch
+) -> None:
+    out = tmp_path / "run"
+    cfg = compose_cfg(*task_overrides(demo_files, out))
+    assert config_problems(cfg, overrides=[]) == []
+    result = run_task_adaptation(cfg)
+    for name in (
+        "result.json",
+        "results.md",
+        "checkpoints/ppo_finetune_source.zip",
+        "checkpoints/ppo_finetune_target.zip",
+        "checkpoints/bc_target.pt",
+    ):
+        assert (out / name).exists(), name
+    saved = json.loads((out / "result.json").read_text())
+    entries = saved["metrics"]["methods"]
+    assert list(entries) == ["PPO + fine-tuning", "BC"]
+    for entry in entries.values():
+        assert entry["target"]["env_name"] == "cartpole-continuous"
+        assert entry["target"]["n_episodes"] == 2
+    assert entries["PPO + fine-tuning"]["source_env_steps"] >= 64
+    assert saved["metrics"]["demos"]["source"]["n"] == 2
+    md = (out / "results.md").read_text()
+    assert "Table 4.3" in md and "Target-task success" in md and "[100]" in md
+    bc = entries["BC"]["target"]
+    assert f"| BC | {100 * bc['success_rate']:.1f} | — | — |" in md
+    # rerun: nothing is trained again
+    stages = json.loads((out / "stages.json").read_text())
+    monkeypatch.setattr(dtail.baselines.PPOFineTune, "train_source", None)
+    monkeypatch.setattr(dtail.baselines.BC, "train", None)
+    again = run_task_adaptation(cfg)
+    assert again["methods"] == result["methods"]
+    assert json.loads((out / "stages.json").read_text()) == stages
+    # a row whose entry was not recorded resumes from its checkpoints
+    del stages["entry/PPO + fine-tuning"]
+    (out / "stages.json").write_text(json.dumps(stages))
+    resumed = run_task_adaptation(cfg)
+    assert resumed["methods"]["PPO + fine-tuning"] == result["methods"]["PPO + fine-tuning"]
+
+
+# -- tables and aggregation ---------------------------------------------------------------
+
+
+def test_tables_show_ours_with_the_thesis_in_brackets() -> None:
+    md = table_3_3(
+        [
+            {"experiment": "dail_pendulum_acrobot", "method": "DAIL-GAN", "return": (-70, 5)},
+            {"experiment": "dail_acrobot_cartpole", "method": "TRPO", "return": (500, 0)},
+        ]
+    )
+    assert "| DAIL-GAN | -70.0 ± 5.0 [-83.31 ± 32.61] | — [289.74 ± 171.21] |" in md
+    assert "| GAMA-PA | — [-386.31 ± 49.2] |" in md  # the thesis's row, not measured here
+    assert "| TRPO | — [-63.18 ± 7.05] | — [497.13 ± 28.56] | 500.0 ± 0.0 [497.13 ± 28.56] |" in md
+    assert "BC" not in md.split("Ours:")[0]  # rows without any figure are left out
+    md = table_4_3(
+        [{"experiment": "tail_pendulum_cartpole", "method": "BC", "success": 100, "return": 500}]
+    )
+    assert "| TAIL-GAN | — [100] | — [85] | — [80] |" in md
+    assert "| BC | 100.0 | — | — |" in md and "| NFQI + TA-TL | — [500] |" in md
+    with pytest.raises(ValueError, match="expected one of"):
+        table_3_3([{"experiment": "dail_pendulum_acrobot", "method": "PPO", "return": 1}])
+    with pytest.raises(ValueError, match="two rows"):
+        table_4_3([{"experiment": "tail_pendulum_cartpole", "method": "BC"}] * 2)
+
+
+def _fake_result(folder: Path, seed: int, returns: list[float], success: float) -> None:
+    evaluation = {
+        "env_name": "cartpole",
+        "n_episodes": len(returns),
+        "success_rate": success,
+        "mean_return": sum(returns) / len(returns),
+        "std_return": 0.0,
+        "returns": returns,
+        "successes": [True] * len(returns),
+        "lengths": [500] * len(returns),
+        "seeds": list(range(len(returns))),
+        "wall_time_s": 1.0,
+    }
+    write_result(
+        folder / str(seed) / "result.json",
+        experiment="dail_pendulum_cartpole",
+        config={"experiment_name": "dail_pendulum_cartpole"},
+        seeds=seed,
+        metrics={
+            "protocol": DOMAIN_ADAPTATION,
+            "methods": {"TRPO": {"learner": evaluation, "wall_time_s": 1.0, "env_steps": 9}},
+        },
+        wall_time_s=1.0,
+        env_steps=9,
+    )
+
+
+def test_aggregate_pools_the_episodes_of_every_seed(tmp_path, capsys) -> None:
+    _fake_result(tmp_path, 0, [100.0, 300.0], 0.5)
+    _fake_result(tmp_path, 1, [500.0, 500.0], 1.0)
+    (row,) = protocol_rows(tmp_path)[DOMAIN_ADAPTATION]
+    assert row["seeds"] == [0, 1] and row["episodes"] == 4
+    assert row["return"] == pytest.approx((350.0, 165.83123951777))  # std over 4 episodes
+    assert row["success"] == pytest.approx((75.0, 35.3553390593))  # over the 2 seeds
+    assert "350.0 ± 165.8 [497.13 ± 28.56]" in protocol_tables(tmp_path)
+    assert aggregate_main([str(tmp_path)]) == 0
+    assert "Tables 3.3 / 4.3" in capsys.readouterr().out
