@@ -236,8 +236,11 @@ time.sleep(120)
 
 def _hold(folder: Path) -> subprocess.Popen:
     folder.mkdir(parents=True, exist_ok=True)
-    proc = subprocess.Popen(
-        [sys.executable, "-c", HOLDER, str(folder)], stdout=subprocess.PIPE, text=True
+    proc = subprocess.Popen(  # cwd outside the checkout (`-c` puts the cwd on sys.path)
+        [sys.executable, "-c", HOLDER, str(folder)],
+        stdout=subprocess.PIPE,
+        text=True,
+        cwd=folder.parent,
     )
     assert proc.stdout is not None and proc.stdout.readline().strip() == "locked"
     return proc

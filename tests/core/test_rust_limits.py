@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import tempfile
 import textwrap
 
 import numpy as np
@@ -48,7 +49,16 @@ INT64 = "[-9223372036854775808, 9223372036854775807] (int64)"
 def run_child(body: str) -> dict[str, dict[str, object]]:
     """Runs `body` after PRELUDE in a fresh interpreter; asserts it survived."""
     code = PRELUDE + textwrap.dedent(body) + "\nprint('CHILD-DONE', flush=True)\n"
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    # cwd outside the checkout: `python -c` puts the cwd first on sys.path, and the source
+    # tree's dtail/ (without the built extension, in a non-editable install) would shadow
+    # the installed package
+    proc = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=tempfile.gettempdir(),
+    )
     assert proc.returncode == 0, (
         f"the interpreter did not survive (exit status {proc.returncode}):\n"
         f"{proc.stdout[-2000:]}\n{proc.stderr[-4000:]}"

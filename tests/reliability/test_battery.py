@@ -13,7 +13,6 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-ROOT = HERE.parents[1]
 
 
 def test_fuzz_battery_in_a_subprocess_that_survives(tmp_path) -> None:
@@ -33,7 +32,7 @@ def test_fuzz_battery_in_a_subprocess_that_survives(tmp_path) -> None:
             "no:cacheprovider",
             f"--basetemp={tmp_path / 'fuzz'}",
         ],
-        cwd=ROOT,
+        cwd=tmp_path,  # not the checkout: `-m` puts the cwd first on sys.path
         env=env,
         capture_output=True,
         text=True,
