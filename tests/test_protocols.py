@@ -237,7 +237,15 @@ def test_domain_adaptation_runs_writes_table_3_3_and_resumes(
     cfg = compose_cfg(*domain_overrides(demo_files, out))
     assert config_problems(cfg, overrides=[]) == []
     result = run_domain_adaptation(cfg)
-    for name in ("result.json", "results.md", "stages.json", "checkpoints/trpo.zip"):
+    for name in (
+        "result.json",
+        "results.md",
+        "stages.json",
+        "checkpoints/trpo.zip",
+        "checkpoints/dail.pt",
+        "episode_dail.png",  # the thesis's Figs. 3.4-3.6
+        "episode_dail_thesis.png",
+    ):
         assert (out / name).exists(), name
     saved = json.loads((out / "result.json").read_text())
     entries = saved["metrics"]["methods"]

@@ -109,6 +109,7 @@ def _effective(task: Mapping[str, Any]) -> tuple[str, Any]:
     from dtail.envs.physics import merge_physics
 
     entry = get_task(str(task["name"]))
+    physics: Any
     try:
         physics = merge_physics(entry.physics, task.get("physics"))
     except ValueError:

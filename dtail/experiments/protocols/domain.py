@@ -24,6 +24,7 @@ Methods (`dtail.experiments.protocols.registry`):
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 from pathlib import Path
 from typing import Any
@@ -51,8 +52,11 @@ DOMAIN_OWNED: tuple[str, ...] = (
     "tensorboard",
     "result.json",
     "results.md",
+    "episode_*.png",
     "expert-*",
 )
+#: DAIL-GAN rows → their checkpoint key (checkpoints/<key>.pt, episode_<key>.png).
+_DAIL_KEYS = {"DAIL-GAN": "dail", "DAIL-GAN (thesis)": "dail_thesis"}
 
 
 class SB3Policy:
@@ -274,6 +278,34 @@ for _method in (
     register_method(_method)
 
 
+def _episode_figures(run: DomainRun, rows: list[str]) -> list[str]:
+    """The thesis's Figs. 3.4–3.6 for each DAIL-GAN row: the expert's and the learner's
+    action and velocity over one episode (`episode_<key>.png`); the names written."""
+    from dtail.agents import DAILGAN  # type: ignore[attr-defined]
+    from dtail.experiments.protocols.figures import learner_episode, plot_domain_episode
+
+    written = []
+    demo = run.demos[0]
+    for method in rows:
+        key = _DAIL_KEYS[method]
+        path = run.ckpt_dir / f"{key}.pt"
+        if not path.exists():
+            continue
+        agent = DAILGAN.load(path)
+        episode = learner_episode(agent, run.learner, seed=run.seed)
+        agent.close()
+        name = f"episode_{key}.png"
+        plot_domain_episode(
+            (demo.obs, demo.acts),
+            episode,
+            run.out / name,
+            tasks=(str(run.expert["name"]), str(run.learner["name"])),
+            title=f"{method}: {run.expert['name']} → {run.learner['name']} (seed {run.seed})",
+        )
+        written.append(name)
+    return written
+
+
 # -- the job ----------------------------------------------------------------------------
 
 
@@ -339,8 +371,11 @@ def _run(run: DomainRun) -> dict[str, Any]:
     results: dict[str, Any] = {}
     for method in list(cfg.methods):
         registry[method].require()
-        entry = run.stage_entry(method, lambda m=method: registry[m].run(run))
+        entry = run.stage_entry(method, functools.partial(registry[method].run, run))
         results[entry_label(method, entry)] = entry
+    figures = _episode_figures(run, [m for m in cfg.methods if m in _DAIL_KEYS])
+    if figures:
+        meta["figures"] = figures
     wall = time.perf_counter() - run.t_start
     env_steps = sum(int(e.get("env_steps", 0) or 0) for e in results.values())
     write_result(

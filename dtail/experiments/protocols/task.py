@@ -23,6 +23,7 @@ Methods (`dtail.experiments.protocols.registry`):
 
 from __future__ import annotations
 
+import functools
 import time
 from pathlib import Path
 from typing import Any
@@ -295,7 +296,7 @@ def _run(run: TaskRun) -> dict[str, Any]:
     results: dict[str, Any] = {}
     for method in list(cfg.methods):
         registry[method].require()
-        entry = run.stage_entry(method, lambda m=method: registry[m].run(run))
+        entry = run.stage_entry(method, functools.partial(registry[method].run, run))
         results[entry_label(method, entry)] = entry
     wall = time.perf_counter() - run.t_start
     env_steps = sum(
