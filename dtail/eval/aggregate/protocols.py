@@ -54,9 +54,12 @@ def protocol_rows(folder: str | Path) -> dict[str, list[dict[str, Any]]]:
         protocol = metrics.get("protocol")
         if protocol not in PROTOCOL_EVAL_KEY:
             continue
-        config = data.get("config") if isinstance(data.get("config"), Mapping) else {}
-        column = str(config.get("table_experiment") or data.get("experiment"))
+        config = data.get("config")
+        given = config.get("table_experiment") if isinstance(config, Mapping) else None
+        column = str(given or data.get("experiment"))
         seed = data.get("seed")
+        if isinstance(seed, bool) or not isinstance(seed, int):
+            raise ValueError(f"{path}: a result file needs an integer 'seed', got {seed!r}")
         for method, entry in (metrics.get("methods") or {}).items():
             res = entry.get(PROTOCOL_EVAL_KEY[protocol]) if isinstance(entry, Mapping) else None
             if not isinstance(res, Mapping) or "returns" not in res:
