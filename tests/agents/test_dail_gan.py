@@ -1,0 +1,281 @@
+"""DAIL-GAN and the feature-alignment machinery: shapes, the sign of every loss term,
+time-aligned pairing across horizons, gradients through the discrete relaxation, tiny runs
+into a Discrete learner domain (CartPole, Acrobot), bit-exact resume and bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from acrobot_controller import collect_acrobot
+from controllers import collect
+
+from dtail import rewards
+from dtail.agents import DAILGAN, GAIL, DAILGANConfig
+from dtail.agents.core.alignment import (
+    AlignmentNetworks,
+    DomainSpec,
+    aligned_steps,
+    sample_aligned_rows,
+)
+from dtail.data import ReplayBuffer
+
+TINY = dict(
+    n_envs=2,
+    n_steps=64,
+    batch_size=64,
+    disc_batch_size=64,
+    eval_every=0,
+    trpo_cg_iters=5,
+    trpo_critic_epochs=2,
+)
+PENDULUM = DomainSpec(3, 1, False, 200)
+CARTPOLE = DomainSpec(4, 2, True, 500)
+
+
+@pytest.fixture(scope="module")
+def demos():
+    return {"pendulum": collect("pendulum", 3, 0), "cartpole": collect("cartpole", 2, 0)}
+
+
+def _batch(spec: DomainSpec, n: int, rng: np.random.Generator, shift: float = 0.0):
+    x = torch.from_numpy(rng.standard_normal((n, spec.obs_dim)).astype(np.float32) + shift)
+    if spec.discrete:
+        a = torch.eye(spec.act_dim)[torch.from_numpy(rng.integers(0, spec.act_dim, n))]
+    else:
+        a = torch.from_numpy(rng.uniform(-1, 1, (n, spec.act_dim)).astype(np.float32))
+    return x, a
+
+
+def _nets(inputs: str = "pad", size: str = "low", seed: int = 0) -> AlignmentNetworks:
+    torch.manual_seed(seed)
+    return AlignmentNetworks(
+        [PENDULUM, CARTPOLE], learner=1, size=size, inputs=inputs, lr=1e-2, tau=0.5
+    )
+
+
+@pytest.mark.parametrize("inputs", ["pad", "per_domain"])
+@pytest.mark.parametrize(("size", "f_dim", "g_hidden"), [("low", 16, 32), ("high", 64, 128)])
+def test_network_shapes(inputs, size, f_dim, g_hidden) -> None:
+    nets = _nets(inputs, size)
+    rng = np.random.default_rng(0)
+    widths = [lin.in_features for lin in nets.feature.input_layers]
+    assert widths == ([4 + 2] if inputs == "pad" else [3 + 1, 4 + 2])
+    for d, spec in enumerate((PENDULUM, CARTPOLE)):
+        f = nets.feature(*_batch(spec, 5, rng), d)
+        assert f.shape == (5, f_dim)
+    assert nets.generator.net[0].out_features == g_hidden
+    a = nets.generator(torch.zeros(7, f_dim), torch.zeros(7, 2))
+    assert a.shape == (7, 2)
+    torch.testing.assert_close(a.sum(1), torch.ones(7))  # a relaxed one-hot
+    assert nets.disc(torch.zeros(3, f_dim)).shape == (3, 1)
+    with pytest.raises(ValueError, match="domain 0 takes states"):
+        nets.feature(*_batch(CARTPOLE, 2, rng), 0)
+
+
+def test_agent_networks_and_learner_policy(demos) -> None:
+    agent = DAILGAN("pendulum", demos["pendulum"], "cartpole", config=TINY)
+    assert agent.policy.discrete and agent.max_obs == 4 and agent.max_act == 2
+    assert agent.learner.demos is None and agent.learner.buffer is None
+    assert agent.expert.ref.name == "pendulum" and agent.expert.buffer is not None
+    assert agent.alignment.feature.input_layers[0].in_features == 4 + 2
+    a, _ = agent.predict(np.zeros(4))
+    assert a in (0, 1)
+    high = DAILGAN(
+        "pendulum", demos["pendulum"], "cartpole", config={**TINY, "size": "high"}, seed=1
+    )
+    assert high.alignment.disc[0].out_features == 128
+    # learner states: normalized by the observation space's finite bounds (x, θ), raw else
+    x = agent.tasks.encode(np.array([[4.8, 3.0, 0.2095, -2.0]], np.float32), 0)
+    np.testing.assert_allclose(x, [[1.0, 3.0, 0.5, -2.0]], rtol=1e-3)  # bound 2 × 12°
+
+
+def test_disc_accuracy_rises_under_its_step() -> None:
+    nets = _nets()
+    rng = np.random.default_rng(1)
+    e, a = (*_batch(PENDULUM, 128, rng, 1.0), 0), (*_batch(CARTPOLE, 128, rng, -1.0), 1)
+
+    def accuracy() -> float:
+        with torch.no_grad():
+            le, la = nets.disc(nets.feature(*e)), nets.disc(nets.feature(*a))
+        return float(((le > 0).float().mean() + (la < 0).float().mean()) / 2)
+
+    before = [p.detach().clone() for p in nets.feature.parameters()]
+    first = nets.disc_step(e, a)
+    for _ in range(30):
+        last = nets.disc_step(e, a)
+    assert last["disc/loss"] < first["disc/loss"]
+    assert accuracy() > 0.9
+    for p, q in zip(before, nets.feature.parameters(), strict=True):
+        assert torch.equal(p, q)  # D's step leaves F alone
+
+
+def test_feature_step_ascends_the_likelihood_and_descends_alignment() -> None:
+    nets = _nets()
+    rng = np.random.default_rng(2)
+    e, a = (*_batch(PENDULUM, 128, rng), 0), (*_batch(CARTPOLE, 128, rng), 1)
+    xp, rows = _batch(CARTPOLE, 128, rng)[0], torch.arange(128)
+    g_before = [p.detach().clone() for p in nets.generator.parameters()]
+    adv = [nets.feature_step(e, a, xp, rows, lam=0.0, gumbel=None)["align/feature_adv"]]
+    for _ in range(20):
+        adv.append(nets.feature_step(e, a, xp, rows, lam=0.0, gumbel=None)["align/feature_adv"])
+    assert adv[-1] < adv[0]  # F makes D's BCE smaller: it ascends D's log-likelihood
+    lf = [nets.feature_step(e, a, xp, rows, lam=100.0, gumbel=None)["align/L_F"]]
+    for _ in range(20):
+        lf.append(nets.feature_step(e, a, xp, rows, lam=100.0, gumbel=None)["align/L_F"])
+    assert lf[-1] < lf[0]  # and, weighted by λ, pulls the paired features together
+    for p, q in zip(g_before, nets.generator.parameters(), strict=True):
+        assert torch.equal(p, q)  # F's step leaves G alone
+
+
+def test_alignment_loss_falls_under_the_generator_step() -> None:
+    nets = _nets()
+    rng = np.random.default_rng(3)
+    e = (*_batch(PENDULUM, 128, rng), 0)
+    xp, rows = _batch(CARTPOLE, 128, rng)[0], torch.arange(128)
+    f_before = [p.detach().clone() for p in nets.feature.parameters()]
+    lf = [nets.generator_step(e, xp, rows, lam=100.0, gumbel=None)["align/L_F_generator"]]
+    for _ in range(40):
+        lf.append(nets.generator_step(e, xp, rows, lam=100.0, gumbel=None)["align/L_F_generator"])
+    assert lf[-1] < 0.98 * lf[0]  # G moves the paired features toward f_E (F fixed: a
+    assert lf[-1] <= min(lf[:10])  # few % on random states is all its actions can do)
+    for p, q in zip(f_before, nets.feature.parameters(), strict=True):
+        assert torch.equal(p, q)  # G's step leaves F alone
+
+
+def test_gradients_reach_the_generator_through_the_discrete_relaxation() -> None:
+    nets = _nets()
+    rng = np.random.default_rng(4)
+    f_e = nets.feature(*_batch(PENDULUM, 32, rng), 0).detach()
+    gumbel = -torch.log(-torch.log(torch.rand(32, 2).clamp(1e-12, 1 - 1e-7)))
+    l_f, _ = nets.alignment_loss(f_e, _batch(CARTPOLE, 32, rng)[0], gumbel)
+    l_f.backward()
+    grads = [p.grad for p in nets.generator.parameters()]
+    assert all(g is not None for g in grads)
+    assert sum(float(g.abs().sum()) for g in grads) > 0
+    soft = nets.generator(f_e, gumbel)
+    assert torch.all((soft > 0) & (soft < 1))  # relaxed, not a hard (gradient-less) one-hot
+
+
+def test_time_aligned_pairing_across_horizons() -> None:
+    t = np.array([0, 1, 100, 199])
+    t_l, keep = aligned_steps(t, expert_horizon=200, learner_horizon=500, pairing="normalized")
+    np.testing.assert_array_equal(t_l, [0, 2, 250, 497])
+    assert keep.all()
+    t_l, keep = aligned_steps(t, expert_horizon=200, learner_horizon=500, pairing="cut")
+    np.testing.assert_array_equal(t_l, t)
+    assert keep.all()
+    t = np.array([0, 150, 300, 499])  # a longer expert (Acrobot 500) → Pendulum (200)
+    t_l, keep = aligned_steps(t, expert_horizon=500, learner_horizon=200, pairing="normalized")
+    np.testing.assert_array_equal(t_l, [0, 60, 120, 199])
+    t_l, keep = aligned_steps(t, expert_horizon=500, learner_horizon=200, pairing="cut")
+    np.testing.assert_array_equal(keep, [True, True, False, False])
+    np.testing.assert_array_equal(t_l, [0, 150])
+    with pytest.raises(ValueError, match="pairing must be one of"):
+        aligned_steps(t, expert_horizon=500, learner_horizon=200, pairing="nearest")
+
+
+def test_per_row_aligned_sampling_follows_t() -> None:
+    buf = ReplayBuffer(300, 2, 1, seed=0)
+    steps = np.concatenate([np.arange(100), np.arange(50), np.arange(150)])
+    obs = np.stack([steps, np.arange(300)], 1).astype(np.float32)
+    buf.add(obs, np.zeros((300, 1)), 0.0, obs, 0.0, episode=0, t=steps)
+    want = np.array([5, 149, 0, 5, 120, 99, 200])  # 200: none stored, the nearest is 149
+    s = sample_aligned_rows(buf, want)
+    np.testing.assert_array_equal(s.t, [5, 149, 0, 5, 120, 99, 149])
+    np.testing.assert_array_equal(s.obs[:, 0], s.t)  # the rows' own data comes along
+
+
+def test_learned_reward_is_softplus_of_the_aligned_logits(demos) -> None:
+    cfg = {**TINY, "normalize_reward": False}
+    agent = DAILGAN("pendulum", demos["pendulum"], "cartpole", config=cfg)
+    ro = agent._roll_out(0)
+    logits = agent.alignment.logits(ro.flat("inputs"), ro.flat("actions"), 1)
+    rew = agent._learned_reward(0, ro) - agent._gamma(0) * ro.truncated_value
+    np.testing.assert_allclose(rew.reshape(-1), rewards.from_logits(logits, "gail"), rtol=1e-6)
+    assert np.all(rew > 0)
+
+
+@pytest.mark.parametrize(
+    ("learner", "extra"),
+    [("cartpole", {}), ("acrobot", {"inputs": "per_domain", "pairing": "cut", "learner": "ppo"})],
+)
+def test_tiny_runs_into_discrete_learner_domains(demos, learner, extra) -> None:
+    agent = DAILGAN("pendulum", demos["pendulum"], learner, config={**TINY, **extra}, seed=0)
+    d0 = [p.detach().clone() for p in agent.alignment.disc.parameters()]
+    pi0 = [p.detach().clone() for p in agent.policy.actor_parameters()]
+    stats = [agent._iterate(0, "train") for _ in range(4)]
+    assert agent.env_steps == 4 * 2 * 64
+    for s in stats:
+        for k, v in s.items():
+            assert np.isfinite(v), k
+    assert stats[-1]["disc/loss"] < stats[0]["disc/loss"]  # D learns to tell the domains apart
+    moved = [
+        not torch.equal(a, b) for a, b in zip(d0, agent.alignment.disc.parameters(), strict=True)
+    ]
+    assert all(moved)
+    assert any(
+        not torch.equal(a, b) for a, b in zip(pi0, agent.policy.actor_parameters(), strict=True)
+    )
+    a, _ = agent.predict(np.zeros(agent.learner.obs_dim))
+    assert 0 <= int(a) < agent.learner.act_dim
+
+
+def test_discrete_expert_domain(demos) -> None:
+    acro = collect_acrobot(2, 0)
+    assert all(t.success for t in acro)
+    agent = DAILGAN("acrobot", acro, "cartpole", config=TINY)
+    assert agent.alignment.feature.input_layers[0].in_features == 6 + 3  # one-hot actions
+    agent.train(128)
+    assert agent.counters.phases["train"].env_steps == 128
+
+
+def _state(agent: DAILGAN) -> dict[str, torch.Tensor]:
+    out = {f"p.{k}": v.detach().clone() for k, v in agent.policy.state_dict().items()}
+    out.update({f"a.{k}": v.detach().clone() for k, v in agent.alignment.state_dict().items()})
+    return out
+
+
+def test_checkpoint_resumes_bit_exactly(demos, tmp_path) -> None:
+    straight = DAILGAN("pendulum", demos["pendulum"], "cartpole", config=TINY, seed=3)
+    straight.train(128 * 4)
+    resumed = DAILGAN("pendulum", demos["pendulum"], "cartpole", config=TINY, seed=3)
+    resumed.train(128 * 2)
+    resumed.save(tmp_path / "d.pt")
+    resumed = DAILGAN.load(tmp_path / "d.pt")
+    assert resumed.expert.ref.name == "pendulum" and resumed.learner.ref.name == "cartpole"
+    resumed.train(128 * 4)
+    a, b = _state(straight), _state(resumed)
+    assert a.keys() == b.keys()
+    for k in a:
+        assert torch.equal(a[k], b[k]), k
+    assert straight.counters.phases["train"].env_steps == resumed.env_steps == 512
+    obs = np.random.default_rng(0).standard_normal((16, 4)).astype(np.float32)
+    np.testing.assert_array_equal(straight.predict(obs)[0], resumed.predict(obs)[0])
+
+
+def test_bad_input_is_refused_before_work(demos, tmp_path) -> None:
+    with pytest.raises(ValueError, match="same task with the same physics"):
+        DAILGAN("pendulum", demos["pendulum"], {"name": "pendulum", "physics": None})
+    with pytest.raises(ValueError, match="lam must be >= 0"):
+        DAILGAN("pendulum", demos["pendulum"], "cartpole", config={"lam": -0.1})
+    with pytest.raises(ValueError, match="lam must be >= 0"):
+        DAILGANConfig(lam=-1.0)
+    with pytest.raises(ValueError, match="demonstrations"):
+        DAILGAN("pendulum", demos["cartpole"], "cartpole")  # CartPole demos as Pendulum's
+    with pytest.raises(TypeError, match="expert_demos must be"):
+        DAILGAN("pendulum", None, "cartpole")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="pairing must be one of"):
+        DAILGANConfig(pairing="nearest")
+    with pytest.raises(ValueError, match="selection must be one of"):
+        DAILGANConfig(selection="demo_loss")  # no learner-domain demonstrations
+    with pytest.raises(ValueError, match="ppo_bc_weight must be 0"):
+        DAILGANConfig(ppo_bc_weight=1.0, learner="ppo")
+    gail = GAIL("cartpole", demos["cartpole"], config=TINY, seed=0, verbose=0)
+    gail.save(tmp_path / "gail.pt")
+    with pytest.raises(ValueError, match=r"GAIL|DAIL-GAN"):
+        DAILGAN.load(tmp_path / "gail.pt")
+    dail = DAILGAN("pendulum", demos["pendulum"], "cartpole", config=TINY)
+    dail.save(tmp_path / "dail.pt")
+    with pytest.raises(ValueError, match=r"DAIL-GAN|GAIL"):
+        GAIL.load(tmp_path / "dail.pt")
