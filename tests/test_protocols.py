@@ -286,6 +286,49 @@ def test_domain_adaptation_runs_writes_table_3_3_and_resumes(
         )
 
 
+def test_an_interrupted_dail_gan_row_resumes_to_the_uninterrupted_result(
+    demo_files, tmp_path, monkeypatch
+) -> None:
+    import torch
+
+    from dtail.agents import DAILGAN
+
+    extra = ('methods=["DAIL-GAN"]', "budget.dail_timesteps=192", "checkpoint_every=1")
+    straight = run_domain_adaptation(
+        compose_cfg(*domain_overrides(demo_files, tmp_path / "straight", *extra))
+    )
+    original = DAILGAN.train
+
+    def interrupted(self, total_timesteps, **kwargs):
+        original(self, 64, **kwargs)  # one iteration of 2 envs x 32 steps, checkpointed
+        raise RuntimeError("interrupted")
+
+    monkeypatch.setattr(DAILGAN, "train", interrupted)
+    cfg = compose_cfg(*domain_overrides(demo_files, tmp_path / "killed", *extra))
+    with pytest.raises(RuntimeError, match="interrupted"):
+        run_domain_adaptation(cfg)
+    assert not (tmp_path / "killed" / "result.json").exists()
+    assert (
+        DAILGAN.load(tmp_path / "killed" / "checkpoints" / "dail.pt")
+        .counters.phases["train"]
+        .env_steps
+        == 64
+    )
+    monkeypatch.setattr(DAILGAN, "train", original)
+    resumed = run_domain_adaptation(cfg)
+    a, b = straight["methods"]["DAIL-GAN"], resumed["methods"]["DAIL-GAN"]
+    assert a["env_steps"] == b["env_steps"] == 192
+    for key in ("returns", "successes", "lengths"):
+        assert a["learner"][key] == b["learner"][key]
+    params = [
+        DAILGAN.load(tmp_path / name / "checkpoints" / "dail.pt").policy.state_dict()
+        for name in ("straight", "killed")
+    ]
+    assert params[0].keys() == params[1].keys()
+    for name, value in params[0].items():
+        assert torch.equal(value, params[1][name]), name
+
+
 def test_task_adaptation_runs_writes_table_4_3_and_resumes(
     demo_files, tmp_path, monkeypatch
 ) -> None:
