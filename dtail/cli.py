@@ -32,10 +32,12 @@ def register_configs() -> None:
     """Registers the structured configs (typed, validated) that the YAML files extend."""
     from hydra.core.config_store import ConfigStore
 
+    from dtail.agents.dail_gan import DAILGANConfig
     from dtail.agents.dtail_gan import DTAILGANConfig
     from dtail.agents.gail import GAILConfig
 
     store = ConfigStore.instance()
+    store.store(group="agent", name="dail_gan_schema", node=DAILGANConfig)
     store.store(group="agent", name="dtail_gan_schema", node=DTAILGANConfig)
     store.store(group="agent", name="gail_schema", node=GAILConfig)
 
