@@ -38,7 +38,7 @@ DOMAIN_CONFIGS = ("dail_pendulum_acrobot", "dail_pendulum_cartpole", "dail_acrob
 TASK_CONFIGS = ("tail_pendulum_cartpole", "tail_windowopen_windowclose", "tail_door_hammer")
 
 TINY_DAIL = [
-    f"+{node}.{key}"
+    f"++{node}.{key}"
     for node in ("dail_agent", "dail_thesis_agent")
     for key in ("n_envs=2", "n_steps=32", "batch_size=32", "disc_batch_size=32", "eval_every=0")
 ]
@@ -200,9 +200,9 @@ def test_bc_and_gail_across_different_spaces_are_refused(no_work) -> None:
 
 
 def test_negative_lambda_and_unknown_methods_are_refused(no_work) -> None:
-    message = refused("experiment=dail_pendulum_cartpole", "+dail_agent.lam=-0.5")
+    message = refused("experiment=dail_pendulum_cartpole", "++dail_agent.lam=-0.5")
     assert "dail_agent.lam must be >= 0" in message and "-0.5" in message
-    message = refused("experiment=tail_pendulum_cartpole", "+tail_agent.lam=-1")
+    message = refused("experiment=tail_pendulum_cartpole", "++tail_agent.lam=-1")
     assert "tail_agent.lam must be a finite number >= 0" in message
     message = refused("experiment=tail_pendulum_cartpole", 'methods=["TRPO"]')
     assert "'TRPO' is not a task_adaptation method" in message
@@ -432,3 +432,21 @@ def test_aggregate_pools_the_episodes_of_every_seed(tmp_path, capsys) -> None:
     assert "350.0 ± 165.8 [497.13 ± 28.56]" in protocol_tables(tmp_path)
     assert aggregate_main([str(tmp_path)]) == 0
     assert "Tables 3.3 / 4.3" in capsys.readouterr().out
+
+
+def test_the_agent_presets_are_composed_where_the_installation_has_them(tmp_path) -> None:
+    import shutil
+
+    folder = shutil.copytree(config_dir(), tmp_path / "configs")
+    for name in ("dail_gan", "dail_gan_thesis", "tail_gan", "tail_gan_literal"):
+        (folder / "agent" / f"{name}.yaml").unlink(missing_ok=True)
+    with initialize_config_dir(config_dir=str(folder), version_base="1.3"):
+        bare = compose(config_name="config", overrides=["experiment=dail_pendulum_cartpole"])
+    assert bare.dail_agent == {} and bare.dail_thesis_agent == {}
+    (folder / "agent" / "dail_gan_thesis.yaml").write_text("lam: 0.5\nlr: 1.0e-4\n")
+    (folder / "agent" / "tail_gan_literal.yaml").write_text("lam: 2.0\n")
+    with initialize_config_dir(config_dir=str(folder), version_base="1.3"):
+        dail = compose(config_name="config", overrides=["experiment=dail_acrobot_cartpole"])
+        tail = compose(config_name="config", overrides=["experiment=tail_door_hammer"])
+    assert dail.dail_thesis_agent == {"lam": 0.5, "lr": 1.0e-4}
+    assert tail.tail_literal_agent == {"lam": 2.0}

@@ -5,6 +5,12 @@
 #   python -m dtail.eval.aggregate multirun/<date>/<time>      # Table 3.3 over the seeds
 # The other two columns (dail_pendulum_cartpole, dail_acrobot_cartpole) change only the
 # domains and the expert below.
+defaults:
+  # the agent presets (dtail/configs/agent/), composed where this installation has them
+  - optional /agent@dail_agent: dail_gan
+  - optional /agent@dail_thesis_agent: dail_gan_thesis
+  - _self_
+
 job: domain_adaptation
 experiment_name: dail_pendulum_acrobot
 expert_domain: {name: pendulum, physics: null}   # where the demonstrations come from
@@ -26,7 +32,8 @@ budget:
 methods: ["DAIL-GAN", "DAIL-GAN (thesis)", "TRPO"]
 eval:
   episodes: 100
-# DAIL-GAN, ours and the thesis's settings (dtail.agents.DAILGANConfig)
+# DAIL-GAN, ours and the thesis's settings (dtail.agents.DAILGANConfig): the presets
+# agent=dail_gan / agent=dail_gan_thesis, with what this experiment changes
 dail_agent: {}
 dail_thesis_agent: {}
 # GAIL in the learner domain (dtail.agents.GAILConfig; read only when GAIL is in methods)

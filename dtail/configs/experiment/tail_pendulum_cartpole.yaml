@@ -3,6 +3,12 @@
 #   dtail experiment=tail_pendulum_cartpole seed=0
 #   dtail -m experiment=tail_pendulum_cartpole seed=0,1,2 hydra/launcher=joblib_local
 #   python -m dtail.eval.aggregate multirun/<date>/<time>      # Table 4.3 over the seeds
+defaults:
+  # the agent presets (dtail/configs/agent/), composed where this installation has them
+  - optional /agent@tail_agent: tail_gan
+  - optional /agent@tail_literal_agent: tail_gan_literal
+  - _self_
+
 job: task_adaptation
 experiment_name: tail_pendulum_cartpole
 source: {name: pendulum, physics: null}
@@ -23,7 +29,8 @@ methods: ["PPO + fine-tuning", "BC"]
 eval:
   episodes: 100
 # TAIL-GAN, ours (target discriminator on the 15 target demonstrations next to L_F) and the
-# literal Algorithm 3 (source-likeness reward only) (dtail.agents.TAILGANConfig)
+# literal Algorithm 3 (source-likeness reward only) (dtail.agents.TAILGANConfig): the
+# presets agent=tail_gan / agent=tail_gan_literal, with what this experiment changes
 tail_agent: {}
 tail_literal_agent: {}
 # PPO + fine-tuning: overrides of configs/baseline/ppo_finetune.yaml (null: its settings)
