@@ -634,6 +634,17 @@ def _check_protocol(c: _Checks, job: str) -> None:
     c.integer("torch_threads", optional=True)
     c.integer("bc.epochs", what=" (BC epochs)")
     c.config("bc.config", BCConfig)
+    variant = c.get("variant", None)
+    if variant is not None and (
+        isinstance(variant, bool)
+        or not isinstance(variant, str | int | float)
+        or not str(variant).strip()
+        or any(ch in str(variant) for ch in "[]")
+    ):
+        c.add(
+            "variant must be null or a short label of a sweep point without brackets "
+            f"(e.g. variant=lam=0.1), got {variant!r}"
+        )
     curves = False
     if job == "domain_adaptation":
         from dtail.agents import GAILConfig

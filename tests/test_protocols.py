@@ -19,7 +19,7 @@ from dtail.data import save_demos
 from dtail.eval import write_result
 from dtail.eval.aggregate import main as aggregate_main
 from dtail.eval.aggregate import protocol_rows, protocol_tables
-from dtail.eval.tables import table_3_3, table_4_3
+from dtail.eval.tables import ORACLE_SUFFIX, table_3_3, table_4_3
 from dtail.experiments.protocols import (
     DOMAIN_ADAPTATION,
     TASK_ADAPTATION,
@@ -28,6 +28,7 @@ from dtail.experiments.protocols import (
     run_domain_adaptation,
     run_task_adaptation,
 )
+from dtail.experiments.protocols.common import entry_label
 from dtail.experiments.protocols.domain import run_domain_adaptation as domain_job
 from dtail.validation import config_problems
 
@@ -389,13 +390,28 @@ def test_tables_show_ours_with_the_thesis_in_brackets() -> None:
     )
     assert "| TAIL-GAN | — [100] | — [85] | — [80] |" in md
     assert "| BC | 100.0 | — | — |" in md and "| NFQI + TA-TL | — [500] |" in md
+    # the points of a sweep (config key `variant`) are rows of their own, after their method
+    md = table_3_3(
+        [
+            {"experiment": "dail_pendulum_cartpole", "method": m, "return": (r, 1)}
+            for m, r in (("DAIL-GAN [lam=10]", 300), ("DAIL-GAN [lam=0.1]", 100), ("TRPO", 500))
+        ]
+    )
+    lines = [line.split(" |")[0] for line in md.splitlines() if line.startswith("| ")]
+    assert lines[1:5] == ["| DAIL-GAN", "| DAIL-GAN [lam=0.1]", "| DAIL-GAN [lam=10]", "| GAMA-PA"]
+    assert "| DAIL-GAN [lam=10] | — [-83.31 ± 32.61] | 300.0 ± 1.0 [289.74 ± 171.21] |" in md
+    assert entry_label("DAIL-GAN", {"selection": "oracle"}, "lam=1") == (
+        "DAIL-GAN [lam=1]" + ORACLE_SUFFIX
+    )
     with pytest.raises(ValueError, match="expected one of"):
         table_3_3([{"experiment": "dail_pendulum_acrobot", "method": "PPO", "return": 1}])
     with pytest.raises(ValueError, match="two rows"):
         table_4_3([{"experiment": "tail_pendulum_cartpole", "method": "BC"}] * 2)
 
 
-def _fake_result(folder: Path, seed: int, returns: list[float], success: float) -> None:
+def _fake_result(
+    folder: Path, seed: int, returns: list[float], success: float, variant: str | None = None
+) -> None:
     evaluation = {
         "env_name": "cartpole",
         "n_episodes": len(returns),
@@ -408,14 +424,16 @@ def _fake_result(folder: Path, seed: int, returns: list[float], success: float) 
         "seeds": list(range(len(returns))),
         "wall_time_s": 1.0,
     }
+    label = f"TRPO [{variant}]" if variant else "TRPO"
     write_result(
-        folder / str(seed) / "result.json",
-        experiment="dail_pendulum_cartpole",
-        config={"experiment_name": "dail_pendulum_cartpole"},
+        folder / f"{seed}{variant or ''}" / "result.json",
+        experiment=f"dail_pendulum_cartpole [{variant}]" if variant else "dail_pendulum_cartpole",
+        config={"experiment_name": "dail_pendulum_cartpole", "variant": variant},
         seeds=seed,
         metrics={
             "protocol": DOMAIN_ADAPTATION,
-            "methods": {"TRPO": {"learner": evaluation, "wall_time_s": 1.0, "env_steps": 9}},
+            "variant": variant,
+            "methods": {label: {"learner": evaluation, "wall_time_s": 1.0, "env_steps": 9}},
         },
         wall_time_s=1.0,
         env_steps=9,
@@ -425,7 +443,9 @@ def _fake_result(folder: Path, seed: int, returns: list[float], success: float) 
 def test_aggregate_pools_the_episodes_of_every_seed(tmp_path, capsys) -> None:
     _fake_result(tmp_path, 0, [100.0, 300.0], 0.5)
     _fake_result(tmp_path, 1, [500.0, 500.0], 1.0)
-    (row,) = protocol_rows(tmp_path)[DOMAIN_ADAPTATION]
+    _fake_result(tmp_path, 0, [7.0], 0.0, variant="budget=1")
+    row, variant = protocol_rows(tmp_path)[DOMAIN_ADAPTATION]
+    assert variant["method"] == "TRPO [budget=1]" and variant["return"] == (7.0, 0.0)
     assert row["seeds"] == [0, 1] and row["episodes"] == 4
     assert row["return"] == pytest.approx((350.0, 165.83123951777))  # std over 4 episodes
     assert row["success"] == pytest.approx((75.0, 35.3553390593))  # over the 2 seeds

@@ -34,6 +34,7 @@ __all__ = [
     "THESIS",
     "experiment_key",
     "format_value",
+    "protocol_base",
     "table_3_3",
     "table_4_3",
     "thesis_tables",
@@ -324,6 +325,15 @@ def _figure_text(value: Figure) -> str:
     return f"{value:g}"
 
 
+def protocol_base(label: str) -> str:
+    """The method of a row label of Tables 3.3 / 4.3: the label without `ORACLE_SUFFIX` and
+    without a trailing ``" [<variant>]"`` (a sweep point, e.g. ``"DAIL-GAN [lam=0.1]"``)."""
+    base = label.removesuffix(ORACLE_SUFFIX)
+    if base.endswith("]") and " [" in base:
+        base = base[: base.rindex(" [")]
+    return base
+
+
 def _protocol_index(
     rows: Iterable[Mapping[str, Any]],
     experiments: Mapping[str, str],
@@ -341,9 +351,10 @@ def _protocol_index(
                 f"table {table}: row {i} has experiment {experiment!r}; "
                 f"expected one of {list(experiments)}"
             )
-        if method.removesuffix(ORACLE_SUFFIX) not in methods:
+        if protocol_base(method) not in methods:
             raise ValueError(
-                f"table {table}: row {i} has method {method!r}; expected one of {list(methods)}"
+                f"table {table}: row {i} has method {method!r}; expected one of {list(methods)} "
+                "(optionally followed by ' [<variant>]')"
             )
         if (experiment, method) in indexed:
             raise ValueError(f"table {table}: two rows for ({experiment!r}, {method!r})")
@@ -368,15 +379,14 @@ def _protocol_table(
         "| Method | " + " | ".join(experiments.values()) + " |",
         "|---|" + "---|" * len(experiments),
     ]
-    shown = [
-        label
-        for m in methods
-        for label in (m, m + ORACLE_SUFFIX)
-        if (label == m and m in thesis) or any(k[1] == label for k in indexed)
-    ]
+    shown: list[str] = []
+    for m in methods:  # the table's order; a method's variants sorted after it
+        measured = sorted({k[1] for k in indexed if protocol_base(k[1]) == m})
+        if m in thesis and m not in measured:
+            shown.append(m)
+        shown += measured
     for method in shown:
-        base = method.removesuffix(ORACLE_SUFFIX)
-        figures = thesis.get(base.removesuffix(" (thesis)"), {})
+        figures = thesis.get(protocol_base(method).removesuffix(" (thesis)"), {})
         cells = []
         for experiment in experiments:
             row = indexed.get((experiment, method), {})
@@ -394,7 +404,8 @@ def table_3_3(rows: Iterable[Mapping[str, Any]]) -> str:
 
     Args:
         rows: dicts ``{"experiment": a key of DOMAIN_EXPERIMENTS, "method": one of
-            DOMAIN_METHODS (or with ORACLE_SUFFIX), "return": (mean, std) or a number,
+            DOMAIN_METHODS (optionally followed by " [<variant>]" and ORACLE_SUFFIX),
+            "return": (mean, std) or a number,
             "success": % (optional)}``.
 
     Raises:
@@ -439,7 +450,8 @@ def table_4_3(rows: Iterable[Mapping[str, Any]]) -> str:
 
     Args:
         rows: dicts ``{"experiment": a key of TASK_EXPERIMENTS, "method": one of
-            TASK_METHODS (or with ORACLE_SUFFIX), "success": % or (mean, std),
+            TASK_METHODS (optionally followed by " [<variant>]" and ORACLE_SUFFIX),
+            "success": % or (mean, std),
             "return": (mean, std) or a number}``.
 
     Raises:

@@ -13,6 +13,11 @@ defaults:
 
 job: domain_adaptation
 experiment_name: dail_pendulum_acrobot
+# A sweep point's label (null: none). Its rows are "<method> [<variant>]" in result.json,
+# results.md and the aggregate, e.g. the λ sweep (docs/experiments.md):
+#   dtail -m experiment=<this> 'methods=["DAIL-GAN"]' dail_agent.lam=0.1,1,10 seed=0,1,2 \
+#       'variant=lam=${dail_agent.lam}'
+variant: null
 expert_domain: {name: pendulum, physics: null}   # where the demonstrations come from
 learner_domain: {name: acrobot, physics: null}   # where the learner acts (no demonstrations)
 demos:

@@ -11,6 +11,8 @@ defaults:
 
 job: task_adaptation
 experiment_name: tail_pendulum_cartpole
+# A sweep point's label (null: none): its rows are "<method> [<variant>]" (docs/experiments.md)
+variant: null
 source: {name: pendulum, physics: null}
 target: {name: cartpole-continuous, physics: null}
 demos:

@@ -4,7 +4,8 @@
 `protocol_rows(folder)` reads every domain- / task-adaptation ``result.json`` below
 ``folder`` and gives, per (experiment, method), the return over every evaluation episode of
 every seed (mean ± std, pooled — the thesis's figures are a mean ± std over episodes) and the
-success in percent (mean ± sample std over seeds; one seed: its value). `protocol_tables`
+success in percent (mean ± sample std over seeds; one seed: its value). The points of a sweep
+(config key `variant`) are rows of their own, ``"<method> [<variant>]"``. `protocol_tables`
 renders them with `dtail.eval.tables.table_3_3` / `table_4_3`.
 """
 
@@ -20,9 +21,9 @@ from dtail.eval.results import read_result
 from dtail.eval.tables import (
     DOMAIN_EXPERIMENTS,
     DOMAIN_METHODS,
-    ORACLE_SUFFIX,
     TASK_EXPERIMENTS,
     TASK_METHODS,
+    protocol_base,
     table_3_3,
     table_4_3,
 )
@@ -55,7 +56,11 @@ def protocol_rows(folder: str | Path) -> dict[str, list[dict[str, Any]]]:
         if protocol not in PROTOCOL_EVAL_KEY:
             continue
         config = data.get("config")
-        given = config.get("table_experiment") if isinstance(config, Mapping) else None
+        given = (
+            config.get("table_experiment") or config.get("experiment_name")
+            if isinstance(config, Mapping)
+            else None
+        )
         column = str(given or data.get("experiment"))
         seed = data.get("seed")
         if isinstance(seed, bool) or not isinstance(seed, int):
@@ -70,7 +75,7 @@ def protocol_rows(folder: str | Path) -> dict[str, list[dict[str, Any]]]:
     rows: dict[str, list[dict[str, Any]]] = {}
     for (protocol, column, method), by_seed in sorted(found.items()):
         experiments, names = _TABLES[protocol]
-        if column not in experiments or method.removesuffix(ORACLE_SUFFIX) not in names:
+        if column not in experiments or protocol_base(method) not in names:
             continue
         runs = [by_seed[s] for s in sorted(by_seed)]
         returns = np.concatenate([np.asarray(r["returns"], dtype=np.float64) for r in runs])

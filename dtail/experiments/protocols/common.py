@@ -59,10 +59,12 @@ def same_spaces(a: Mapping[str, Any], b: Mapping[str, Any]) -> str | None:
     )
 
 
-def entry_label(method: str, entry: Mapping[str, Any]) -> str:
-    """The row name of an entry: ``method``, or ``method + ORACLE_SUFFIX`` when its reported
-    policy was chosen by the true success (DESIGN §4.4)."""
-    return method + ORACLE_SUFFIX if entry.get("selection") == "oracle" else method
+def entry_label(method: str, entry: Mapping[str, Any], variant: str | None = None) -> str:
+    """The row name of an entry: ``method``, ``"method [variant]"`` for a sweep point
+    (config key `variant`), then `ORACLE_SUFFIX` when its reported policy was chosen by the
+    true success (DESIGN §4.4)."""
+    label = f"{method} [{variant}]" if variant else method
+    return label + ORACLE_SUFFIX if entry.get("selection") == "oracle" else label
 
 
 class ProtocolRun:
@@ -82,6 +84,16 @@ class ProtocolRun:
         self.tb = str(out / "tensorboard")
         self.checkpoint_every = int(cfg.checkpoint_every)
         self.t_start = time.perf_counter()
+        variant = cfg.get("variant")
+        self.variant: str | None = str(variant) if variant else None
+        """A sweep point's label (config key `variant`, e.g. ``"lam=0.1"``) or None."""
+
+    @property
+    def result_name(self) -> str:
+        """The experiment name result.json records: ``experiment_name`` and, for a sweep
+        point, ``" [<variant>]"`` (so that `dtail.eval.aggregate` keeps the points apart)."""
+        name = str(self.cfg.experiment_name)
+        return f"{name} [{self.variant}]" if self.variant else name
 
     def settings(self, node: str) -> dict[str, Any]:
         """A config node as a plain dict ({} when absent or null)."""

@@ -132,7 +132,7 @@ def _dail(run: DomainRun, method: str, node: str, key: str) -> dict[str, Any]:
         wall_time_s=phase.wall_time_s,
         env_steps=phase.env_steps,
         selection=getattr(agent_cfg, "selection", "final"),
-        agent_config=agent_cfg.to_dict(),
+        config=agent_cfg.to_dict(),
     )
 
 
@@ -183,7 +183,7 @@ def _bc(run: DomainRun) -> dict[str, Any]:
         wall_time_s=model.wall_time_s,
         env_steps=0,
         epochs=epochs,
-        bc_config=bc_cfg,
+        config=bc_cfg,
         demos="expert domain, imitated in the learner domain as they are",
     )
 
@@ -358,6 +358,7 @@ def _run(run: DomainRun) -> dict[str, Any]:
         out_dir=run.out,
     )
     meta = {
+        "variant": run.variant,
         "protocol": DOMAIN_ADAPTATION,
         "expert_domain": run.expert,
         "learner_domain": run.learner,
@@ -372,7 +373,7 @@ def _run(run: DomainRun) -> dict[str, Any]:
     for method in list(cfg.methods):
         registry[method].require()
         entry = run.stage_entry(method, functools.partial(registry[method].run, run))
-        results[entry_label(method, entry)] = entry
+        results[entry_label(method, entry, run.variant)] = entry
     figures = _episode_figures(run, [m for m in cfg.methods if m in _DAIL_KEYS])
     if figures:
         meta["figures"] = figures
@@ -380,7 +381,7 @@ def _run(run: DomainRun) -> dict[str, Any]:
     env_steps = sum(int(e.get("env_steps", 0) or 0) for e in results.values())
     write_result(
         run.out / "result.json",
-        experiment=name,
+        experiment=run.result_name,
         config=plain(cfg),
         seeds=run.seed,
         metrics={"methods": results, **meta},
@@ -390,7 +391,7 @@ def _run(run: DomainRun) -> dict[str, Any]:
     column = str(cfg.get("table_experiment") or name)
     table = table_3_3([protocol_row(DOMAIN_ADAPTATION, column, m, e) for m, e in results.items()])
     text = (
-        f"# {name} (seed {run.seed}): {run.expert['name']} → {run.learner['name']}\n\n"
+        f"# {run.result_name} (seed {run.seed}): {run.expert['name']} → {run.learner['name']}\n\n"
         f"{len(run.demos)} expert-domain demonstrations ({run.demo_info.get('kind')}); "
         f"wall time {wall:.0f} s on this machine; {episodes_text(results, run.n_eval)}.\n\n"
         f"{table}\n"

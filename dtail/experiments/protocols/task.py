@@ -109,7 +109,7 @@ def _tail(run: TaskRun, node: str, key: str) -> dict[str, Any]:
         wall_time_s=phase.wall_time_s,
         env_steps=phase.env_steps,
         selection=getattr(agent_cfg, "selection", "final"),
-        agent_config=agent_cfg.to_dict(),
+        config=agent_cfg.to_dict(),
     )
 
 
@@ -163,7 +163,7 @@ def _bc(run: TaskRun) -> dict[str, Any]:
         model.save(path)
     res = run.stage_eval("bc/target", lambda: run.evaluate(model, run.target))
     return run.entry(
-        res, wall_time_s=model.wall_time_s, env_steps=0, epochs=epochs, bc_config=bc_cfg
+        res, wall_time_s=model.wall_time_s, env_steps=0, epochs=epochs, config=bc_cfg
     )
 
 
@@ -277,6 +277,7 @@ def _run(run: TaskRun) -> dict[str, Any]:
         out_dir=run.out,
     )
     meta = {
+        "variant": run.variant,
         "protocol": TASK_ADAPTATION,
         "source_task": run.source,
         "target_task": run.target,
@@ -297,7 +298,7 @@ def _run(run: TaskRun) -> dict[str, Any]:
     for method in list(cfg.methods):
         registry[method].require()
         entry = run.stage_entry(method, functools.partial(registry[method].run, run))
-        results[entry_label(method, entry)] = entry
+        results[entry_label(method, entry, run.variant)] = entry
     wall = time.perf_counter() - run.t_start
     env_steps = sum(
         int(e.get("env_steps", 0) or 0) + int(e.get("source_env_steps", 0) or 0)
@@ -305,7 +306,7 @@ def _run(run: TaskRun) -> dict[str, Any]:
     )
     write_result(
         run.out / "result.json",
-        experiment=name,
+        experiment=run.result_name,
         config=plain(cfg),
         seeds=run.seed,
         metrics={"methods": results, **meta},
@@ -315,7 +316,7 @@ def _run(run: TaskRun) -> dict[str, Any]:
     column = str(cfg.get("table_experiment") or name)
     table = table_4_3([protocol_row(TASK_ADAPTATION, column, m, e) for m, e in results.items()])
     text = (
-        f"# {name} (seed {run.seed}): {run.source['name']} → {run.target['name']}\n\n"
+        f"# {run.result_name} (seed {run.seed}): {run.source['name']} → {run.target['name']}\n\n"
         f"{len(run.demos_s)} source / {len(run.demos_t)} target demonstrations; wall time "
         f"{wall:.0f} s on this machine; {episodes_text(results, run.n_eval)}.\n\n{table}\n"
     )
