@@ -248,7 +248,8 @@ class DAILGAN(AdversarialAgent):
     def _learned_reward(self, c: int, ro: Rollout) -> np.ndarray:
         """3. r = softplus(D(F(s_L, a_L))) (or ℓ with reward_kind "airl") of the rollout."""
         logits = self.alignment.logits(ro.flat("inputs"), ro.flat("actions"), 1)
-        rew = rewards.from_logits(logits, self.config.reward_kind).reshape(ro.inputs.shape[:2])
+        kind: Any = self.config.reward_kind  # "gail" | "airl", checked by the config
+        rew = rewards.from_logits(logits, kind).reshape(ro.inputs.shape[:2])
         if self.config.normalize_reward:
             rew = self._normalized(c, rew, ro.episode_starts)
         return rew + self._gamma(c) * ro.truncated_value

@@ -279,3 +279,17 @@ def test_bad_input_is_refused_before_work(demos, tmp_path) -> None:
     dail.save(tmp_path / "dail.pt")
     with pytest.raises(ValueError, match=r"DAIL-GAN|GAIL"):
         GAIL.load(tmp_path / "dail.pt")
+
+
+@pytest.mark.slow
+def test_pendulum_to_cartpole_reaches_the_goal() -> None:
+    """Issue 12's Pendulum → CartPole goal (≥ 450 over 20 deterministic episodes) at 100k
+    learner steps, defaults. Not evidence of transfer on its own: on CartPole an untrained
+    D's positive reward reaches it too (docs/agents.md, DAIL-GAN)."""
+    from dtail.eval import evaluate
+
+    demos = collect("pendulum", 20, 1000)
+    agent = DAILGAN("pendulum", demos, "cartpole", config={"eval_every": 0}, seed=0)
+    agent.train(100_000)
+    res = evaluate(agent, "cartpole", n_episodes=20, seed=123456)
+    assert res.mean_return >= 450

@@ -247,7 +247,7 @@ class AlignmentNetworks(nn.Module):
 
     @property
     def device(self) -> torch.device:
-        return self.disc[0].weight.device
+        return next(self.disc.parameters()).device
 
     def _t(self, x: np.ndarray) -> torch.Tensor:
         t = torch.from_numpy(np.ascontiguousarray(x, np.float32))

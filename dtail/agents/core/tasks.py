@@ -335,6 +335,7 @@ class TaskSet:
 
     def _demo_buffer(self, s: TaskSlot) -> ReplayBuffer:
         """The task's demonstrations, encoded once: network-ready states and actions."""
+        assert s.demos is not None
         n = s.demos.n_transitions
         buf = ReplayBuffer(n, self.max_obs, self.max_act, seed=self.seed * 1009 + 17 + s.index)
         for i, traj in enumerate(s.demos):
