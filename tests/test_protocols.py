@@ -371,6 +371,50 @@ def test_task_adaptation_runs_writes_table_4_3_and_resumes(
     assert resumed["methods"]["PPO + fine-tuning"] == result["methods"]["PPO + fine-tuning"]
 
 
+@pytest.mark.parametrize("name", ["dail_pendulum_acrobot", "dail_acrobot_cartpole"])
+def test_the_other_domain_configs_run_tiny(name, demo_files, tmp_path) -> None:
+    from acrobot_controller import collect_acrobot
+
+    expert = (
+        demo_files["pendulum"]
+        if name.startswith("dail_pendulum")
+        else save_demos(collect_acrobot(2, 0), tmp_path / "acrobot.npz")
+    )
+    overrides = domain_overrides(demo_files, tmp_path / "run", 'methods=["DAIL-GAN"]')
+    overrides = [o for o in overrides if not o.startswith(("experiment=", "+demos.expert.path"))]
+    cfg = compose_cfg(f"experiment={name}", f"+demos.expert.path={expert}", *overrides)
+    assert config_problems(cfg, overrides=[]) == []
+    result = run_domain_adaptation(cfg)
+    learner = result["methods"]["DAIL-GAN"]["learner"]
+    assert learner["env_name"] == str(cfg.learner_domain.name) and learner["n_episodes"] == 2
+    md = (tmp_path / "run" / "results.md").read_text()
+    column = {
+        "dail_pendulum_acrobot": "Pendulum→Acrobot",
+        "dail_acrobot_cartpole": "Acrobot→CartPole",
+    }
+    assert column[name] in md and f"{learner['mean_return']:.1f}" in md
+
+
+def test_tail_windowopen_windowclose_runs_tiny(tmp_path) -> None:
+    # Meta-World's scripted experts collect one demonstration of each task (cached in
+    # tmp_path); BC on the target one, evaluated on one episode
+    cfg = compose_cfg(
+        "experiment=tail_windowopen_windowclose",
+        'methods=["BC"]',
+        "demos.n_source=1",
+        "demos.n_target=1",
+        f"demos.cache_dir={tmp_path / 'cache'}",
+        "bc.epochs=1",
+        "eval.episodes=1",
+        f"output_dir={tmp_path / 'run'}",
+    )
+    assert config_problems(cfg, overrides=[]) == []
+    result = run_task_adaptation(cfg)
+    assert result["methods"]["BC"]["target"]["env_name"] == "window-close"
+    assert result["demos"]["source"]["kind"] == "scripted"
+    assert "WindowOpen→WindowClose" in (tmp_path / "run" / "results.md").read_text()
+
+
 # -- tables and aggregation ---------------------------------------------------------------
 
 
