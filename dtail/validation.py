@@ -202,6 +202,7 @@ _PROTOCOL_JOBS = ("domain_adaptation", "task_adaptation")
 _PROTOCOL_BUDGETS: dict[str, tuple[str, ...]] = {
     "DAIL-GAN": ("dail_timesteps",),
     "DAIL-GAN (thesis)": ("dail_timesteps",),
+    "DAIL-GAN (untrained D)": ("dail_timesteps",),
     "GAIL": ("gail_timesteps",),
     "TAIL-GAN": ("tail_timesteps",),
     "TAIL-GAN (literal)": ("tail_timesteps",),
@@ -656,14 +657,14 @@ def _check_protocol(c: _Checks, job: str) -> None:
         if hyper is not None and hyper is not _MISSING and not isinstance(hyper, Mapping):
             c.add(f"ppo_finetune must be null or a mapping of PPO settings, got {hyper!r}")
     readers = {
-        "dail_agent": "DAIL-GAN",
-        "dail_thesis_agent": "DAIL-GAN (thesis)",
-        "tail_agent": "TAIL-GAN",
-        "tail_literal_agent": "TAIL-GAN (literal)",
+        "dail_agent": ("DAIL-GAN", "DAIL-GAN (untrained D)"),
+        "dail_thesis_agent": ("DAIL-GAN (thesis)",),
+        "tail_agent": ("TAIL-GAN",),
+        "tail_literal_agent": ("TAIL-GAN (literal)",),
     }
     for node, cls in _protocol_agent_classes(job).items():
         parsed = c.config(node, cls)
-        if readers[node] in methods and parsed is not None and parsed.eval_every != 0:
+        if set(readers[node]) & set(methods) and parsed is not None and parsed.eval_every != 0:
             curves = True
     limit = max_eval_base_seed(episodes or 1)
     why = f"the seeds of {episodes or 1} evaluation episodes stay below 2**32"

@@ -119,6 +119,7 @@ def test_the_registry_lists_each_protocols_rows_in_table_order() -> None:
     assert list(methods(DOMAIN_ADAPTATION)) == [
         "DAIL-GAN",
         "DAIL-GAN (thesis)",
+        "DAIL-GAN (untrained D)",
         "GAIL",
         "BC",
         "TRPO",
@@ -250,7 +251,9 @@ def test_domain_adaptation_runs_writes_table_3_3_and_resumes(
         assert (out / name).exists(), name
     saved = json.loads((out / "result.json").read_text())
     entries = saved["metrics"]["methods"]
-    assert list(entries) == ["DAIL-GAN", "DAIL-GAN (thesis)", "TRPO"]
+    assert list(entries) == ["DAIL-GAN", "DAIL-GAN (thesis)", "DAIL-GAN (untrained D)", "TRPO"]
+    assert entries["DAIL-GAN (untrained D)"]["config"]["disc_updates"] == 0
+    assert entries["DAIL-GAN"]["config"]["disc_updates"] > 0
     for entry in entries.values():
         learner = entry["learner"]
         assert learner["env_name"] == "cartpole" and learner["n_episodes"] == 2

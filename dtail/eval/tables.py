@@ -241,8 +241,17 @@ DOMAIN_EXPERIMENTS: dict[str, str] = {
     "dail_acrobot_cartpole": "Acrobot→CartPole",
 }
 #: Table 3.3's rows. GAMA-PA is the thesis's figure only (not implemented here); GAIL and BC
-#: run only where both domains have the same spaces, which none of these three pairs has.
-DOMAIN_METHODS: tuple[str, ...] = ("DAIL-GAN", "DAIL-GAN (thesis)", "GAMA-PA", "GAIL", "BC", "TRPO")
+#: run only where both domains have the same spaces, which none of these three pairs has;
+#: "DAIL-GAN (untrained D)" is our control (D never trained: a constant positive reward).
+DOMAIN_METHODS: tuple[str, ...] = (
+    "DAIL-GAN",
+    "DAIL-GAN (thesis)",
+    "DAIL-GAN (untrained D)",
+    "GAMA-PA",
+    "GAIL",
+    "BC",
+    "TRPO",
+)
 #: Table 4.3's experiments (task adaptation, source task → target task), in column order.
 TASK_EXPERIMENTS: dict[str, str] = {
     "tail_pendulum_cartpole": "Pendulum→CartPole",
@@ -436,7 +445,10 @@ def table_3_3(rows: Iterable[Mapping[str, Any]]) -> str:
         "Ours: return mean ± std over every evaluation episode (deterministic, held-out "
         "seeds; pooled over the seeds of an aggregate), success % (mean ± std over seeds); "
         "[thesis figure]; — not measured. TRPO learns from the learner domain's true reward "
-        "(the upper bound). GAIL and BC imitate the expert-domain demonstrations in the "
+        "(the upper bound). DAIL-GAN (untrained D) is DAIL-GAN whose D is never trained: its "
+        "near-constant positive reward pays for surviving (CartPole) and against ending the "
+        "episode (Acrobot) with no transfer at all; a DAIL-GAN row is worth what it adds over "
+        "it. GAIL and BC imitate the expert-domain demonstrations in the "
         "learner domain as they are: they run only where the two domains have the same "
         "observation and action spaces, which none of these pairs has. GAMA-PA is not "
         f"implemented here. Goal (issue 12): {PROTOCOL_GOALS['3.3']}."

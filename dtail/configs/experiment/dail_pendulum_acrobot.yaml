@@ -34,7 +34,9 @@ budget:
 # The rows of Table 3.3 (dtail.experiments.protocols.methods("domain_adaptation")). GAIL and
 # BC imitate the expert-domain demonstrations in the learner domain as they are, which needs
 # the same spaces (pendulum Box(3)/Box(1) vs acrobot Box(6)/Discrete(3)): refused here.
-methods: ["DAIL-GAN", "DAIL-GAN (thesis)", "TRPO"]
+# "DAIL-GAN (untrained D)" is the control: dail_agent with disc_updates 0 (a near-constant
+# positive reward; on CartPole it survives to 500 without any transfer, docs/agents.md).
+methods: ["DAIL-GAN", "DAIL-GAN (thesis)", "DAIL-GAN (untrained D)", "TRPO"]
 eval:
   episodes: 100
 # DAIL-GAN, ours and the thesis's settings (dtail.agents.DAILGANConfig): the presets

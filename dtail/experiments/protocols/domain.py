@@ -14,6 +14,9 @@ results.md (Table 3.3's column of this experiment).
 Methods (`dtail.experiments.protocols.registry`):
 - ``DAIL-GAN`` / ``DAIL-GAN (thesis)``: `dtail.agents.DAILGAN` with `dail_agent` /
   `dail_thesis_agent` for `budget.dail_timesteps` env steps;
+- ``DAIL-GAN (untrained D)``: the control — `dail_agent` with ``disc_updates: 0``, so the
+  reward is a near-constant softplus(ℓ) > 0: on CartPole it pays for surviving and reaches
+  500 with no transfer at all (docs/agents.md); a DAIL-GAN row is worth what it adds over it;
 - ``GAIL`` / ``BC``: the expert-domain demonstrations imitated in the learner domain as if
   they were its own — only where both domains have the same observation and action spaces
   (e.g. Door → Door with friction 4); refused before any work otherwise;
@@ -107,11 +110,19 @@ class DomainRun(ProtocolRun):
 # -- the methods ------------------------------------------------------------------------
 
 
-def _dail(run: DomainRun, method: str, node: str, key: str) -> dict[str, Any]:
-    """DAIL-GAN with the settings of config node `node`, trained and evaluated."""
+#: The control row's change to `dail_agent`: D (and F, G) never updated, so the reward is a
+#: near-constant softplus(ℓ) > 0 that pays for surviving, whatever the demonstrations say.
+UNTRAINED_D: dict[str, Any] = {"disc_updates": 0}
+
+
+def _dail(
+    run: DomainRun, method: str, node: str, key: str, change: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """DAIL-GAN with the settings of config node `node` (and `change` over them), trained
+    and evaluated."""
     from dtail.agents import DAILGAN, DAILGANConfig  # type: ignore[attr-defined]
 
-    agent_cfg = DAILGANConfig.from_dict(run.settings(node))
+    agent_cfg = DAILGANConfig.from_dict({**run.settings(node), **(change or {})})
     path, tb = run.checkpoint(f"{key}.pt"), f"{run.tb}/{key}"
     if path.exists():
         agent = DAILGAN.load(path, config=agent_cfg, tensorboard_log=tb)
@@ -251,6 +262,19 @@ for _method in (
         reads=("dail_thesis_agent",),
         requires="dtail.agents:DAILGAN",
         summary="DAIL-GAN, the thesis's settings (dail_thesis_agent)",
+    ),
+    Method(
+        name="DAIL-GAN (untrained D)",
+        protocol=DOMAIN_ADAPTATION,
+        run=lambda run: _dail(
+            run, "DAIL-GAN (untrained D)", "dail_agent", "dail_control", UNTRAINED_D
+        ),
+        reads=("dail_agent",),
+        requires="dtail.agents:DAILGAN",
+        summary=(
+            "control: DAIL-GAN (dail_agent) with disc_updates 0 — what the reward's sign "
+            "alone earns (surviving on CartPole), with no transfer from the demonstrations"
+        ),
     ),
     Method(
         name="GAIL",

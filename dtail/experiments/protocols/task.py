@@ -162,9 +162,7 @@ def _bc(run: TaskRun) -> dict[str, Any]:
         model = BC(run.target, run.demos_t, config=bc_cfg, seed=run.seed).train(epochs)
         model.save(path)
     res = run.stage_eval("bc/target", lambda: run.evaluate(model, run.target))
-    return run.entry(
-        res, wall_time_s=model.wall_time_s, env_steps=0, epochs=epochs, config=bc_cfg
-    )
+    return run.entry(res, wall_time_s=model.wall_time_s, env_steps=0, epochs=epochs, config=bc_cfg)
 
 
 def _box_actions_check(tasks: Tasks) -> str | None:
