@@ -7,13 +7,17 @@ from __future__ import annotations
 
 import json
 import sys
+from dataclasses import dataclass
 from pathlib import Path
+from types import SimpleNamespace
+from typing import ClassVar
 
 import pytest
 from hydra import compose, initialize_config_dir
 
 import dtail.baselines
 import dtail.experiments.protocols as protocols
+from dtail.agents.core.config import ConfigDict
 from dtail.cli import JOBS, config_dir, run_job
 from dtail.data import save_demos
 from dtail.eval import write_result
@@ -331,6 +335,110 @@ def test_an_interrupted_dail_gan_row_resumes_to_the_uninterrupted_result(
     assert params[0].keys() == params[1].keys()
     for name, value in params[0].items():
         assert torch.equal(value, params[1][name]), name
+
+
+_MADE: list = []  # the stand-in TAIL-GAN agents built (not loaded) by the protocol
+
+
+@dataclass
+class _StandInTAILGANConfig(ConfigDict):
+    lam: float = 1.0
+    target_disc: bool = True
+    selection: str = "final"
+    eval_every: int = 0
+    _label: ClassVar[str] = "TAIL-GAN"
+
+
+class _StandInTAILGAN:
+    """A stand-in with the TAIL-GAN API the protocol codes against (`TAILGAN(source,
+    demos_s, target, demos_t, *, config, seed, tensorboard_log)`, `train`, `predict(obs,
+    task=...)`, `save` / `load`, `counters.phases["train"]`, `close`): BC on the target
+    demonstrations, one epoch per 64 "env steps"."""
+
+    def __init__(self, source, demos_s, target, demos_t, *, config, seed, tensorboard_log=None):
+        from dtail.baselines import BC
+
+        self.config, self.bc = config, BC(target, demos_t, seed=seed)
+        self.counters = SimpleNamespace(
+            phases={"train": SimpleNamespace(env_steps=0, wall_time_s=0.0)}
+        )
+        self.tasks_seen: list = []
+        _MADE.append(self)
+
+    def train(self, total_timesteps, *, checkpoint_path=None, checkpoint_every=10):
+        phase = self.counters.phases["train"]
+        while phase.env_steps < total_timesteps:
+            self.bc.train(1)
+            phase.env_steps += 64
+            phase.wall_time_s += 0.5
+        if checkpoint_path is not None:
+            self.save(checkpoint_path)
+        return self
+
+    def predict(self, obs, task=None, deterministic=True):
+        self.tasks_seen.append(task)
+        return self.bc.predict(obs, deterministic=deterministic)
+
+    def save(self, path):
+        self.bc.save(path)
+        phase = self.counters.phases["train"]
+        Path(f"{path}.json").write_text(json.dumps([phase.env_steps, phase.wall_time_s]))
+
+    @classmethod
+    def load(cls, path, *, config=None, tensorboard_log=None):
+        from dtail.baselines import BC
+
+        agent = cls.__new__(cls)
+        agent.config, agent.bc, agent.tasks_seen = config, BC.load(path), []
+        steps, wall = json.loads(Path(f"{path}.json").read_text())
+        agent.counters = SimpleNamespace(
+            phases={"train": SimpleNamespace(env_steps=steps, wall_time_s=wall)}
+        )
+        return agent
+
+    def close(self):
+        pass
+
+
+def test_the_tail_gan_rows_run_against_the_agent_api(demo_files, tmp_path, monkeypatch) -> None:
+    import dtail.agents
+
+    monkeypatch.setattr(dtail.agents, "TAILGAN", _StandInTAILGAN, raising=False)
+    monkeypatch.setattr(dtail.agents, "TAILGANConfig", _StandInTAILGANConfig, raising=False)
+    _MADE.clear()
+    out = tmp_path / "run"
+    overrides = task_overrides(
+        demo_files,
+        out,
+        'methods=["TAIL-GAN","TAIL-GAN (literal)"]',
+        "budget.tail_timesteps=128",
+        "++tail_literal_agent.target_disc=false",
+    )
+    cfg = compose_cfg(*overrides)
+    assert config_problems(cfg, overrides=[]) == []
+    bad = compose_cfg(*overrides, "++tail_agent.lam=-2")
+    assert any("tail_agent.lam" in p for p in config_problems(bad, overrides=[]))
+    result = run_task_adaptation(cfg)
+    entries = result["methods"]
+    assert list(entries) == ["TAIL-GAN", "TAIL-GAN (literal)"]
+    assert entries["TAIL-GAN"]["env_steps"] == 128 and entries["TAIL-GAN"]["wall_time_s"] == 1.0
+    assert entries["TAIL-GAN"]["config"]["target_disc"] is True
+    assert entries["TAIL-GAN (literal)"]["config"]["target_disc"] is False
+    assert [m.config.target_disc for m in _MADE] == [True, False]
+    assert set(_MADE[0].tasks_seen) == {1}  # the target is the agent's task 1
+    for name in ("tail.pt", "tail_literal.pt"):
+        assert (out / "checkpoints" / name).exists()
+    md = (out / "results.md").read_text()
+    assert "| TAIL-GAN (literal) |" in md and "— [85]" in md
+    # an unfinished row is continued from its checkpoint, not started again
+    stages = json.loads((out / "stages.json").read_text())
+    del stages["entry/TAIL-GAN"], stages["tail/target"]
+    (out / "stages.json").write_text(json.dumps(stages))
+    _MADE.clear()
+    again = run_task_adaptation(cfg)["methods"]["TAIL-GAN"]
+    assert _MADE == []  # loaded, not built
+    assert again["target"]["returns"] == entries["TAIL-GAN"]["target"]["returns"]
+    assert again["env_steps"] == 128
 
 
 def test_task_adaptation_runs_writes_table_4_3_and_resumes(
