@@ -560,6 +560,12 @@ def test_tables_show_ours_with_the_thesis_in_brackets() -> None:
     )
     with pytest.raises(ValueError, match="expected one of"):
         table_3_3([{"experiment": "dail_pendulum_acrobot", "method": "PPO", "return": 1}])
+    # a pair the thesis does not have is a column of its own, after the thesis's
+    md = table_3_3([{"experiment": "my_pair", "method": "TRPO", "return": (1, 0)}])
+    assert "| Method | Pendulum→Acrobot | Pendulum→CartPole | Acrobot→CartPole | my_pair |" in md
+    assert (
+        "| TRPO | — [-63.18 ± 7.05] | — [497.13 ± 28.56] | — [497.13 ± 28.56] | 1.0 ± 0.0 |" in md
+    )
     with pytest.raises(ValueError, match="two rows"):
         table_4_3([{"experiment": "tail_pendulum_cartpole", "method": "BC"}] * 2)
 

@@ -355,11 +355,8 @@ def _protocol_index(
             if key not in row:
                 raise ValueError(f"table {table}: row {i} has no {key!r} key: {dict(row)!r}")
         experiment, method = str(row["experiment"]), str(row["method"])
-        if experiment not in experiments:
-            raise ValueError(
-                f"table {table}: row {i} has experiment {experiment!r}; "
-                f"expected one of {list(experiments)}"
-            )
+        if not experiment:
+            raise ValueError(f"table {table}: row {i} has an empty experiment name")
         if protocol_base(method) not in methods:
             raise ValueError(
                 f"table {table}: row {i} has method {method!r}; expected one of {list(methods)} "
@@ -369,6 +366,15 @@ def _protocol_index(
             raise ValueError(f"table {table}: two rows for ({experiment!r}, {method!r})")
         indexed[(experiment, method)] = row
     return indexed
+
+
+def _columns(
+    indexed: Mapping[tuple[str, str], Mapping[str, Any]], experiments: Mapping[str, str]
+) -> dict[str, str]:
+    """The thesis's columns, then a column per other experiment of the rows (a pair of
+    domains or tasks the thesis does not have), headed by its name."""
+    extra = {e: e for e, _ in indexed if e not in experiments}
+    return {**experiments, **extra}
 
 
 def _protocol_table(
@@ -412,23 +418,25 @@ def table_3_3(rows: Iterable[Mapping[str, Any]]) -> str:
     the thesis in brackets.
 
     Args:
-        rows: dicts ``{"experiment": a key of DOMAIN_EXPERIMENTS, "method": one of
+        rows: dicts ``{"experiment": a key of DOMAIN_EXPERIMENTS (another name is a column
+            of its own, after the thesis's), "method": one of
             DOMAIN_METHODS (optionally followed by " [<variant>]" and ORACLE_SUFFIX),
             "return": (mean, std) or a number,
             "success": % (optional)}``.
 
     Raises:
-        ValueError: unknown experiment or method, two rows for one (experiment, method), a
-            value that is neither a number nor a (mean, std) pair.
+        ValueError: an unknown method, two rows for one (experiment, method), a value that
+            is neither a number nor a (mean, std) pair.
     """
     indexed = _protocol_index(rows, DOMAIN_EXPERIMENTS, DOMAIN_METHODS, "3.3")
+    columns = _columns(indexed, DOMAIN_EXPERIMENTS)
     out = _protocol_table(
         indexed,
         table="3.3",
         thesis_key="3.3",
         title="Return in the learner domain (mean ± std over evaluation episodes)",
         value_key="return",
-        experiments=DOMAIN_EXPERIMENTS,
+        experiments=columns,
         methods=DOMAIN_METHODS,
     )
     if any("success" in r and r["success"] is not None for r in indexed.values()):
@@ -438,7 +446,7 @@ def table_3_3(rows: Iterable[Mapping[str, Any]]) -> str:
             thesis_key="3.3 success",
             title="Success in the learner domain (%; not in the thesis)",
             value_key="success",
-            experiments=DOMAIN_EXPERIMENTS,
+            experiments=columns,
             methods=DOMAIN_METHODS,
         )
     out.append(
@@ -461,7 +469,8 @@ def table_4_3(rows: Iterable[Mapping[str, Any]]) -> str:
     adaptation, ours with the thesis in brackets.
 
     Args:
-        rows: dicts ``{"experiment": a key of TASK_EXPERIMENTS, "method": one of
+        rows: dicts ``{"experiment": a key of TASK_EXPERIMENTS (another name is a column
+            of its own), "method": one of
             TASK_METHODS (optionally followed by " [<variant>]" and ORACLE_SUFFIX),
             "success": % or (mean, std),
             "return": (mean, std) or a number}``.
@@ -470,13 +479,14 @@ def table_4_3(rows: Iterable[Mapping[str, Any]]) -> str:
         ValueError: as `table_3_3`.
     """
     indexed = _protocol_index(rows, TASK_EXPERIMENTS, TASK_METHODS, "4.3")
+    columns = _columns(indexed, TASK_EXPERIMENTS)
     out = _protocol_table(
         indexed,
         table="4.3",
         thesis_key="4.3",
         title="Target-task success (%)",
         value_key="success",
-        experiments=TASK_EXPERIMENTS,
+        experiments=columns,
         methods=TASK_METHODS,
     )
     out += _protocol_table(
@@ -485,7 +495,7 @@ def table_4_3(rows: Iterable[Mapping[str, Any]]) -> str:
         thesis_key="4.3 return",
         title="Target-task return (mean ± std over evaluation episodes)",
         value_key="return",
-        experiments=TASK_EXPERIMENTS,
+        experiments=columns,
         methods=TASK_METHODS,
     )
     out.append(

@@ -19,9 +19,7 @@ import numpy as np
 
 from dtail.eval.results import read_result
 from dtail.eval.tables import (
-    DOMAIN_EXPERIMENTS,
     DOMAIN_METHODS,
-    TASK_EXPERIMENTS,
     TASK_METHODS,
     protocol_base,
     table_3_3,
@@ -32,16 +30,14 @@ __all__ = ["PROTOCOL_EVAL_KEY", "protocol_rows", "protocol_tables"]
 
 #: Protocol → the entry key of the evaluation its table reports.
 PROTOCOL_EVAL_KEY: dict[str, str] = {"domain_adaptation": "learner", "task_adaptation": "target"}
-_TABLES = {
-    "domain_adaptation": (DOMAIN_EXPERIMENTS, DOMAIN_METHODS),
-    "task_adaptation": (TASK_EXPERIMENTS, TASK_METHODS),
-}
+_TABLES = {"domain_adaptation": DOMAIN_METHODS, "task_adaptation": TASK_METHODS}
 
 
 def protocol_rows(folder: str | Path) -> dict[str, list[dict[str, Any]]]:
     """Protocol → table rows (``{"experiment", "method", "return", "success", "seeds",
-    "episodes"}``) from the result files under `folder`; experiments and methods that are
-    not in the thesis tables are left out.
+    "episodes"}``) from the result files under `folder`; methods that are not rows of the
+    thesis tables are left out (an experiment the thesis does not have is a column of its
+    own).
 
     Raises:
         ValueError: a protocol result whose method entry has no evaluation.
@@ -74,8 +70,8 @@ def protocol_rows(folder: str | Path) -> dict[str, list[dict[str, Any]]]:
             found.setdefault((protocol, column, str(method)), {})[int(seed)] = res
     rows: dict[str, list[dict[str, Any]]] = {}
     for (protocol, column, method), by_seed in sorted(found.items()):
-        experiments, names = _TABLES[protocol]
-        if column not in experiments or protocol_base(method) not in names:
+        names = _TABLES[protocol]
+        if protocol_base(method) not in names:
             continue
         runs = [by_seed[s] for s in sorted(by_seed)]
         returns = np.concatenate([np.asarray(r["returns"], dtype=np.float64) for r in runs])
