@@ -120,7 +120,7 @@ def _dail(
 ) -> dict[str, Any]:
     """DAIL-GAN with the settings of config node `node` (and `change` over them), trained
     and evaluated."""
-    from dtail.agents import DAILGAN, DAILGANConfig  # type: ignore[attr-defined]
+    from dtail.agents import DAILGAN, DAILGANConfig
 
     agent_cfg = DAILGANConfig.from_dict({**run.settings(node), **(change or {})})
     path, tb = run.checkpoint(f"{key}.pt"), f"{run.tb}/{key}"
@@ -305,7 +305,7 @@ for _method in (
 def _episode_figures(run: DomainRun, rows: list[str]) -> list[str]:
     """The thesis's Figs. 3.4–3.6 for each DAIL-GAN row: the expert's and the learner's
     action and velocity over one episode (`episode_<key>.png`); the names written."""
-    from dtail.agents import DAILGAN  # type: ignore[attr-defined]
+    from dtail.agents import DAILGAN
     from dtail.experiments.protocols.figures import learner_episode, plot_domain_episode
 
     written = []
