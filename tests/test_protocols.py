@@ -631,3 +631,16 @@ def test_the_agent_presets_are_composed_where_the_installation_has_them(tmp_path
         tail = compose(config_name="config", overrides=["experiment=tail_door_hammer"])
     assert dail.dail_thesis_agent == {"lam": 0.5, "lr": 1.0e-4}
     assert tail.tail_literal_agent == {"lam": 2.0}
+
+
+@pytest.mark.slow
+def test_the_trpo_upper_bound_reaches_cartpole_with_its_tuned_budget(demo_files, tmp_path) -> None:
+    # Table 3.3's TRPO row (Pendulum → CartPole) with the tuned budget (100k steps): the
+    # upper bound the DAIL-GAN goal (≥ 450) is measured against
+    overrides = domain_overrides(
+        demo_files, tmp_path / "run", 'methods=["TRPO"]', "eval.episodes=20"
+    )
+    cfg = compose_cfg(*(o for o in overrides if not o.startswith("budget.trpo_timesteps")))
+    assert cfg.budget.trpo_timesteps is None
+    learner = run_domain_adaptation(cfg)["methods"]["TRPO"]["learner"]
+    assert learner["mean_return"] >= 450, learner["mean_return"]
