@@ -197,6 +197,15 @@ def test_a_variant_is_the_same_domain_as_its_physics_spelled_out(no_work) -> Non
     assert protocol_problems(other) == []  # same spaces: BC and GAIL can run there
 
 
+def test_physics_on_a_task_without_mujoco_is_refused(no_work) -> None:
+    cfg = compose_cfg("experiment=dail_pendulum_cartpole")
+    cfg.learner_domain.physics = {"body_mass": {"pole": 2.0}}
+    problems = config_problems(cfg, overrides=[])
+    assert any(
+        p.startswith("learner_domain.physics=") and "MuJoCo tasks only" in p for p in problems
+    ), problems
+
+
 def test_bc_and_gail_across_different_spaces_are_refused(no_work) -> None:
     message = refused("experiment=dail_pendulum_acrobot", 'methods=["BC","GAIL","TRPO"]')
     for method in ("BC", "GAIL"):

@@ -102,6 +102,12 @@ def _task(cfg: DictConfig, key: str) -> dict[str, Any] | None:
     return {"name": str(value["name"]), "physics": value.get("physics") or None}
 
 
+def _is_mujoco(task: Mapping[str, Any]) -> bool:
+    from dtail.envs import get_task
+
+    return bool(get_task(str(task["name"])).mujoco)
+
+
 def _effective(task: Mapping[str, Any]) -> tuple[str, Any]:
     """(base task, merged physics) of a task: a variant such as ``door-friction4`` is
     ``door`` with its overrides."""
@@ -121,13 +127,20 @@ def protocol_problems(cfg: DictConfig) -> list[str]:
     """What makes `cfg` (a `domain_adaptation` or `task_adaptation` job) impossible to run,
     each problem naming the key and the value: the two tasks the same task and physics, a
     method that is unknown, not installed or that the protocol cannot run on these tasks,
-    an agent's λ (`lam`) below 0. Empty when there is none (or the job is another one)."""
+    an agent's λ (`lam`) below 0, physics overrides on a task that is not MuJoCo. Empty
+    when there is none (or the job is another one)."""
     protocol = str(cfg.get("job"))
     if protocol not in PROTOCOLS:
         return []
     problems: list[str] = []
     (role_a, key_a), (role_b, key_b) = PROTOCOL_TASKS[protocol]
     task_a, task_b = _task(cfg, key_a), _task(cfg, key_b)
+    for key, task in ((key_a, task_a), (key_b, task_b)):
+        if task is not None and task["physics"] and not _is_mujoco(task):
+            problems.append(
+                f"{key}.physics={task['physics']!r}: physics overrides apply to MuJoCo tasks "
+                f"only (door, hammer, Meta-World), not {task['name']!r}"
+            )
     if task_a is not None and task_b is not None and _effective(task_a) == _effective(task_b):
         base, physics = _effective(task_a)
         what = (
