@@ -102,12 +102,12 @@ def _tail(run: TaskRun, node: str, key: str) -> dict[str, Any]:
         checkpoint_every=run.checkpoint_every,
     )
     res = run.stage_eval(f"{key}/target", lambda: run.evaluate(agent, run.target, 1))
-    phase = agent.counters.phases["train"]
+    phases = list(agent.counters.phases.values())  # both tasks are trained together
     agent.close()
     return run.entry(
         res,
-        wall_time_s=phase.wall_time_s,
-        env_steps=phase.env_steps,
+        wall_time_s=sum(p.wall_time_s for p in phases),
+        env_steps=sum(p.env_steps for p in phases),
         selection=getattr(agent_cfg, "selection", "final"),
         config=agent_cfg.to_dict(),
     )
