@@ -35,11 +35,13 @@ def register_configs() -> None:
     from dtail.agents.dail_gan import DAILGANConfig
     from dtail.agents.dtail_gan import DTAILGANConfig
     from dtail.agents.gail import GAILConfig
+    from dtail.agents.tail_gan import TAILGANConfig
 
     store = ConfigStore.instance()
     store.store(group="agent", name="dail_gan_schema", node=DAILGANConfig)
     store.store(group="agent", name="dtail_gan_schema", node=DTAILGANConfig)
     store.store(group="agent", name="gail_schema", node=GAILConfig)
+    store.store(group="agent", name="tail_gan_schema", node=TAILGANConfig)
 
 
 def config_dir() -> Path:

@@ -110,7 +110,12 @@ def _schema_classes() -> dict[str, Callable[[], type]]:
 
         return GAILConfig
 
-    return {"dtail_gan_schema": dtail_gan, "gail_schema": gail}
+    def tail_gan() -> type:
+        from dtail.agents import TAILGANConfig
+
+        return TAILGANConfig
+
+    return {"dtail_gan_schema": dtail_gan, "gail_schema": gail, "tail_gan_schema": tail_gan}
 
 
 _SCHEMAS = _schema_classes()

@@ -1,0 +1,341 @@
+"""TAIL-GAN (thesis chapter 4): learn a *target task* T from a few demonstrations of it and
+many of a *source task* S in the same domain, with the feature alignment of DAIL-GAN
+(`dtail.agents.core.alignment`) where the domains are the two tasks (DESIGN.md §4.2).
+
+S and T are trained together from the start (no pre-training). The agent's `TaskSet` holds
+both tasks (task 0 = S, task 1 = T; states of each normalized by its own demonstrations);
+the policy acts in T only. One iteration (thesis Algorithm 3, our reading):
+
+  1. roll out π in T (the core's rollout; rows keep their step index t);
+  2. `disc_updates` rounds of F, then D, then G (`AlignmentNetworks.update`): D separates
+     source-demonstration features (→ 1) from target-rollout features (→ 0), L_F pulls
+     F(s_S^t, a_S^t) and F(s_T^t, G(f_S)) together at time-aligned steps; **ours** also
+     steps the core's target discriminator D_T on (s, a): the 15 target demonstrations (→ 1)
+     against target rollouts (→ 0) — the thesis's Algorithm 3 never uses them;
+  3. reward r = (1 − β)·softplus(ℓ_align(F(s_T, a_T))) + β·softplus(ℓ_T(s_T, a_T)) with
+     β = `target_weight` (ours 0.5; **literal**: β = 0, the source-likeness reward alone);
+  4.–5. the core's GAE and TRPO / PPO update of π.
+
+The true env reward is only logged and used by evaluation.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from dtail import rewards
+from dtail.agents.core import AdversarialAgent, AdversarialConfig, as_task_ref
+from dtail.agents.core.alignment import (
+    INPUTS,
+    PAIRINGS,
+    SIZES,
+    AlignmentNetworks,
+    DomainSpec,
+    aligned_steps,
+    sample_aligned_rows,
+)
+from dtail.agents.core.rollout import Rollout
+from dtail.agents.core.tasks import TaskSlot
+from dtail.data import Demonstrations, ReplaySample
+
+__all__ = ["TAILGAN", "TAILGANConfig"]
+
+SOURCE, TARGET = 0, 1
+
+
+@dataclass
+class TAILGANConfig(AdversarialConfig):
+    """TAIL-GAN's hyper-parameters: the core's (`AdversarialConfig`; π's networks, TRPO /
+    PPO, the rollout, and the target discriminator D_T: `disc_hidden`, `disc_input`,
+    `disc_grad_penalty`, `agent_pairs`) and the feature alignment's below (as
+    `DAILGANConfig`). `disc_updates`, `disc_batch_size`, `disc_lr` and
+    `disc_replay_rollouts` apply to F, G, D and D_T alike. `agent=tail_gan` is ours,
+    `agent=tail_gan_literal` the literal Algorithm 3 (`target_weight: 0`)."""
+
+    learner: str = "trpo"
+    """π's optimizer: "trpo" (the thesis's policy gradient) or "ppo"."""
+    lam: float = 1.0
+    """λ, the weight of the alignment loss L_F in F's and G's losses (≥ 0)."""
+    target_weight: float = 0.5
+    """β in [0, 1]: the reward is (1 − β)·(source-likeness reward of the aligned D) +
+    β·(target-demonstration reward of D_T). 0: the literal Algorithm 3 (D_T not trained)."""
+    pairing: str = "normalized"
+    """How source and target steps are paired when the horizons differ: "normalized"
+    (t_T = ⌊t_S · H_T / H_S⌋) or "cut" (t_T = t_S; source steps past the shorter horizon
+    are not aligned)."""
+    inputs: str = "pad"
+    """F's inputs: "pad" (zero-padded to the larger task's sizes, one input layer) or
+    "per_domain" (one input layer per task)."""
+    size: str = "low"
+    """Thesis Table 3.2: "low" (F 32-32 → 16, G and D 32-32) or "high" (128-128 → 64,
+    128-64)."""
+    gumbel_tau: float = 1.0
+    """Temperature of G's Gumbel-softmax relaxed one-hot (Discrete tasks)."""
+    normalize_reward: bool = True
+    """Divide the learned reward by the running std of its discounted return (as GAIL)."""
+
+    _label: ClassVar[str] = "TAIL-GAN"
+    _choices: ClassVar[dict[str, tuple[str, ...]]] = {
+        **AdversarialConfig._choices,
+        "pairing": PAIRINGS,
+        "inputs": INPUTS,
+        "size": tuple(SIZES),
+        "selection": ("final", "oracle"),
+    }
+    _unit: ClassVar[tuple[str, ...]] = (*AdversarialConfig._unit, "target_weight")
+    _positive: ClassVar[tuple[str, ...]] = (*AdversarialConfig._positive, "gumbel_tau")
+    _nonnegative: ClassVar[tuple[str, ...]] = (*AdversarialConfig._nonnegative, "lam")
+
+
+def _cut(s: ReplaySample, slot: TaskSlot) -> ReplaySample:
+    """Rows of the padded layout cut to `slot`'s own state and action sizes (F's input)."""
+    return s._replace(obs=s.obs[:, : slot.obs_dim], act=s.act[:, : slot.act_dim])
+
+
+class TAILGAN(AdversarialAgent):
+    """Task-adaptive imitation: π acts in `target_task`, rewarded for looking like the
+    source demonstrations through aligned features and (ours) like the target
+    demonstrations through D_T (see the module docstring).
+
+    Args:
+        source_task: the source task S: a dtail env name or ``{"name": ..., "physics":
+            {...}}``.
+        source_demos: demonstrations of S (thesis: 30).
+        target_task: the target task T, in the same domain kind (Box or Discrete actions).
+        target_demos: demonstrations of T (thesis: 15).
+        config: `TAILGANConfig` or a mapping; None: the defaults (ours).
+        seed: seeds network initialization, sampling, action noise and env resets.
+        tensorboard_log: folder for TensorBoard scalars (None: no logging).
+        verbose: 0 silent, 1 progress bar.
+
+    `predict(obs, task=...)` acts in the target by default (task 1; its name or mapping
+    also work). Raises `ValueError` before any work when S and T are the same task with the
+    same physics, when `lam < 0` or `target_weight` lies outside [0, 1], or when the
+    demonstrations do not fit their tasks.
+
+    Example::
+
+        agent = TAILGAN("pendulum", demos_s, "cartpole-continuous", demos_t, seed=0)
+        agent.train(480_000)
+        action, _ = agent.predict(obs, deterministic=True)
+        agent.save("tail.pt"); agent = TAILGAN.load("tail.pt")
+    """
+
+    config_class = TAILGANConfig
+    name = "TAIL-GAN"
+    checkpoint_format = "dtail.TAILGAN"
+    phase_names = ("train",)
+    config: TAILGANConfig
+
+    def __init__(
+        self,
+        source_task: Any,
+        source_demos: Demonstrations,
+        target_task: Any,
+        target_demos: Demonstrations,
+        *,
+        config: TAILGANConfig | Mapping[str, Any] | None = None,
+        seed: int = 0,
+        tensorboard_log: str | os.PathLike[str] | None = None,
+        verbose: int = 0,
+    ) -> None:
+        source_ref, target_ref = as_task_ref(source_task), as_task_ref(target_task)
+        if source_ref == target_ref:
+            raise ValueError(
+                f"source and target are the same task with the same physics "
+                f"({source_ref.to_dict()}); TAIL-GAN adapts between two tasks (use GAIL for one)"
+            )
+        for what, d in (("source_demos", source_demos), ("target_demos", target_demos)):
+            if not isinstance(d, Demonstrations):
+                raise TypeError(
+                    f"{what} must be a dtail.data.Demonstrations, got {type(d).__name__}"
+                )
+        super().__init__(
+            source_ref,
+            source_demos,
+            config=config,
+            seed=seed,
+            tensorboard_log=tensorboard_log,
+            verbose=verbose,
+        )
+        super()._add_task(target_ref, target_demos)  # checks the demos against the env
+        cfg = self.config
+        self.alignment = AlignmentNetworks(
+            [self._spec(self.source), self._spec(self.target)],
+            learner=TARGET,
+            size=cfg.size,
+            inputs=cfg.inputs,
+            lr=cfg.disc_lr,
+            tau=cfg.gumbel_tau,
+            activation=cfg.activation,
+        ).to(self.device)
+
+    @staticmethod
+    def _spec(slot: TaskSlot) -> DomainSpec:
+        return DomainSpec(slot.obs_dim, slot.act_dim, slot.discrete, slot.horizon)
+
+    @property
+    def target(self) -> TaskSlot:
+        """The target task's slot (task 1; `source` is task 0)."""
+        return self.tasks[TARGET]
+
+    def _add_task(self, task: Any, demos: Demonstrations) -> TaskSlot:
+        """`load` re-adds the checkpoint's tasks after the first; the constructor already
+        added the target, so this only checks that it is the same."""
+        if as_task_ref(task) != self.target.ref:
+            raise ValueError(
+                f"this TAIL-GAN agent's target is {self.target.ref.to_dict()}, "
+                f"not {as_task_ref(task).to_dict()}"
+            )
+        return self.target
+
+    def predict(
+        self,
+        observation: Any,
+        *,
+        task: Any = TARGET,
+        deterministic: bool = True,
+        state: Any = None,
+        episode_start: Any = None,
+    ) -> tuple[np.ndarray, None]:
+        """Actions for native observations of `task` (default: the target; its index 1,
+        name or mapping), SB3-style `(action, None)`."""
+        return super().predict(
+            observation,
+            task=task,
+            deterministic=deterministic,
+            state=state,
+            episode_start=episode_start,
+        )
+
+    def _optimizers(self, phase: str) -> list[Any]:
+        return [
+            *super()._optimizers(phase),
+            *((o, self.config.disc_lr) for o in self.alignment.optimizers.values()),
+        ]
+
+    # -- what TAIL-GAN changes in the iteration ---------------------------------------------
+
+    def _update_discriminator(self, c: int, ro: Rollout) -> dict[str, float]:
+        """2. F, then D, then G on source demonstration rows, target rollout rows and target
+        rows at the step index aligned with each source row; then (β > 0) D_T's steps."""
+        cfg = self.config
+        src, tgt = self.source, self.target
+        demos = src.buffer
+        assert demos is not None
+        replay = self._replays[c]
+        stats: dict[str, float] = {}
+        for _ in range(cfg.disc_updates):
+            e = demos.sample(cfg.disc_batch_size)
+            a = replay.sample(cfg.disc_batch_size)
+            t_t, keep = aligned_steps(
+                e.t, expert_horizon=src.horizon, learner_horizon=tgt.horizon, pairing=cfg.pairing
+            )
+            paired = sample_aligned_rows(replay, t_t)
+            gumbel = None
+            if tgt.discrete:
+                u = self._rng.random((len(t_t), tgt.act_dim)).clip(1e-12, 1.0 - 1e-7)
+                gumbel = -np.log(-np.log(u)).astype(np.float32)
+            stats = self.alignment.update(
+                _cut(e, src),
+                SOURCE,
+                _cut(a, tgt),
+                _cut(paired, tgt),
+                keep,
+                lam=cfg.lam,
+                gumbel=gumbel,
+                grad_penalty=cfg.disc_grad_penalty,
+                max_grad_norm=cfg.max_grad_norm,
+            )
+        if cfg.target_weight > 0:
+            target_stats = super()._update_discriminator(c, ro)
+            stats.update({f"target_{k}": v for k, v in target_stats.items()})
+        return stats
+
+    def _rewards(self, ro: Rollout) -> tuple[np.ndarray, np.ndarray | None]:
+        """(source-likeness reward, target-demonstration reward or None when β = 0) of the
+        rollout's pairs, flat, before normalization."""
+        kind: Any = self.config.reward_kind  # "gail" | "airl", checked by the config
+        x, a = ro.flat("inputs"), ro.flat("actions")
+        tgt = self.target
+        logits = self.alignment.logits(x[:, : tgt.obs_dim], a[:, : tgt.act_dim], TARGET)
+        r_align = rewards.from_logits(logits, kind)
+        if self.config.target_weight == 0:
+            return r_align, None
+        disc = self.discriminators
+        return r_align, disc.reward(disc.inputs(x, a, TARGET), TARGET, kind)
+
+    def _learned_reward(self, c: int, ro: Rollout) -> np.ndarray:
+        """3. r = (1 − β)·softplus(ℓ_align) + β·softplus(ℓ_T) (ℓ with reward_kind "airl")."""
+        beta = self.config.target_weight
+        r_align, r_target = self._rewards(ro)
+        rew = r_align if r_target is None else (1.0 - beta) * r_align + beta * r_target
+        rew = rew.astype(np.float32).reshape(ro.inputs.shape[:2])
+        if self.config.normalize_reward:
+            rew = self._normalized(c, rew, ro.episode_starts)
+        return rew + self._gamma(c) * ro.truncated_value
+
+    # -- training ---------------------------------------------------------------------------
+
+    def train(
+        self,
+        total_timesteps: int,
+        *,
+        checkpoint_path: str | os.PathLike[str] | None = None,
+        checkpoint_every: int = 10,
+        callback: Callable[[TAILGAN, dict[str, float]], bool | None] | None = None,
+    ) -> TAILGAN:
+        """Trains F, G, D (and D_T) and π together until the training phase has
+        `total_timesteps` env steps in the target task (a resumed agent continues where it
+        stopped); checkpoints every `checkpoint_every` iterations and at the end when
+        `checkpoint_path` is given; `callback(agent, stats)` returning False stops."""
+        self._check_steps(total_timesteps, checkpoint_every)
+        return self._loop(
+            "train", total_timesteps, lambda: TARGET, checkpoint_path, checkpoint_every, callback
+        )
+
+    # -- checkpoints ------------------------------------------------------------------------
+
+    def _extra_state(self) -> dict[str, Any]:
+        return {"alignment": self.alignment.full_state()}
+
+    def _load_extra_state(self, state: Mapping[str, Any]) -> None:
+        self.alignment.load_full_state(state["alignment"])
+
+    @classmethod
+    def _checkpoint_keys(cls) -> dict[str, type | tuple[type, ...]]:
+        return {**super()._checkpoint_keys(), "alignment": dict}
+
+    @classmethod
+    def _construct(
+        cls,
+        state: Mapping[str, Any],
+        demos: Demonstrations | None,
+        *,
+        config: AdversarialConfig,
+        tensorboard_log: str | os.PathLike[str] | None,
+        verbose: int,
+    ) -> TAILGAN:
+        from dtail.agents.core.checkpoint import demos_from_bytes
+
+        tasks = state["tasks"]
+        if len(tasks) != 2:
+            raise ValueError(f"'tasks' holds {len(tasks)} tasks, TAIL-GAN has 2 (source, target)")
+        target_demos = demos_from_bytes(
+            tasks[TARGET]["demos"], source="the checkpoint's target demonstrations"
+        )
+        return cls(
+            tasks[SOURCE]["ref"],
+            demos,  # type: ignore[arg-type]  # None: refused by the constructor
+            tasks[TARGET]["ref"],
+            target_demos,
+            config=config,  # type: ignore[arg-type]
+            seed=state["seed"],
+            tensorboard_log=tensorboard_log,
+            verbose=verbose,
+        )
