@@ -211,6 +211,7 @@ _PROTOCOL_BUDGETS: dict[str, tuple[str, ...]] = {
     "GAIL": ("gail_timesteps",),
     "TAIL-GAN": ("tail_timesteps",),
     "TAIL-GAN (literal)": ("tail_timesteps",),
+    "TAIL-GAN (untrained D)": ("tail_timesteps",),
     "PPO + fine-tuning": ("ppo_source_timesteps", "ppo_target_timesteps"),
 }
 #: Budgets that may be null (the tuned budget).
@@ -664,7 +665,7 @@ def _check_protocol(c: _Checks, job: str) -> None:
     readers = {
         "dail_agent": ("DAIL-GAN", "DAIL-GAN (untrained D)"),
         "dail_thesis_agent": ("DAIL-GAN (thesis)",),
-        "tail_agent": ("TAIL-GAN",),
+        "tail_agent": ("TAIL-GAN", "TAIL-GAN (untrained D)"),
         "tail_literal_agent": ("TAIL-GAN (literal)",),
     }
     for node, cls in _protocol_agent_classes(job).items():

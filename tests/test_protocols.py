@@ -7,17 +7,13 @@ from __future__ import annotations
 
 import json
 import sys
-from dataclasses import dataclass
 from pathlib import Path
-from types import SimpleNamespace
-from typing import ClassVar
 
 import pytest
 from hydra import compose, initialize_config_dir
 
 import dtail.baselines
 import dtail.experiments.protocols as protocols
-from dtail.agents.core.config import ConfigDict
 from dtail.cli import JOBS, config_dir, run_job
 from dtail.data import save_demos
 from dtail.eval import write_result
@@ -131,6 +127,7 @@ def test_the_registry_lists_each_protocols_rows_in_table_order() -> None:
     assert list(methods(TASK_ADAPTATION)) == [
         "TAIL-GAN",
         "TAIL-GAN (literal)",
+        "TAIL-GAN (untrained D)",
         "PPO + fine-tuning",
         "BC",
     ]
@@ -218,7 +215,7 @@ def test_negative_lambda_and_unknown_methods_are_refused(no_work) -> None:
     message = refused("experiment=dail_pendulum_cartpole", "++dail_agent.lam=-0.5")
     assert "dail_agent.lam must be >= 0" in message and "-0.5" in message
     message = refused("experiment=tail_pendulum_cartpole", "++tail_agent.lam=-1")
-    assert "tail_agent.lam must be a finite number >= 0" in message
+    assert "tail_agent.lam must be" in message and ">= 0" in message and "-1" in message
     message = refused("experiment=tail_pendulum_cartpole", 'methods=["TRPO"]')
     assert "'TRPO' is not a task_adaptation method" in message
 
@@ -346,115 +343,71 @@ def test_an_interrupted_dail_gan_row_resumes_to_the_uninterrupted_result(
         assert torch.equal(value, params[1][name]), name
 
 
-_MADE: list = []  # the stand-in TAIL-GAN agents built (not loaded) by the protocol
+TINY_TAIL = [
+    f"++{node}.{key}"
+    for node in ("tail_agent", "tail_literal_agent")
+    for key in ("n_envs=2", "n_steps=32", "batch_size=32", "disc_batch_size=32", "eval_every=0")
+]
 
 
-@dataclass
-class _StandInTAILGANConfig(ConfigDict):
-    lam: float = 1.0
-    target_disc: bool = True
-    selection: str = "final"
-    eval_every: int = 0
-    _label: ClassVar[str] = "TAIL-GAN"
+def test_the_tail_gan_rows_run_and_resume(demo_files, tmp_path, monkeypatch) -> None:
+    from dtail.agents import TAILGAN
 
-
-class _StandInTAILGAN:
-    """A stand-in with the TAIL-GAN API the protocol codes against (`TAILGAN(source,
-    demos_s, target, demos_t, *, config, seed, tensorboard_log)`, `train`, `predict(obs,
-    task=...)`, `save` / `load`, `counters.phases["train"]`, `close`): BC on the target
-    demonstrations, one epoch per 64 "env steps"."""
-
-    def __init__(self, source, demos_s, target, demos_t, *, config, seed, tensorboard_log=None):
-        from dtail.baselines import BC
-
-        self.config, self.bc = config, BC(target, demos_t, seed=seed)
-        self.counters = SimpleNamespace(
-            phases={"train": SimpleNamespace(env_steps=0, wall_time_s=0.0)}
-        )
-        self.tasks_seen: list = []
-        _MADE.append(self)
-
-    def train(self, total_timesteps, *, checkpoint_path=None, checkpoint_every=10):
-        phase = self.counters.phases["train"]
-        while phase.env_steps < total_timesteps:
-            self.bc.train(1)
-            phase.env_steps += 64
-            phase.wall_time_s += 0.5
-        if checkpoint_path is not None:
-            self.save(checkpoint_path)
-        return self
-
-    def predict(self, obs, task=None, deterministic=True):
-        self.tasks_seen.append(task)
-        return self.bc.predict(obs, deterministic=deterministic)
-
-    def save(self, path):
-        self.bc.save(path)
-        phase = self.counters.phases["train"]
-        Path(f"{path}.json").write_text(json.dumps([phase.env_steps, phase.wall_time_s]))
-
-    @classmethod
-    def load(cls, path, *, config=None, tensorboard_log=None):
-        from dtail.baselines import BC
-
-        agent = cls.__new__(cls)
-        agent.config, agent.bc, agent.tasks_seen = config, BC.load(path), []
-        steps, wall = json.loads(Path(f"{path}.json").read_text())
-        agent.counters = SimpleNamespace(
-            phases={"train": SimpleNamespace(env_steps=steps, wall_time_s=wall)}
-        )
-        return agent
-
-    def close(self):
-        pass
-
-
-def test_the_tail_gan_rows_run_against_the_agent_api(demo_files, tmp_path, monkeypatch) -> None:
-    import dtail.agents
-
-    monkeypatch.setattr(dtail.agents, "TAILGAN", _StandInTAILGAN, raising=False)
-    monkeypatch.setattr(dtail.agents, "TAILGANConfig", _StandInTAILGANConfig, raising=False)
-    _MADE.clear()
     out = tmp_path / "run"
+    rows = '["TAIL-GAN","TAIL-GAN (literal)","TAIL-GAN (untrained D)"]'
     overrides = task_overrides(
-        demo_files,
-        out,
-        'methods=["TAIL-GAN","TAIL-GAN (literal)"]',
-        "budget.tail_timesteps=128",
-        "++tail_literal_agent.target_disc=false",
+        demo_files, out, f"methods={rows}", "budget.tail_timesteps=64", *TINY_TAIL
     )
     cfg = compose_cfg(*overrides)
     assert config_problems(cfg, overrides=[]) == []
-    bad = compose_cfg(*overrides, "++tail_agent.lam=-2")
+    bad = compose_cfg(*overrides, "tail_agent.lam=-2")
     assert any("tail_agent.lam" in p for p in config_problems(bad, overrides=[]))
+    predicted: list = []
+    original_predict = TAILGAN.predict
+
+    def recording_predict(self, observation, **kwargs):
+        predicted.append(kwargs.get("task"))
+        return original_predict(self, observation, **kwargs)
+
+    monkeypatch.setattr(TAILGAN, "predict", recording_predict)
     result = run_task_adaptation(cfg)
     entries = result["methods"]
-    assert list(entries) == ["TAIL-GAN", "TAIL-GAN (literal)"]
-    assert entries["TAIL-GAN"]["env_steps"] == 128 and entries["TAIL-GAN"]["wall_time_s"] == 1.0
-    assert entries["TAIL-GAN"]["config"]["target_disc"] is True
-    assert entries["TAIL-GAN (literal)"]["config"]["target_disc"] is False
-    assert [m.config.target_disc for m in _MADE] == [True, False]
-    assert set(_MADE[0].tasks_seen) == {1}  # the target is the agent's task 1
-    for name in ("tail.pt", "tail_literal.pt"):
+    assert list(entries) == ["TAIL-GAN", "TAIL-GAN (literal)", "TAIL-GAN (untrained D)"]
+    assert set(predicted) == {1}  # evaluated in the target, the agent's task 1
+    for entry in entries.values():
+        assert entry["target"]["env_name"] == "cartpole-continuous"
+        assert entry["env_steps"] >= 64
+    assert entries["TAIL-GAN"]["config"]["target_weight"] > 0
+    assert entries["TAIL-GAN (literal)"]["config"]["target_weight"] == 0
+    assert entries["TAIL-GAN (untrained D)"]["config"]["disc_updates"] == 0
+    for name in ("tail.pt", "tail_literal.pt", "tail_control.pt"):
         assert (out / "checkpoints" / name).exists()
     md = (out / "results.md").read_text()
     assert "| TAIL-GAN (literal) |" in md and "— [85]" in md
-    # an unfinished row is continued from its checkpoint, not started again
+    # a row whose entry was not recorded is continued from its checkpoint, not rebuilt
     stages = json.loads((out / "stages.json").read_text())
     del stages["entry/TAIL-GAN"], stages["tail/target"]
     (out / "stages.json").write_text(json.dumps(stages))
-    _MADE.clear()
+
+    loaded: list = []
+    original_load = TAILGAN.load.__func__
+
+    def recording_load(cls, path, **kwargs):
+        loaded.append(Path(path).name)
+        return original_load(cls, path, **kwargs)
+
+    monkeypatch.setattr(TAILGAN, "load", classmethod(recording_load))
     again = run_task_adaptation(cfg)["methods"]["TAIL-GAN"]
-    assert _MADE == []  # loaded, not built
+    assert loaded == ["tail.pt"]  # continued from its checkpoint
     assert again["target"]["returns"] == entries["TAIL-GAN"]["target"]["returns"]
-    assert again["env_steps"] == 128
+    assert again["env_steps"] == entries["TAIL-GAN"]["env_steps"]
 
 
 def test_task_adaptation_runs_writes_table_4_3_and_resumes(
     demo_files, tmp_path, monkeypatch
 ) -> None:
     out = tmp_path / "run"
-    cfg = compose_cfg(*task_overrides(demo_files, out))
+    cfg = compose_cfg(*task_overrides(demo_files, out, 'methods=["PPO + fine-tuning","BC"]'))
     assert config_problems(cfg, overrides=[]) == []
     result = run_task_adaptation(cfg)
     for name in (

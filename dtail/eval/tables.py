@@ -258,10 +258,12 @@ TASK_EXPERIMENTS: dict[str, str] = {
     "tail_windowopen_windowclose": "WindowOpen→WindowClose",
     "tail_door_hammer": "Door→Hammer",
 }
-#: Table 4.3's rows. NFQI + TA-TL is the thesis's figure only (its own issue).
+#: Table 4.3's rows. NFQI + TA-TL is the thesis's figure only (its own issue); "TAIL-GAN
+#: (untrained D)" is our control (no discriminator trained: a constant positive reward).
 TASK_METHODS: tuple[str, ...] = (
     "TAIL-GAN",
     "TAIL-GAN (literal)",
+    "TAIL-GAN (untrained D)",
     "PPO + fine-tuning",
     "BC",
     "NFQI + TA-TL",
@@ -501,7 +503,10 @@ def table_4_3(rows: Iterable[Mapping[str, Any]]) -> str:
     out.append(
         "Ours: success % (mean ± std over seeds), return mean ± std over every evaluation "
         "episode (deterministic, held-out seeds; pooled over the seeds of an aggregate); "
-        "[thesis figure]; — not measured. PPO + fine-tuning learns from the true rewards. "
+        "[thesis figure]; — not measured. TAIL-GAN (untrained D) is TAIL-GAN whose "
+        "discriminators are never trained: a near-constant positive reward that pays for "
+        "surviving, with nothing learnt from the demonstrations. PPO + fine-tuning learns "
+        "from the true rewards. "
         "NFQI + TA-TL is not implemented here (its own issue). Compare on success: the "
         "thesis's Hammer returns are on inconsistent scales between tables. "
         f"Goal (issue 12): {PROTOCOL_GOALS['4.3']}."

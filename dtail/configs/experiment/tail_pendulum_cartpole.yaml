@@ -26,8 +26,10 @@ budget:
   tail_timesteps: 480000   # TAIL-GAN (both presets), both tasks together; not yet measured
   ppo_source_timesteps: 200000   # PPO + fine-tuning, as in dtail_pendulum_cartpole
   ppo_target_timesteps: 480000
-# The rows of Table 4.3 (dtail.experiments.protocols.methods("task_adaptation"))
-methods: ["PPO + fine-tuning", "BC"]
+# The rows of Table 4.3 (dtail.experiments.protocols.methods("task_adaptation")).
+# "TAIL-GAN (untrained D)" is the control: tail_agent with disc_updates 0 (a near-constant
+# positive reward that survives CartPole without using the demonstrations).
+methods: ["TAIL-GAN", "TAIL-GAN (literal)", "TAIL-GAN (untrained D)", "PPO + fine-tuning", "BC"]
 eval:
   episodes: 100
 # TAIL-GAN, ours (target discriminator on the 15 target demonstrations next to L_F) and the

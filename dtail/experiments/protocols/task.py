@@ -16,6 +16,8 @@ Methods (`dtail.experiments.protocols.registry`):
 - ``TAIL-GAN`` / ``TAIL-GAN (literal)``: `dtail.agents.TAILGAN` trained on both tasks from the
   start with `tail_agent` / `tail_literal_agent` (the literal reading of Algorithm 3:
   source-likeness reward only) for `budget.tail_timesteps` env steps;
+- ``TAIL-GAN (untrained D)``: the control — `tail_agent` with ``disc_updates: 0`` (a
+  near-constant positive reward: on CartPole it survives without using the demonstrations);
 - ``PPO + fine-tuning``: `dtail.baselines.PPOFineTune` on the true reward, source then
   target (`budget.ppo_source_timesteps`, `budget.ppo_target_timesteps`; Box actions only);
 - ``BC``: behaviour cloning on the target demonstrations alone.
@@ -78,11 +80,20 @@ class TaskRun(ProtocolRun):
 # -- the methods ------------------------------------------------------------------------
 
 
-def _tail(run: TaskRun, node: str, key: str) -> dict[str, Any]:
-    """TAIL-GAN with the settings of config node `node`, trained on both tasks at once."""
-    from dtail.agents import TAILGAN, TAILGANConfig  # type: ignore[attr-defined]
+#: The control row's change to `tail_agent`: no discriminator is ever updated, so the reward
+#: is a near-constant positive one that pays for surviving (CartPole), whatever the
+#: demonstrations say.
+UNTRAINED_D: dict[str, Any] = {"disc_updates": 0}
 
-    agent_cfg = TAILGANConfig.from_dict(run.settings(node))
+
+def _tail(
+    run: TaskRun, node: str, key: str, change: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """TAIL-GAN with the settings of config node `node` (and `change` over them), trained on
+    both tasks at once."""
+    from dtail.agents import TAILGAN, TAILGANConfig
+
+    agent_cfg = TAILGANConfig.from_dict({**run.settings(node), **(change or {})})
     path, tb = run.checkpoint(f"{key}.pt"), f"{run.tb}/{key}"
     if path.exists():
         agent = TAILGAN.load(path, config=agent_cfg, tensorboard_log=tb)
@@ -195,6 +206,17 @@ for _method in (
         reads=("tail_literal_agent",),
         requires="dtail.agents:TAILGAN",
         summary="TAIL-GAN as Algorithm 3 reads (tail_literal_agent: source-likeness reward only)",
+    ),
+    Method(
+        name="TAIL-GAN (untrained D)",
+        protocol=TASK_ADAPTATION,
+        run=lambda run: _tail(run, "tail_agent", "tail_control", UNTRAINED_D),
+        reads=("tail_agent",),
+        requires="dtail.agents:TAILGAN",
+        summary=(
+            "control: TAIL-GAN (tail_agent) with disc_updates 0 — what the reward's sign "
+            "alone earns, with nothing learnt from the demonstrations"
+        ),
     ),
     Method(
         name="PPO + fine-tuning",
