@@ -110,12 +110,22 @@ def _schema_classes() -> dict[str, Callable[[], type]]:
 
         return GAILConfig
 
+    def dail_gan() -> type:
+        from dtail.agents import DAILGANConfig
+
+        return DAILGANConfig
+
     def tail_gan() -> type:
         from dtail.agents import TAILGANConfig
 
         return TAILGANConfig
 
-    return {"dtail_gan_schema": dtail_gan, "gail_schema": gail, "tail_gan_schema": tail_gan}
+    return {
+        "dtail_gan_schema": dtail_gan,
+        "gail_schema": gail,
+        "dail_gan_schema": dail_gan,
+        "tail_gan_schema": tail_gan,
+    }
 
 
 _SCHEMAS = _schema_classes()
