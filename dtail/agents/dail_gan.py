@@ -32,13 +32,10 @@ import numpy as np
 from dtail import rewards
 from dtail.agents.core import AdversarialAgent, AdversarialConfig, as_task_ref
 from dtail.agents.core.alignment import (
-    INPUTS,
-    PAIRINGS,
-    SIZES,
+    AlignmentConfig,
     AlignmentNetworks,
     DomainSpec,
-    aligned_steps,
-    sample_aligned_rows,
+    aligned_batch,
 )
 from dtail.agents.core.checkpoint import demos_bytes, demos_from_bytes
 from dtail.agents.core.rollout import Rollout
@@ -49,48 +46,22 @@ __all__ = ["DAILGAN", "DAILGANConfig"]
 
 
 @dataclass
-class DAILGANConfig(AdversarialConfig):
+class DAILGANConfig(AlignmentConfig):
     """DAIL-GAN's hyper-parameters: the core's (`AdversarialConfig`; π_L's networks, TRPO /
-    PPO, the rollout) and the feature alignment's below. The core's `disc_updates`,
+    PPO, the rollout) and the feature alignment's (`AlignmentConfig`: λ, pairing, inputs,
+    size, τ). The core's `disc_updates`,
     `disc_batch_size`, `disc_lr`, `disc_grad_penalty` and `disc_replay_rollouts` apply to
     F, G and D (rounds per iteration, rows per round, Adam learning rate, R1 penalty on D's
     expert features, learner rollouts kept as D's negatives); `disc_hidden` and
     `disc_input` do not (sizes come from `size`, D reads features). `agent=dail_gan_thesis`
     is the thesis's settings, `agent=dail_gan` ours."""
 
-    learner: str = "trpo"
-    """π_L's optimizer: "trpo" (the thesis) or "ppo"."""
-    lam: float = 1.0
-    """λ, the weight of the alignment loss L_F in F's and G's losses (≥ 0)."""
-    pairing: str = "normalized"
-    """How expert and learner steps are paired when the horizons differ: "normalized"
-    (t_L = ⌊t_E · H_L / H_E⌋) or "cut" (t_L = t_E; expert steps past the shorter horizon
-    are not aligned)."""
-    inputs: str = "pad"
-    """F's inputs: "pad" (states and actions zero-padded to the larger domain's sizes, one
-    input layer) or "per_domain" (one input layer per domain)."""
-    size: str = "low"
-    """Thesis Table 3.2: "low" (F 32-32 → 16, G and D 32-32) or "high" (128-128 → 64,
-    128-64)."""
-    gumbel_tau: float = 1.0
-    """Temperature of G's Gumbel-softmax relaxed one-hot (Discrete learner actions)."""
     disc_grad_penalty: float = 0.0
     """R1 penalty weight on D's expert features (0: none, the thesis)."""
-    normalize_reward: bool = True
-    """Divide the learned reward by the running std of its discounted return (as GAIL)."""
 
     _label: ClassVar[str] = "DAIL-GAN"
-    _choices: ClassVar[dict[str, tuple[str, ...]]] = {
-        **AdversarialConfig._choices,
-        "pairing": PAIRINGS,
-        "inputs": INPUTS,
-        "size": tuple(SIZES),
-        "selection": ("final", "oracle"),
-    }
-    _positive: ClassVar[tuple[str, ...]] = (*AdversarialConfig._positive, "gumbel_tau")
     _nonnegative: ClassVar[tuple[str, ...]] = (
-        *AdversarialConfig._nonnegative,
-        "lam",
+        *AlignmentConfig._nonnegative,
         "disc_grad_penalty",
     )
 
@@ -179,7 +150,7 @@ class DAILGAN(AdversarialAgent):
         )
         self.expert_tasks.add(expert_ref, expert_demos)  # checks the demos against the env
         self.alignment = AlignmentNetworks(
-            [self._spec(self.expert), self._spec(self.learner)],
+            [DomainSpec.of(self.expert), DomainSpec.of(self.learner)],
             learner=1,
             size=cfg.size,
             inputs=cfg.inputs,
@@ -187,10 +158,6 @@ class DAILGAN(AdversarialAgent):
             tau=cfg.gumbel_tau,
             activation=cfg.activation,
         ).to(self.device)
-
-    @staticmethod
-    def _spec(slot: TaskSlot) -> DomainSpec:
-        return DomainSpec(slot.obs_dim, slot.act_dim, slot.discrete, slot.horizon)
 
     @property
     def expert(self) -> TaskSlot:
@@ -219,19 +186,15 @@ class DAILGAN(AdversarialAgent):
         replay = self._replays[c]
         stats: dict[str, float] = {}
         for _ in range(cfg.disc_updates):
-            e = demos.sample(cfg.disc_batch_size)
-            a = replay.sample(cfg.disc_batch_size)
-            t_l, keep = aligned_steps(
-                e.t,
-                expert_horizon=self.expert.horizon,
-                learner_horizon=self.learner.horizon,
+            e, a, paired, keep, gumbel = aligned_batch(
+                demos,
+                replay,
+                batch_size=cfg.disc_batch_size,
+                expert=DomainSpec.of(self.expert),
+                learner=DomainSpec.of(self.learner),
                 pairing=cfg.pairing,
+                rng=self._rng,
             )
-            paired = sample_aligned_rows(replay, t_l)
-            gumbel = None
-            if self.learner.discrete:
-                u = self._rng.random((len(t_l), self.learner.act_dim)).clip(1e-12, 1.0 - 1e-7)
-                gumbel = -np.log(-np.log(u)).astype(np.float32)
             stats = self.alignment.update(
                 e,
                 0,

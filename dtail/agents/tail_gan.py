@@ -31,13 +31,10 @@ import numpy as np
 from dtail import rewards
 from dtail.agents.core import AdversarialAgent, AdversarialConfig, as_task_ref
 from dtail.agents.core.alignment import (
-    INPUTS,
-    PAIRINGS,
-    SIZES,
+    AlignmentConfig,
     AlignmentNetworks,
     DomainSpec,
-    aligned_steps,
-    sample_aligned_rows,
+    aligned_batch,
 )
 from dtail.agents.core.rollout import Rollout
 from dtail.agents.core.tasks import TaskSlot
@@ -49,47 +46,20 @@ SOURCE, TARGET = 0, 1
 
 
 @dataclass
-class TAILGANConfig(AdversarialConfig):
+class TAILGANConfig(AlignmentConfig):
     """TAIL-GAN's hyper-parameters: the core's (`AdversarialConfig`; π's networks, TRPO /
     PPO, the rollout, and the target discriminator D_T: `disc_hidden`, `disc_input`,
-    `disc_grad_penalty`, `agent_pairs`) and the feature alignment's below (as
-    `DAILGANConfig`). `disc_updates`, `disc_batch_size`, `disc_lr` and
+    `disc_grad_penalty`, `agent_pairs`) and the feature alignment's (`AlignmentConfig`,
+    as `DAILGANConfig`) and β below. `disc_updates`, `disc_batch_size`, `disc_lr` and
     `disc_replay_rollouts` apply to F, G, D and D_T alike. `agent=tail_gan` is ours,
     `agent=tail_gan_literal` the literal Algorithm 3 (`target_weight: 0`)."""
 
-    learner: str = "trpo"
-    """π's optimizer: "trpo" (the thesis's policy gradient) or "ppo"."""
-    lam: float = 1.0
-    """λ, the weight of the alignment loss L_F in F's and G's losses (≥ 0)."""
     target_weight: float = 0.5
     """β in [0, 1]: the reward is (1 − β)·(source-likeness reward of the aligned D) +
     β·(target-demonstration reward of D_T). 0: the literal Algorithm 3 (D_T not trained)."""
-    pairing: str = "normalized"
-    """How source and target steps are paired when the horizons differ: "normalized"
-    (t_T = ⌊t_S · H_T / H_S⌋) or "cut" (t_T = t_S; source steps past the shorter horizon
-    are not aligned)."""
-    inputs: str = "pad"
-    """F's inputs: "pad" (zero-padded to the larger task's sizes, one input layer) or
-    "per_domain" (one input layer per task)."""
-    size: str = "low"
-    """Thesis Table 3.2: "low" (F 32-32 → 16, G and D 32-32) or "high" (128-128 → 64,
-    128-64)."""
-    gumbel_tau: float = 1.0
-    """Temperature of G's Gumbel-softmax relaxed one-hot (Discrete tasks)."""
-    normalize_reward: bool = True
-    """Divide the learned reward by the running std of its discounted return (as GAIL)."""
 
     _label: ClassVar[str] = "TAIL-GAN"
-    _choices: ClassVar[dict[str, tuple[str, ...]]] = {
-        **AdversarialConfig._choices,
-        "pairing": PAIRINGS,
-        "inputs": INPUTS,
-        "size": tuple(SIZES),
-        "selection": ("final", "oracle"),
-    }
-    _unit: ClassVar[tuple[str, ...]] = (*AdversarialConfig._unit, "target_weight")
-    _positive: ClassVar[tuple[str, ...]] = (*AdversarialConfig._positive, "gumbel_tau")
-    _nonnegative: ClassVar[tuple[str, ...]] = (*AdversarialConfig._nonnegative, "lam")
+    _unit: ClassVar[tuple[str, ...]] = (*AlignmentConfig._unit, "target_weight")
 
 
 def _cut(s: ReplaySample, slot: TaskSlot) -> ReplaySample:
@@ -166,7 +136,7 @@ class TAILGAN(AdversarialAgent):
         super()._add_task(target_ref, target_demos)  # checks the demos against the env
         cfg = self.config
         self.alignment = AlignmentNetworks(
-            [self._spec(self.source), self._spec(self.target)],
+            [DomainSpec.of(self.source), DomainSpec.of(self.target)],
             learner=TARGET,
             size=cfg.size,
             inputs=cfg.inputs,
@@ -174,10 +144,6 @@ class TAILGAN(AdversarialAgent):
             tau=cfg.gumbel_tau,
             activation=cfg.activation,
         ).to(self.device)
-
-    @staticmethod
-    def _spec(slot: TaskSlot) -> DomainSpec:
-        return DomainSpec(slot.obs_dim, slot.act_dim, slot.discrete, slot.horizon)
 
     @property
     def target(self) -> TaskSlot:
@@ -231,16 +197,15 @@ class TAILGAN(AdversarialAgent):
         replay = self._replays[c]
         stats: dict[str, float] = {}
         for _ in range(cfg.disc_updates):
-            e = demos.sample(cfg.disc_batch_size)
-            a = replay.sample(cfg.disc_batch_size)
-            t_t, keep = aligned_steps(
-                e.t, expert_horizon=src.horizon, learner_horizon=tgt.horizon, pairing=cfg.pairing
+            e, a, paired, keep, gumbel = aligned_batch(
+                demos,
+                replay,
+                batch_size=cfg.disc_batch_size,
+                expert=DomainSpec.of(src),
+                learner=DomainSpec.of(tgt),
+                pairing=cfg.pairing,
+                rng=self._rng,
             )
-            paired = sample_aligned_rows(replay, t_t)
-            gumbel = None
-            if tgt.discrete:
-                u = self._rng.random((len(t_t), tgt.act_dim)).clip(1e-12, 1.0 - 1e-7)
-                gumbel = -np.log(-np.log(u)).astype(np.float32)
             stats = self.alignment.update(
                 _cut(e, src),
                 SOURCE,

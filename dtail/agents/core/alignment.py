@@ -27,13 +27,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
 from torch import nn
 
 from dtail import losses
+from dtail.agents.core.base import AdversarialConfig
 from dtail.agents.core.discriminator import discriminator_step
 from dtail.agents.core.learners import adam
 from dtail.agents.core.networks import build_mlp
@@ -43,11 +44,14 @@ __all__ = [
     "INPUTS",
     "PAIRINGS",
     "SIZES",
+    "AlignmentConfig",
     "AlignmentNetworks",
     "DomainSpec",
     "FeatureExtractor",
     "Generator",
+    "aligned_batch",
     "aligned_steps",
+    "gumbel_noise",
     "sample_aligned_rows",
 ]
 
@@ -74,6 +78,53 @@ class DomainSpec:
     act_dim: int
     discrete: bool
     horizon: int
+
+    @classmethod
+    def of(cls, slot: Any) -> DomainSpec:
+        """The spec of an agent's `TaskSlot`."""
+        return cls(slot.obs_dim, slot.act_dim, slot.discrete, slot.horizon)
+
+
+@dataclass
+class AlignmentConfig(AdversarialConfig):
+    """The feature alignment's settings, shared by DAIL-GAN and TAIL-GAN (each agent's
+    config extends it): the core's `disc_updates`, `disc_batch_size`, `disc_lr` and
+    `disc_replay_rollouts` apply to F, G and D."""
+
+    learner: str = "trpo"
+    """π's optimizer: "trpo" (the thesis's policy gradient) or "ppo"."""
+    lam: float = 1.0
+    """λ, the weight of the alignment loss L_F in F's and G's losses (≥ 0)."""
+    pairing: str = "normalized"
+    """How expert (source) and learner (target) steps are paired when the horizons differ:
+    "normalized" (t_L = ⌊t_E · H_L / H_E⌋) or "cut" (t_L = t_E; expert steps past the
+    shorter horizon are not aligned)."""
+    inputs: str = "pad"
+    """F's inputs: "pad" (zero-padded to the larger domain's sizes, one input layer) or
+    "per_domain" (one input layer per domain)."""
+    size: str = "low"
+    """Thesis Table 3.2: "low" (F 32-32 → 16, G and D 32-32) or "high" (128-128 → 64,
+    128-64)."""
+    gumbel_tau: float = 1.0
+    """Temperature of G's Gumbel-softmax relaxed one-hot (Discrete learner actions)."""
+    normalize_reward: bool = True
+    """Divide the learned reward by the running std of its discounted return (as GAIL)."""
+
+    _choices: ClassVar[dict[str, tuple[str, ...]]] = {
+        **AdversarialConfig._choices,
+        "pairing": PAIRINGS,
+        "inputs": INPUTS,
+        "size": tuple(SIZES),
+        "selection": ("final", "oracle"),
+    }
+    _positive: ClassVar[tuple[str, ...]] = (*AdversarialConfig._positive, "gumbel_tau")
+    _nonnegative: ClassVar[tuple[str, ...]] = (*AdversarialConfig._nonnegative, "lam")
+
+
+def gumbel_noise(rng: np.random.Generator, n: int, k: int) -> np.ndarray:
+    """(n, k) float32 Gumbel(0, 1) samples (G's relaxed one-hot for Discrete actions)."""
+    u = rng.random((n, k)).clip(1e-12, 1.0 - 1e-7)
+    return -np.log(-np.log(u)).astype(np.float32)
 
 
 class FeatureExtractor(nn.Module):
@@ -196,6 +247,29 @@ def sample_aligned_rows(buffer: ReplayBuffer, t: np.ndarray) -> ReplaySample:
     for o, f in zip(out, fields, strict=True):
         o[order] = f
     return ReplaySample(*out)
+
+
+def aligned_batch(
+    demos: ReplayBuffer,
+    replay: ReplayBuffer,
+    *,
+    batch_size: int,
+    expert: DomainSpec,
+    learner: DomainSpec,
+    pairing: str,
+    rng: np.random.Generator,
+) -> tuple[ReplaySample, ReplaySample, ReplaySample, np.ndarray, np.ndarray | None]:
+    """One round's rows: expert demonstration rows, learner rollout rows, the learner rows
+    at the step aligned with each expert row, the mask of the aligned ones, and G's Gumbel
+    noise (None for Box learner actions)."""
+    e = demos.sample(batch_size)
+    a = replay.sample(batch_size)
+    t_l, keep = aligned_steps(
+        e.t, expert_horizon=expert.horizon, learner_horizon=learner.horizon, pairing=pairing
+    )
+    paired = sample_aligned_rows(replay, t_l)
+    gumbel = gumbel_noise(rng, len(t_l), learner.act_dim) if learner.discrete else None
+    return e, a, paired, keep, gumbel
 
 
 class AlignmentNetworks(nn.Module):
