@@ -142,3 +142,48 @@ class ProtocolRun:
         entry = fn()
         self.stages.put(key, entry)
         return entry
+
+    def finish(
+        self,
+        name: str,
+        results: dict[str, Any],
+        meta: dict[str, Any],
+        *,
+        env_steps: int,
+        protocol: str,
+        table: Callable[[list[dict[str, Any]]], str],
+        header: str,
+    ) -> dict[str, Any]:
+        """Writes result.json and results.md (`header`, then the run's column of `table`)
+        and returns the job's result dict."""
+        from dtail._io import atomic_write
+        from dtail.eval import write_result
+        from dtail.experiments.protocols import episodes_text, protocol_row
+
+        cfg = self.cfg
+        wall = time.perf_counter() - self.t_start
+        write_result(
+            self.out / "result.json",
+            experiment=self.result_name,
+            config=plain(cfg),
+            seeds=self.seed,
+            metrics={"methods": results, **meta},
+            wall_time_s=wall,
+            env_steps=env_steps,
+        )
+        column = str(cfg.get("table_experiment") or name)
+        text_table = table([protocol_row(protocol, column, m, e) for m, e in results.items()])
+        text = (
+            f"# {self.result_name} (seed {self.seed}): {header}; wall time {wall:.0f} s on "
+            f"this machine; {episodes_text(results, self.n_eval)}.\n\n{text_table}\n"
+        )
+        atomic_write(self.out / "results.md", lambda f: f.write(text.encode("utf-8")))
+        print(text_table)
+        print(f"results in {self.out}")
+        return {
+            "experiment": name,
+            "seed": self.seed,
+            "methods": results,
+            **meta,
+            "wall_time_s": wall,
+        }

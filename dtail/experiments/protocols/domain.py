@@ -35,7 +35,6 @@ from typing import Any
 import torch
 from omegaconf import DictConfig
 
-from dtail._io import atomic_write
 from dtail.experiments.protocols.common import ProtocolRun, entry_label, plain, same_spaces
 from dtail.experiments.protocols.registry import (
     DOMAIN_ADAPTATION,
@@ -366,9 +365,7 @@ def run_domain_adaptation(cfg: DictConfig) -> dict[str, Any]:
 
 
 def _run(run: DomainRun) -> dict[str, Any]:
-    from dtail.eval import write_result
     from dtail.eval.tables import table_3_3
-    from dtail.experiments.protocols import episodes_text, protocol_row
     from dtail.pipeline import _cache_dir, get_demonstrations
 
     cfg = run.cfg
@@ -401,26 +398,15 @@ def _run(run: DomainRun) -> dict[str, Any]:
     figures = _episode_figures(run, [m for m in cfg.methods if m in _DAIL_KEYS])
     if figures:
         meta["figures"] = figures
-    wall = time.perf_counter() - run.t_start
-    env_steps = sum(int(e.get("env_steps", 0) or 0) for e in results.values())
-    write_result(
-        run.out / "result.json",
-        experiment=run.result_name,
-        config=plain(cfg),
-        seeds=run.seed,
-        metrics={"methods": results, **meta},
-        wall_time_s=wall,
-        env_steps=env_steps,
+    return run.finish(
+        name,
+        results,
+        meta,
+        env_steps=sum(int(e.get("env_steps", 0) or 0) for e in results.values()),
+        protocol=DOMAIN_ADAPTATION,
+        table=table_3_3,
+        header=(
+            f"{run.expert['name']} → {run.learner['name']}\n\n{len(run.demos)} expert-domain "
+            f"demonstrations ({run.demo_info.get('kind')})"
+        ),
     )
-    column = str(cfg.get("table_experiment") or name)
-    table = table_3_3([protocol_row(DOMAIN_ADAPTATION, column, m, e) for m, e in results.items()])
-    text = (
-        f"# {run.result_name} (seed {run.seed}): {run.expert['name']} → {run.learner['name']}\n\n"
-        f"{len(run.demos)} expert-domain demonstrations ({run.demo_info.get('kind')}); "
-        f"wall time {wall:.0f} s on this machine; {episodes_text(results, run.n_eval)}.\n\n"
-        f"{table}\n"
-    )
-    atomic_write(run.out / "results.md", lambda f: f.write(text.encode("utf-8")))
-    print(table)
-    print(f"results in {run.out}")
-    return {"experiment": name, "seed": run.seed, "methods": results, **meta, "wall_time_s": wall}

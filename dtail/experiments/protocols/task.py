@@ -26,14 +26,12 @@ Methods (`dtail.experiments.protocols.registry`):
 from __future__ import annotations
 
 import functools
-import time
 from pathlib import Path
 from typing import Any
 
 import torch
 from omegaconf import DictConfig
 
-from dtail._io import atomic_write
 from dtail.experiments.protocols.common import ProtocolRun, entry_label, plain, task_spaces
 from dtail.experiments.protocols.registry import (
     TASK_ADAPTATION,
@@ -272,9 +270,7 @@ def run_task_adaptation(cfg: DictConfig) -> dict[str, Any]:
 
 
 def _run(run: TaskRun) -> dict[str, Any]:
-    from dtail.eval import write_result
     from dtail.eval.tables import table_4_3
-    from dtail.experiments.protocols import episodes_text, protocol_row
     from dtail.pipeline import _cache_dir, get_demonstrations
 
     cfg = run.cfg
@@ -319,28 +315,18 @@ def _run(run: TaskRun) -> dict[str, Any]:
         registry[method].require()
         entry = run.stage_entry(method, functools.partial(registry[method].run, run))
         results[entry_label(method, entry, run.variant)] = entry
-    wall = time.perf_counter() - run.t_start
-    env_steps = sum(
-        int(e.get("env_steps", 0) or 0) + int(e.get("source_env_steps", 0) or 0)
-        for e in results.values()
+    return run.finish(
+        name,
+        results,
+        meta,
+        env_steps=sum(
+            int(e.get("env_steps", 0) or 0) + int(e.get("source_env_steps", 0) or 0)
+            for e in results.values()
+        ),
+        protocol=TASK_ADAPTATION,
+        table=table_4_3,
+        header=(
+            f"{run.source['name']} → {run.target['name']}\n\n{len(run.demos_s)} source / "
+            f"{len(run.demos_t)} target demonstrations"
+        ),
     )
-    write_result(
-        run.out / "result.json",
-        experiment=run.result_name,
-        config=plain(cfg),
-        seeds=run.seed,
-        metrics={"methods": results, **meta},
-        wall_time_s=wall,
-        env_steps=env_steps,
-    )
-    column = str(cfg.get("table_experiment") or name)
-    table = table_4_3([protocol_row(TASK_ADAPTATION, column, m, e) for m, e in results.items()])
-    text = (
-        f"# {run.result_name} (seed {run.seed}): {run.source['name']} → {run.target['name']}\n\n"
-        f"{len(run.demos_s)} source / {len(run.demos_t)} target demonstrations; wall time "
-        f"{wall:.0f} s on this machine; {episodes_text(results, run.n_eval)}.\n\n{table}\n"
-    )
-    atomic_write(run.out / "results.md", lambda f: f.write(text.encode("utf-8")))
-    print(table)
-    print(f"results in {run.out}")
-    return {"experiment": name, "seed": run.seed, "methods": results, **meta, "wall_time_s": wall}
