@@ -170,18 +170,27 @@ class TaskSlot:
         high = np.full(act_dim, 1.0, np.float32) if discrete else act_space.high
         bounds = (obs_space.low.astype(np.float64), obs_space.high.astype(np.float64))
         if isinstance(demos, _EnvOnly):
-            return cls(
-                index=index,
-                ref=ref,
-                demos=None,
-                obs_dim=obs_dim,
-                act_dim=act_dim,
-                act_low=low.astype(np.float32),
-                act_high=high.astype(np.float32),
-                horizon=ref.horizon,
-                discrete=discrete,
-                obs_bounds=bounds,
-            )
+            demos = None
+        else:
+            cls._check_demos(ref, demos, obs_dim=obs_dim, act_dim=act_dim, discrete=discrete)
+        return cls(
+            index=index,
+            ref=ref,
+            demos=demos,
+            obs_dim=obs_dim,
+            act_dim=act_dim,
+            act_low=low.astype(np.float32),
+            act_high=high.astype(np.float32),
+            horizon=ref.horizon,
+            discrete=discrete,
+            obs_bounds=bounds,
+        )
+
+    @staticmethod
+    def _check_demos(
+        ref: TaskRef, demos: Demonstrations, *, obs_dim: int, act_dim: int, discrete: bool
+    ) -> None:
+        """Named `ValueError`s for demonstrations that do not fit the task's env."""
         if len(demos) == 0:
             raise ValueError(f"task {ref.name!r}: the demonstrations are empty")
         demo_act = 1 if discrete else act_dim
@@ -204,18 +213,6 @@ class TaskSlot:
                     f"task {ref.name!r}: demonstration {i} has action indices outside "
                     f"[0, {act_dim})"
                 )
-        return cls(
-            index=index,
-            ref=ref,
-            demos=demos,
-            obs_dim=obs_dim,
-            act_dim=act_dim,
-            act_low=low.astype(np.float32),
-            act_high=high.astype(np.float32),
-            horizon=ref.horizon,
-            discrete=discrete,
-            obs_bounds=bounds,
-        )
 
     def normalize_actions(self, act: np.ndarray) -> np.ndarray:
         """Env actions → [-1, 1] (Box) or one-hot vectors (Discrete)."""
