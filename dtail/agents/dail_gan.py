@@ -157,7 +157,14 @@ class DAILGAN(AdversarialAgent):
             lr=cfg.disc_lr,
             tau=cfg.gumbel_tau,
             activation=cfg.activation,
+            absorbing=cfg.absorbing,
         ).to(self.device)
+        demos = self.expert.demos
+        assert demos is not None
+        #: Expert terminations per transition: the share of absorbing rows among D's positives.
+        self._expert_absorbing_rate = sum(bool(t.terminal) for t in demos) / max(
+            1, sum(len(t.acts) for t in demos)
+        )
 
     @property
     def expert(self) -> TaskSlot:
@@ -185,7 +192,16 @@ class DAILGAN(AdversarialAgent):
         assert demos is not None
         replay = self._replays[c]
         stats: dict[str, float] = {}
+        learner_rate = float(ro.terminated.mean())  # terminations per learner transition
         for _ in range(cfg.disc_updates):
+            absorbing = (
+                (
+                    self._absorbing_rows(self._expert_absorbing_rate),
+                    self._absorbing_rows(learner_rate),
+                )
+                if cfg.absorbing
+                else (0, 0)
+            )
             e, a, paired, keep, gumbel = aligned_batch(
                 demos,
                 replay,
@@ -205,17 +221,36 @@ class DAILGAN(AdversarialAgent):
                 gumbel=gumbel,
                 grad_penalty=cfg.disc_grad_penalty,
                 max_grad_norm=cfg.max_grad_norm,
+                absorbing=absorbing,
             )
+        if cfg.absorbing:
+            stats["align/absorbing_logit"] = self.alignment.absorbing_logit()
         return stats
 
+    def _absorbing_rows(self, rate: float) -> int:
+        """How many of a round's `disc_batch_size` rows are absorbing-state rows for a side
+        that terminates `rate` times per transition (stochastic rounding, so the expected
+        share is the rate's)."""
+        want = self.config.disc_batch_size * rate / (1.0 + rate)
+        whole = int(want)
+        return whole + int(self._rng.random() < want - whole)
+
     def _learned_reward(self, c: int, ro: Rollout) -> np.ndarray:
-        """3. r = softplus(D(F(s_L, a_L))) (or ℓ with reward_kind "airl") of the rollout."""
+        """3. r = softplus(D(F(s_L, a_L))) (`reward_kind`: or ℓ, or log D) of the rollout;
+        with `absorbing`, each terminal step also earns γ/(1 − γ)·r(absorbing state)."""
         logits = self.alignment.logits(ro.flat("inputs"), ro.flat("actions"), 1)
-        kind: Any = self.config.reward_kind  # "gail" | "airl", checked by the config
+        kind: Any = self.config.reward_kind  # "gail" | "airl" | "logd", checked by the config
         rew = rewards.from_logits(logits, kind).reshape(ro.inputs.shape[:2])
+        scale = 1.0
         if self.config.normalize_reward:
             rew = self._normalized(c, rew, ro.episode_starts)
-        return rew + self._gamma(c) * ro.truncated_value
+            scale = 1.0 / float(np.sqrt(self._reward_stats[c]["var"] + 1e-8))
+        gamma = self._gamma(c)
+        if self.config.absorbing:
+            ell = np.array([self.alignment.absorbing_logit()], np.float32)
+            r_abs = float(rewards.from_logits(ell, kind)[0])
+            rew = rew + ro.terminated * (scale * r_abs * gamma / (1.0 - gamma))
+        return rew + gamma * ro.truncated_value
 
     # -- training ---------------------------------------------------------------------------
 

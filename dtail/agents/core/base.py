@@ -140,7 +140,8 @@ class AdversarialConfig(ConfigDict):
     disc_batch_size: int = 512
     """Expert and agent samples per discriminator step."""
     reward_kind: str = "gail"
-    """Learner reward: "gail" softplus(ℓ) or "airl" ℓ."""
+    """Learner reward: "gail" softplus(ℓ) ≥ 0, "airl" ℓ, or "logd" log D = −softplus(−ℓ) ≤ 0
+    (`dtail.rewards`)."""
     normalize_reward: bool = False
     """Divide the learned reward by the running std of its discounted return (per task, as
     SB3's VecNormalize does with env rewards), which keeps PPO's step size steady while D's
@@ -166,7 +167,7 @@ class AdversarialConfig(ConfigDict):
     _choices: ClassVar[dict[str, tuple[str, ...]]] = {
         "disc_input": ("action", "state_action"),
         "agent_pairs": ("rollout", "generated", "both"),
-        "reward_kind": ("gail", "airl"),
+        "reward_kind": ("gail", "airl", "logd"),
         "lr_schedule": ("constant", "linear"),
         "activation": ("tanh", "relu"),
         "learner": ("ppo", "trpo"),

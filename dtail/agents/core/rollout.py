@@ -28,6 +28,9 @@ class Rollout:
     steps: np.ndarray
     truncated_value: np.ndarray
     """γ-less value of the final state where an episode was truncated (0 elsewhere)."""
+    terminated: np.ndarray
+    """1.0 where the step ended its episode by termination (not by truncation), else 0.0:
+    where an absorbing state follows (`AlignmentConfig.absorbing`)."""
     last_inputs: np.ndarray
     last_done: np.ndarray
     episode_returns: list[float]
@@ -72,6 +75,7 @@ def collect_rollout(
     step_index = np.zeros(n, dtype=np.int64)
     ep_ret = np.zeros(n)
     buf_in, buf_act, buf_lp, buf_v, buf_start, buf_t, buf_trunc = [], [], [], [], [], [], []
+    buf_term: list[np.ndarray] = []
     returns: list[float] = []
     successes: list[bool] = []
     for _ in range(n_steps):
@@ -85,6 +89,7 @@ def collect_rollout(
         next_raw = np.empty_like(raw)
         trunc_obs: list[tuple[int, np.ndarray]] = []
         done = np.zeros(n, dtype=np.float32)
+        term = np.zeros(n, dtype=np.float32)
         for e, env in enumerate(envs):
             o, r, terminated, truncated, info = env.step(to_env_action(a[e]))
             ep_ret[e] += float(r)
@@ -94,6 +99,7 @@ def collect_rollout(
                 ep_ret[e] = 0.0
                 if truncated and not terminated:
                     trunc_obs.append((e, np.asarray(o)))
+                term[e] = float(bool(terminated))
                 o, _ = env.reset()
                 done[e] = 1.0
             next_raw[e] = o
@@ -102,6 +108,7 @@ def collect_rollout(
             idx = [e for e, _ in trunc_obs]
             trunc_v[idx] = value(encode(np.stack([o for _, o in trunc_obs])))
         buf_trunc.append(trunc_v)
+        buf_term.append(term)
         raw = next_raw
         x = encode(raw)
         starts = done
@@ -114,6 +121,7 @@ def collect_rollout(
         episode_starts=np.stack(buf_start),
         steps=np.stack(buf_t),
         truncated_value=np.stack(buf_trunc),
+        terminated=np.stack(buf_term),
         last_inputs=x,
         last_done=starts,
         episode_returns=returns,
