@@ -223,7 +223,10 @@ _PROTOCOL_BUDGETS: dict[str, tuple[str, ...]] = {
     "TAIL-GAN (literal)": ("tail_timesteps",),
     "TAIL-GAN (untrained D)": ("tail_timesteps",),
     "PPO + fine-tuning": ("ppo_source_timesteps", "ppo_target_timesteps"),
+    "GAMA-PA": ("gama_iterations", "gama_bc_epochs"),
 }
+#: Budgets counted in something else than env steps.
+_BUDGET_UNITS = {"gama_iterations": " (alignment iterations)", "gama_bc_epochs": " (BC epochs)"}
 #: Budgets that may be null (the tuned budget).
 _NULLABLE_BUDGETS = ("trpo_timesteps",)
 
@@ -642,7 +645,8 @@ def _check_protocol(c: _Checks, job: str) -> None:
     for k in dict.fromkeys([*need, *budget]):
         c.integer(
             f"budget.{k}",
-            what=" (env steps)" + (" or null (the tuned budget)" if k in _NULLABLE_BUDGETS else ""),
+            what=_BUDGET_UNITS.get(k, " (env steps)")
+            + (" or null (the tuned budget)" if k in _NULLABLE_BUDGETS else ""),
             optional=k in _NULLABLE_BUDGETS,
             value=budget.get(k, _MISSING),
         )
@@ -667,6 +671,9 @@ def _check_protocol(c: _Checks, job: str) -> None:
         from dtail.agents import GAILConfig
 
         gail = c.config("gail_agent", GAILConfig)
+        from dtail.baselines.gama import GAMAConfig
+
+        c.config("gama_agent", GAMAConfig)  # overrides of configs/baseline/gama_pa.yaml
         curves = "GAIL" in methods and gail is not None and gail.eval_every != 0
     else:
         hyper = c.get("ppo_finetune", None)

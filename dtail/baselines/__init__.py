@@ -6,6 +6,9 @@
 - `PPOFineTune`: PPO trained on a source task with the true reward, then fine-tuned on a
   target task (one model over zero-padded spaces, weights and optimizer state carried over);
 - `train_ppo`: PPO on the true reward of one task (the upper-bound row);
+- `GAMAPA`, `GAMAConfig`: GAMA-PA (Kim et al. 2020), state and action maps between two
+  domains by adversarial MDP alignment on an alignment task set, then the expert-domain BC
+  policy run through them, zero-shot (`dtail.baselines.alignment_tasks`: the task sets);
 - `PaddedTaskEnv`, `padded_spaces`, `make_padded_vec_env`, `pad_observation`,
   `native_action`: the zero-padding that lets one SB3 model act in tasks of different sizes.
 
@@ -14,6 +17,7 @@ See docs/baselines.md.
 
 from dtail.baselines.bc import BC, BCConfig
 from dtail.baselines.finetune import PhaseRecord, PPOFineTune
+from dtail.baselines.gama import GAMAPA, GAMAConfig
 from dtail.baselines.padding import (
     PaddedTaskEnv,
     make_padded_vec_env,
@@ -26,8 +30,10 @@ from dtail.baselines.rl import RL_ALGOS, train_rl
 
 __all__ = [
     "BC",
+    "GAMAPA",
     "RL_ALGOS",
     "BCConfig",
+    "GAMAConfig",
     "PPOFineTune",
     "PaddedTaskEnv",
     "PhaseRecord",

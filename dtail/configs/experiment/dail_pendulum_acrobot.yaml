@@ -31,12 +31,15 @@ budget:
   dail_timesteps: 500000   # DAIL-GAN (both presets); not yet measured
   gail_timesteps: 500000   # GAIL (only where both domains have the same spaces)
   trpo_timesteps: null     # TRPO upper bound; null: the tuned budget (expert/tuned/trpo.yaml)
+  gama_iterations: 5000    # GAMA-PA: alignment iterations (no env steps: demonstrations only)
+  gama_bc_epochs: 300      # GAMA-PA: BC epochs of the expert-domain policy
 # The rows of Table 3.3 (dtail.experiments.protocols.methods("domain_adaptation")). GAIL and
 # BC imitate the expert-domain demonstrations in the learner domain as they are, which needs
 # the same spaces (pendulum Box(3)/Box(1) vs acrobot Box(6)/Discrete(3)): refused here.
 # "DAIL-GAN (untrained D)" is the control: dail_agent with disc_updates 0 (a near-constant
 # positive reward; on CartPole it survives to 500 without any transfer, docs/agents.md).
-methods: ["DAIL-GAN", "DAIL-GAN (thesis)", "DAIL-GAN (untrained D)", "TRPO"]
+# "GAMA-PA": the chapter-3 baseline (dtail.baselines.GAMAPA), zero-shot through learned maps.
+methods: ["DAIL-GAN", "DAIL-GAN (thesis)", "DAIL-GAN (untrained D)", "GAMA-PA", "TRPO"]
 eval:
   episodes: 100
 # DAIL-GAN, ours and the thesis's settings (dtail.agents.DAILGANConfig): the presets
@@ -47,6 +50,8 @@ dail_thesis_agent: {}
 gail_agent:
   learner: trpo
   gamma: 0.99
+# GAMA-PA: overrides of configs/baseline/gama_pa.yaml (null: its settings)
+gama_agent: null
 # BC in the learner domain (read only when BC is in methods)
 bc:
   epochs: 200

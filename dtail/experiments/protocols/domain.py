@@ -20,6 +20,11 @@ Methods (`dtail.experiments.protocols.registry`):
 - ``GAIL`` / ``BC``: the expert-domain demonstrations imitated in the learner domain as if
   they were its own — only where both domains have the same observation and action spaces
   (e.g. Door → Door with friction 4); refused before any work otherwise;
+- ``GAMA-PA``: `dtail.baselines.GAMAPA` (Kim et al., ICML 2020) — state and action maps
+  learned by adversarial MDP alignment on the pair's scripted alignment task set
+  (`budget.gama_iterations`), then BC in the expert domain on the demonstrations
+  (`budget.gama_bc_epochs`) run through the maps in the learner domain, zero-shot;
+  settings: ``dtail/configs/baseline/gama_pa.yaml`` with `gama_agent` over it;
 - ``TRPO``: sb3-contrib TRPO on the learner domain's true reward (`dtail.baselines.train_rl`,
   `budget.trpo_timesteps`, null: the tuned budget) — the upper bound, not an imitation result.
 """
@@ -198,6 +203,58 @@ def _bc(run: DomainRun) -> dict[str, Any]:
     )
 
 
+def _gama(run: DomainRun) -> dict[str, Any]:
+    """GAMA-PA: the maps fitted on the pair's alignment task set, BC in the expert domain,
+    zero-shot in the learner domain; resumable (checkpoints/gama.pt after each stage)."""
+    from dtail.baselines import GAMAPA
+    from dtail.baselines.gama import load_gama_config
+
+    config = load_gama_config(run.settings("gama_agent"))
+    iterations, epochs = run.budget("gama_iterations"), run.budget("gama_bc_epochs")
+    assert iterations is not None and epochs is not None
+    path = run.checkpoint("gama.pt")
+    if path.exists():
+        model = GAMAPA.load(path)
+    else:
+        pair = f"{run.expert['name']}->{run.learner['name']}"
+        model = GAMAPA(run.expert, run.learner, pair, config=config, seed=run.seed)
+    if model.iterations < iterations:
+        model.fit_alignment(
+            iterations - model.iterations,
+            checkpoint_path=path,
+            checkpoint_every=max(1, iterations // 10),
+        )
+    if model.policy_epochs < epochs:
+        model.fit_policy(run.demos, epochs - model.policy_epochs)
+        model.save(path)
+    res = run.stage_eval("gama/learner", lambda: run.evaluate(model, run.learner))
+    return run.entry(
+        res,
+        wall_time_s=model.wall_time_s,
+        env_steps=0,
+        iterations=model.iterations,
+        epochs=model.policy_epochs,
+        alignment_loss=model.alignment_loss(),
+        alignment_tasks=[t.name for t in model.alignment.tasks],
+        config=config.to_dict(),
+        demos="zero-shot; BC in the expert domain through the learned maps",
+    )
+
+
+def _gama_check(tasks: Tasks) -> str | None:
+    from dtail.baselines.alignment_tasks import ALIGNMENT_PAIRS
+
+    pair = (str(tasks["expert"]["name"]), str(tasks["learner"]["name"]))
+    if pair in ALIGNMENT_PAIRS:
+        return None
+    known = ", ".join(f"{a} → {b}" for a, b in ALIGNMENT_PAIRS)
+    return (
+        f"GAMA-PA cannot run in domain adaptation {pair[0]} → {pair[1]}: it needs an "
+        f"alignment task set of the pair, defined for {known} "
+        "(dtail.baselines.alignment_tasks.ALIGNMENT_PAIRS)"
+    )
+
+
 def _trpo(run: DomainRun) -> dict[str, Any]:
     """TRPO on the learner domain's true reward: the upper bound."""
     from dtail.baselines import train_rl
@@ -273,6 +330,18 @@ for _method in (
         summary=(
             "control: DAIL-GAN (dail_agent) with disc_updates 0 — what the reward's sign "
             "alone earns (surviving on CartPole), with no transfer from the demonstrations"
+        ),
+    ),
+    Method(
+        name="GAMA-PA",
+        protocol=DOMAIN_ADAPTATION,
+        run=_gama,
+        reads=("gama_agent",),
+        requires="dtail.baselines:GAMAPA",
+        check=_gama_check,
+        summary=(
+            "GAMA-PA (Kim et al. 2020): maps by adversarial MDP alignment on a scripted "
+            "alignment task set, then expert-domain BC through them, zero-shot"
         ),
     ),
     Method(
