@@ -35,6 +35,7 @@ from dtail.agents.core.alignment import (
     AlignmentConfig,
     AlignmentNetworks,
     DomainSpec,
+    absorbing_logit,
     aligned_batch,
 )
 from dtail.agents.core.checkpoint import demos_bytes, demos_from_bytes
@@ -157,14 +158,15 @@ class DAILGAN(AdversarialAgent):
             lr=cfg.disc_lr,
             tau=cfg.gumbel_tau,
             activation=cfg.activation,
-            absorbing=cfg.absorbing,
         ).to(self.device)
         demos = self.expert.demos
         assert demos is not None
-        #: Expert terminations per transition: the share of absorbing rows among D's positives.
-        self._expert_absorbing_rate = sum(bool(t.terminal) for t in demos) / max(
-            1, sum(len(t.acts) for t in demos)
-        )
+        #: Terminations and transitions of the expert's demonstrations and of every learner
+        #: rollout D has been trained on (`absorbing`: ℓ_abs from their rates).
+        self._terminal_counts = {
+            "expert": [float(sum(bool(t.terminal) for t in demos)), float(demos.n_transitions)],
+            "learner": [0.0, 0.0],
+        }
 
     @property
     def expert(self) -> TaskSlot:
@@ -192,16 +194,11 @@ class DAILGAN(AdversarialAgent):
         assert demos is not None
         replay = self._replays[c]
         stats: dict[str, float] = {}
-        learner_rate = float(ro.terminated.mean())  # terminations per learner transition
+        if cfg.disc_updates > 0:  # the learner's terminations, as D's data
+            counts = self._terminal_counts["learner"]
+            counts[0] += float(ro.terminated.sum())
+            counts[1] += float(ro.n_transitions)
         for _ in range(cfg.disc_updates):
-            absorbing = (
-                (
-                    self._absorbing_rows(self._expert_absorbing_rate),
-                    self._absorbing_rows(learner_rate),
-                )
-                if cfg.absorbing
-                else (0, 0)
-            )
             e, a, paired, keep, gumbel = aligned_batch(
                 demos,
                 replay,
@@ -221,19 +218,15 @@ class DAILGAN(AdversarialAgent):
                 gumbel=gumbel,
                 grad_penalty=cfg.disc_grad_penalty,
                 max_grad_norm=cfg.max_grad_norm,
-                absorbing=absorbing,
             )
         if cfg.absorbing:
-            stats["align/absorbing_logit"] = self.alignment.absorbing_logit()
+            stats["align/absorbing_logit"] = self.absorbing_logit()
         return stats
 
-    def _absorbing_rows(self, rate: float) -> int:
-        """How many of a round's `disc_batch_size` rows are absorbing-state rows for a side
-        that terminates `rate` times per transition (stochastic rounding, so the expected
-        share is the rate's)."""
-        want = self.config.disc_batch_size * rate / (1.0 + rate)
-        whole = int(want)
-        return whole + int(self._rng.random() < want - whole)
+    def absorbing_logit(self) -> float:
+        """D's logit of the absorbing state (`DAILGANConfig.absorbing`): log(p_E / p_L) from
+        the expert's and the learner's terminations per transition so far."""
+        return absorbing_logit(*self._terminal_counts["expert"], *self._terminal_counts["learner"])
 
     def _learned_reward(self, c: int, ro: Rollout) -> np.ndarray:
         """3. r = softplus(D(F(s_L, a_L))) (`reward_kind`: or ℓ, or log D) of the rollout;
@@ -247,7 +240,7 @@ class DAILGAN(AdversarialAgent):
             scale = 1.0 / float(np.sqrt(self._reward_stats[c]["var"] + 1e-8))
         gamma = self._gamma(c)
         if self.config.absorbing:
-            ell = np.array([self.alignment.absorbing_logit()], np.float32)
+            ell = np.array([self.absorbing_logit()], np.float32)
             r_abs = float(rewards.from_logits(ell, kind)[0])
             rew = rew + ro.terminated * (scale * r_abs * gamma / (1.0 - gamma))
         return rew + gamma * ro.truncated_value
@@ -283,10 +276,14 @@ class DAILGAN(AdversarialAgent):
                 "buffer_rng": buf.get_rng_state(),
             },
             "alignment": self.alignment.full_state(),
+            "terminal_counts": {k: list(v) for k, v in self._terminal_counts.items()},
         }
 
     def _load_extra_state(self, state: Mapping[str, Any]) -> None:
         self.alignment.load_full_state(state["alignment"])
+        counts = state.get("terminal_counts")  # absent in checkpoints before absorbing states
+        if counts is not None:
+            self._terminal_counts = {k: [float(x) for x in v] for k, v in counts.items()}
         buf = self.expert.buffer
         assert buf is not None
         buf.set_rng_state(state["expert"]["buffer_rng"])

@@ -111,12 +111,13 @@ class AlignmentConfig(AdversarialConfig):
     """Divide the learned reward by the running std of its discounted return (as GAIL)."""
     absorbing: bool = False
     """Absorbing states (Kostrikov et al. 2019, DAC): an episode that *terminates* enters an
-    absorbing state that D also judges (D reads f ⊕ [is absorbing]; the learner's rate of
-    terminations per step sets how many absorbing rows its negatives hold, the expert's
-    terminal demonstrations its positives), and the terminal step is rewarded with
-    γ/(1 − γ)·r(absorbing) — the absorbing state's reward forever. Without it (the thesis),
-    ending an episode is worth 0 whatever D says, which a reward of one sign turns into a
-    bias: softplus(ℓ) > 0 pays for surviving, log D < 0 for ending early."""
+    absorbing state, and its terminal step earns γ/(1 − γ)·r(ℓ_abs), the absorbing state's
+    reward forever. D's logit of that one state is its maximum-likelihood value from the
+    counts, ℓ_abs = log(p_E / p_L) with p the terminations per transition of the expert's
+    demonstrations and of every learner rollout D was trained on (Jeffreys-smoothed,
+    `absorbing_logit`). Without it (the thesis), ending an episode is worth 0 whatever D
+    says, which a reward of one sign turns into a bias: softplus(ℓ) > 0 pays for surviving,
+    log D < 0 for ending early."""
 
     _choices: ClassVar[dict[str, tuple[str, ...]]] = {
         **AdversarialConfig._choices,
@@ -127,6 +128,17 @@ class AlignmentConfig(AdversarialConfig):
     }
     _positive: ClassVar[tuple[str, ...]] = (*AdversarialConfig._positive, "gumbel_tau")
     _nonnegative: ClassVar[tuple[str, ...]] = (*AdversarialConfig._nonnegative, "lam")
+
+
+def absorbing_logit(
+    expert_terminal: float, expert_steps: float, learner_terminal: float, learner_steps: float
+) -> float:
+    """ℓ_abs = log(p_E / p_L): D's maximum-likelihood logit of the absorbing state, one point
+    met `terminal` times per `steps` transitions by each side, with p = (terminal + ½) /
+    (steps + 1) (Jeffreys smoothing: no counts at all give ℓ_abs = 0, D's "can't tell")."""
+    p_e = (expert_terminal + 0.5) / (expert_steps + 1.0)
+    p_l = (learner_terminal + 0.5) / (learner_steps + 1.0)
+    return float(np.log(p_e) - np.log(p_l))
 
 
 def gumbel_noise(rng: np.random.Generator, n: int, k: int) -> np.ndarray:
@@ -290,8 +302,6 @@ class AlignmentNetworks(nn.Module):
         inputs: "pad" or "per_domain" (see `FeatureExtractor`).
         lr: Adam learning rate of F, G and D.
         tau: Gumbel-softmax temperature of G (Discrete learner actions).
-        absorbing: D also reads an absorbing-state flag (`AlignmentConfig.absorbing`): its
-            input is f ⊕ [0] for transitions and 0 ⊕ [1] for the absorbing state.
     """
 
     def __init__(
@@ -304,7 +314,6 @@ class AlignmentNetworks(nn.Module):
         lr: float,
         tau: float = 1.0,
         activation: str = "tanh",
-        absorbing: bool = False,
     ) -> None:
         super().__init__()
         if size not in SIZES:
@@ -323,8 +332,7 @@ class AlignmentNetworks(nn.Module):
         self.generator = Generator(
             f_dim, self.domains[learner], hidden=s["generator"], tau=tau, activation=activation
         )
-        self.absorbing = bool(absorbing)
-        self.disc = build_mlp(f_dim + int(self.absorbing), s["disc"], 1, activation=activation)
+        self.disc = build_mlp(f_dim, s["disc"], 1, activation=activation)
         self.optimizers = {
             "feature": adam(self.feature.parameters(), lr=lr),
             "disc": adam(self.disc.parameters(), lr=lr),
@@ -341,34 +349,11 @@ class AlignmentNetworks(nn.Module):
 
     # -- forwards ---------------------------------------------------------------------------
 
-    def _d_in(self, f: torch.Tensor, n_absorbing: int = 0) -> torch.Tensor:
-        """D's input for features f (flag 0), followed by `n_absorbing` absorbing-state rows
-        (0 ⊕ [1]); f itself when D has no absorbing flag."""
-        if not self.absorbing:
-            if n_absorbing:
-                raise ValueError("absorbing rows need AlignmentNetworks(absorbing=True)")
-            return f
-        rows = torch.cat([f, f.new_zeros(len(f), 1)], dim=1)
-        if n_absorbing:
-            flag = f.new_zeros(n_absorbing, f.shape[1] + 1)
-            flag[:, -1] = 1.0
-            rows = torch.cat([rows, flag])
-        return rows
-
     def logits(self, x: np.ndarray, a: np.ndarray, domain: int) -> np.ndarray:
         """ℓ = D(F(x, a)) of encoded states and actions of `domain` (no gradients)."""
         with torch.no_grad():
             f = self.feature(self._t(x), self._t(a), domain)
-            return self.disc(self._d_in(f)).reshape(-1).cpu().numpy()
-
-    def absorbing_logit(self) -> float:
-        """ℓ of the absorbing state (needs ``absorbing=True``)."""
-        if not self.absorbing:
-            raise ValueError("D has no absorbing state (AlignmentNetworks(absorbing=False))")
-        with torch.no_grad():
-            x = torch.zeros(1, self.disc[0].in_features, device=self.device)
-            x[0, -1] = 1.0
-            return float(self.disc(x).reshape(-1)[0])
+            return self.disc(f).reshape(-1).cpu().numpy()
 
     def alignment_loss(
         self, f_expert: torch.Tensor, x_paired: torch.Tensor, gumbel: torch.Tensor | None
@@ -379,11 +364,8 @@ class AlignmentNetworks(nn.Module):
         f_gen = self.feature(x_paired, a_gen, self.learner)
         return losses.feature_distance(f_expert.contiguous(), f_gen.contiguous()), f_gen
 
-    def _adversarial(
-        self, f_e: torch.Tensor, f_a: torch.Tensor, absorbing: tuple[int, int] = (0, 0)
-    ) -> torch.Tensor:
-        le = self.disc(self._d_in(f_e, absorbing[0])).reshape(-1)
-        la = self.disc(self._d_in(f_a, absorbing[1])).reshape(-1)
+    def _adversarial(self, f_e: torch.Tensor, f_a: torch.Tensor) -> torch.Tensor:
+        le, la = self.disc(f_e).reshape(-1), self.disc(f_a).reshape(-1)
         return losses.bce_with_logits(le, torch.ones_like(le)) + losses.bce_with_logits(
             la, torch.zeros_like(la)
         )
@@ -410,14 +392,12 @@ class AlignmentNetworks(nn.Module):
         lam: float,
         gumbel: torch.Tensor | None,
         max_grad_norm: float | None = None,
-        absorbing: tuple[int, int] = (0, 0),
     ) -> dict[str, float]:
         """F descends BCE(D(F(E)), 1) + BCE(D(F(L)), 0) + λ·L_F (L_F on the expert rows
-        `f_rows` that have a paired learner state `x_paired`); `absorbing`: absorbing-state
-        rows among the expert's and the agent's (constant inputs: no gradient to F)."""
+        `f_rows` that have a paired learner state `x_paired`)."""
         f_e = self.feature(*expert)
         f_a = self.feature(*agent)
-        adv = self._adversarial(f_e, f_a, absorbing)
+        adv = self._adversarial(f_e, f_a)
         l_f, _ = self.alignment_loss(f_e[f_rows], x_paired, gumbel)
         self._step("feature", adv + lam * l_f, max_grad_norm)
         return {"align/feature_adv": float(adv.detach()), "align/L_F": float(l_f.detach())}
@@ -429,17 +409,15 @@ class AlignmentNetworks(nn.Module):
         *,
         grad_penalty: float = 0.0,
         max_grad_norm: float | None = None,
-        absorbing: tuple[int, int] = (0, 0),
     ) -> dict[str, float]:
-        """D's BCE step on the (fixed) features: expert → 1, agent → 0 (each followed by
-        its `absorbing` count of absorbing-state rows)."""
+        """D's BCE step on the (fixed) features: expert → 1, agent → 0."""
         with torch.no_grad():
             f_e, f_a = self.feature(*expert), self.feature(*agent)
         return discriminator_step(
             self.disc,
             self.optimizers["disc"],
-            self._d_in(f_e, absorbing[0]),
-            self._d_in(f_a, absorbing[1]),
+            f_e,
+            f_a,
             max_grad_norm=max_grad_norm,
             grad_penalty=grad_penalty,
         )
@@ -458,7 +436,7 @@ class AlignmentNetworks(nn.Module):
         with torch.no_grad():
             f_e = self.feature(*expert)[f_rows]
         l_f, f_gen = self.alignment_loss(f_e, x_paired, gumbel)
-        lg = self.disc(self._d_in(f_gen)).reshape(-1)
+        lg = self.disc(f_gen).reshape(-1)
         adv = losses.bce_with_logits(lg, torch.ones_like(lg))
         self._step("generator", lam * l_f + adv, max_grad_norm)
         return {
@@ -478,7 +456,6 @@ class AlignmentNetworks(nn.Module):
         gumbel: np.ndarray | None,
         grad_penalty: float,
         max_grad_norm: float | None,
-        absorbing: tuple[int, int] = (0, 0),
     ) -> dict[str, float]:
         """One round of Algorithm 2's network updates: F, then D, then G.
 
@@ -489,22 +466,14 @@ class AlignmentNetworks(nn.Module):
             keep: which expert rows have a paired learner row (`aligned_steps`).
             lam: λ, the weight of L_F.
             gumbel: Gumbel noise `(keep.sum(), act_dim)` for a Discrete learner, else None.
-            absorbing: absorbing-state rows added to the expert's and the agent's rows of F's
-                and D's adversarial losses (needs ``absorbing=True``).
         """
         e = (self._t(expert.obs), self._t(expert.act), expert_domain)
         a = (self._t(agent.obs), self._t(agent.act), self.learner)
         xp = self._t(paired.obs)
         rows = torch.from_numpy(np.flatnonzero(keep)).to(self.device)
         g = None if gumbel is None else self._t(gumbel)
-        stats = self.feature_step(
-            e, a, xp, rows, lam=lam, gumbel=g, max_grad_norm=max_grad_norm, absorbing=absorbing
-        )
-        stats.update(
-            self.disc_step(
-                e, a, grad_penalty=grad_penalty, max_grad_norm=max_grad_norm, absorbing=absorbing
-            )
-        )
+        stats = self.feature_step(e, a, xp, rows, lam=lam, gumbel=g, max_grad_norm=max_grad_norm)
+        stats.update(self.disc_step(e, a, grad_penalty=grad_penalty, max_grad_norm=max_grad_norm))
         stats.update(
             self.generator_step(e, xp, rows, lam=lam, gumbel=g, max_grad_norm=max_grad_norm)
         )
