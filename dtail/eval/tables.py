@@ -240,7 +240,8 @@ DOMAIN_EXPERIMENTS: dict[str, str] = {
     "dail_pendulum_cartpole": "Pendulum→CartPole",
     "dail_acrobot_cartpole": "Acrobot→CartPole",
 }
-#: Table 3.3's rows. GAMA-PA is the thesis's figure only (not implemented here); GAIL and BC
+#: Table 3.3's rows. GAMA-PA: `dtail.baselines.GAMAPA` (zero-shot through maps learned on a
+#: scripted alignment task set); GAIL and BC
 #: run only where both domains have the same spaces, which none of these three pairs has;
 #: "DAIL-GAN (untrained D)" is our control (D never trained: a constant positive reward).
 DOMAIN_METHODS: tuple[str, ...] = (
@@ -460,8 +461,10 @@ def table_3_3(rows: Iterable[Mapping[str, Any]]) -> str:
         "episode (Acrobot) with no transfer at all; a DAIL-GAN row is worth what it adds over "
         "it. GAIL and BC imitate the expert-domain demonstrations in the "
         "learner domain as they are: they run only where the two domains have the same "
-        "observation and action spaces, which none of these pairs has. GAMA-PA is not "
-        f"implemented here. Goal (issue 12): {PROTOCOL_GOALS['3.3']}."
+        "observation and action spaces, which none of these pairs has. GAMA-PA is zero-shot: "
+        "BC in the expert domain through state and action maps learned by adversarial MDP "
+        "alignment on a scripted alignment task set (docs/baselines.md). "
+        f"Goal (issue 12): {PROTOCOL_GOALS['3.3']}."
     )
     return "\n".join(out) + "\n"
 
