@@ -35,8 +35,9 @@ from dtail.agents.core.alignment import (
     AlignmentConfig,
     AlignmentNetworks,
     DomainSpec,
-    absorbing_logit,
+    TerminalCounts,
     aligned_batch,
+    with_absorbing,
 )
 from dtail.agents.core.checkpoint import demos_bytes, demos_from_bytes
 from dtail.agents.core.rollout import Rollout
@@ -159,14 +160,7 @@ class DAILGAN(AdversarialAgent):
             tau=cfg.gumbel_tau,
             activation=cfg.activation,
         ).to(self.device)
-        demos = self.expert.demos
-        assert demos is not None
-        #: Terminations and transitions of the expert's demonstrations and of every learner
-        #: rollout D has been trained on (`absorbing`: ℓ_abs from their rates).
-        self._terminal_counts = {
-            "expert": [float(sum(bool(t.terminal) for t in demos)), float(demos.n_transitions)],
-            "learner": [0.0, 0.0],
-        }
+        self.terminal_counts = TerminalCounts([expert_demos])  # `absorbing`: ℓ_abs
 
     @property
     def expert(self) -> TaskSlot:
@@ -195,9 +189,7 @@ class DAILGAN(AdversarialAgent):
         replay = self._replays[c]
         stats: dict[str, float] = {}
         if cfg.disc_updates > 0:  # the learner's terminations, as D's data
-            counts = self._terminal_counts["learner"]
-            counts[0] += float(ro.terminated.sum())
-            counts[1] += float(ro.n_transitions)
+            self.terminal_counts.observe(ro)
         for _ in range(cfg.disc_updates):
             e, a, paired, keep, gumbel = aligned_batch(
                 demos,
@@ -220,13 +212,8 @@ class DAILGAN(AdversarialAgent):
                 max_grad_norm=cfg.max_grad_norm,
             )
         if cfg.absorbing:
-            stats["align/absorbing_logit"] = self.absorbing_logit()
+            stats["align/absorbing_logit"] = self.terminal_counts.logit()
         return stats
-
-    def absorbing_logit(self) -> float:
-        """D's logit of the absorbing state (`DAILGANConfig.absorbing`): log(p_E / p_L) from
-        the expert's and the learner's terminations per transition so far."""
-        return absorbing_logit(*self._terminal_counts["expert"], *self._terminal_counts["learner"])
 
     def _learned_reward(self, c: int, ro: Rollout) -> np.ndarray:
         """3. r = softplus(D(F(s_L, a_L))) (`reward_kind`: or ℓ, or log D) of the rollout;
@@ -237,12 +224,11 @@ class DAILGAN(AdversarialAgent):
         scale = 1.0
         if self.config.normalize_reward:
             rew = self._normalized(c, rew, ro.episode_starts)
-            scale = 1.0 / float(np.sqrt(self._reward_stats[c]["var"] + 1e-8))
+            scale = self._reward_scale(c)
         gamma = self._gamma(c)
         if self.config.absorbing:
-            ell = np.array([self.absorbing_logit()], np.float32)
-            r_abs = float(rewards.from_logits(ell, kind)[0])
-            rew = rew + ro.terminated * (scale * r_abs * gamma / (1.0 - gamma))
+            r_abs = rewards.from_logits(np.float32([self.terminal_counts.logit()]), kind)[0]
+            rew = with_absorbing(rew, ro, float(r_abs), gamma=gamma, scale=scale)
         return rew + gamma * ro.truncated_value
 
     # -- training ---------------------------------------------------------------------------
@@ -276,14 +262,12 @@ class DAILGAN(AdversarialAgent):
                 "buffer_rng": buf.get_rng_state(),
             },
             "alignment": self.alignment.full_state(),
-            "terminal_counts": {k: list(v) for k, v in self._terminal_counts.items()},
+            "terminal_counts": self.terminal_counts.state(),
         }
 
     def _load_extra_state(self, state: Mapping[str, Any]) -> None:
         self.alignment.load_full_state(state["alignment"])
-        counts = state.get("terminal_counts")  # absent in checkpoints before absorbing states
-        if counts is not None:
-            self._terminal_counts = {k: [float(x) for x in v] for k, v in counts.items()}
+        self.terminal_counts.load(state.get("terminal_counts"))
         buf = self.expert.buffer
         assert buf is not None
         buf.set_rng_state(state["expert"]["buffer_rng"])

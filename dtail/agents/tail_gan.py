@@ -34,7 +34,9 @@ from dtail.agents.core.alignment import (
     AlignmentConfig,
     AlignmentNetworks,
     DomainSpec,
+    TerminalCounts,
     aligned_batch,
+    with_absorbing,
 )
 from dtail.agents.core.rollout import Rollout
 from dtail.agents.core.tasks import TaskSlot
@@ -144,6 +146,8 @@ class TAILGAN(AdversarialAgent):
             tau=cfg.gumbel_tau,
             activation=cfg.activation,
         ).to(self.device)
+        #: `absorbing`: ℓ_abs of the aligned D (source demos) and of D_T (target demos)
+        self.terminal_counts = TerminalCounts([source_demos, target_demos])
 
     @property
     def target(self) -> TaskSlot:
@@ -196,6 +200,8 @@ class TAILGAN(AdversarialAgent):
         assert demos is not None
         replay = self._replays[c]
         stats: dict[str, float] = {}
+        if cfg.disc_updates > 0:  # the learner's terminations, as the discriminators' data
+            self.terminal_counts.observe(ro)
         for _ in range(cfg.disc_updates):
             e, a, paired, keep, gumbel = aligned_batch(
                 demos,
@@ -220,12 +226,15 @@ class TAILGAN(AdversarialAgent):
         if cfg.target_weight > 0:
             target_stats = super()._update_discriminator(c, ro)
             stats.update({f"target_{k}": v for k, v in target_stats.items()})
+        if cfg.absorbing:
+            stats["align/absorbing_logit"] = self.terminal_counts.logit(SOURCE)
+            stats["target_disc/absorbing_logit"] = self.terminal_counts.logit(TARGET)
         return stats
 
     def _rewards(self, ro: Rollout) -> tuple[np.ndarray, np.ndarray | None]:
         """(source-likeness reward, target-demonstration reward or None when β = 0) of the
         rollout's pairs, flat, before normalization."""
-        kind: Any = self.config.reward_kind  # "gail" | "airl", checked by the config
+        kind: Any = self.config.reward_kind  # "gail" | "airl" | "logd", checked by the config
         x, a = ro.flat("inputs"), ro.flat("actions")
         tgt = self.target
         logits = self.alignment.logits(x[:, : tgt.obs_dim], a[:, : tgt.act_dim], TARGET)
@@ -236,14 +245,27 @@ class TAILGAN(AdversarialAgent):
         return r_align, disc.reward(disc.inputs(x, a, TARGET), TARGET, kind)
 
     def _learned_reward(self, c: int, ro: Rollout) -> np.ndarray:
-        """3. r = (1 − β)·softplus(ℓ_align) + β·softplus(ℓ_T) (ℓ with reward_kind "airl")."""
-        beta = self.config.target_weight
+        """3. r = (1 − β)·softplus(ℓ_align) + β·softplus(ℓ_T) (`reward_kind`: or ℓ, or log D);
+        with `absorbing`, each terminal step also earns γ/(1 − γ)·r(absorbing state), r of
+        the absorbing state mixed the same way."""
+        cfg = self.config
+        beta = cfg.target_weight
         r_align, r_target = self._rewards(ro)
         rew = r_align if r_target is None else (1.0 - beta) * r_align + beta * r_target
         rew = rew.astype(np.float32).reshape(ro.inputs.shape[:2])
-        if self.config.normalize_reward:
+        scale = 1.0
+        if cfg.normalize_reward:
             rew = self._normalized(c, rew, ro.episode_starts)
-        return rew + self._gamma(c) * ro.truncated_value
+            scale = self._reward_scale(c)
+        gamma = self._gamma(c)
+        if cfg.absorbing:
+            kind: Any = cfg.reward_kind
+            counts = self.terminal_counts
+            ells = np.float32([counts.logit(SOURCE), counts.logit(TARGET)])
+            r_src, r_tgt = (float(r) for r in rewards.from_logits(ells, kind))
+            r_abs = r_src if beta == 0 else (1.0 - beta) * r_src + beta * r_tgt
+            rew = with_absorbing(rew, ro, r_abs, gamma=gamma, scale=scale)
+        return rew + gamma * ro.truncated_value
 
     # -- training ---------------------------------------------------------------------------
 
@@ -267,10 +289,14 @@ class TAILGAN(AdversarialAgent):
     # -- checkpoints ------------------------------------------------------------------------
 
     def _extra_state(self) -> dict[str, Any]:
-        return {"alignment": self.alignment.full_state()}
+        return {
+            "alignment": self.alignment.full_state(),
+            "terminal_counts": self.terminal_counts.state(),
+        }
 
     def _load_extra_state(self, state: Mapping[str, Any]) -> None:
         self.alignment.load_full_state(state["alignment"])
+        self.terminal_counts.load(state.get("terminal_counts"))
 
     @classmethod
     def _checkpoint_keys(cls) -> dict[str, type | tuple[type, ...]]:

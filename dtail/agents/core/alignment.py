@@ -25,7 +25,7 @@ reads like the one-hot rollout actions, so L_F's gradient reaches G.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -38,7 +38,8 @@ from dtail.agents.core.base import AdversarialConfig
 from dtail.agents.core.discriminator import discriminator_step
 from dtail.agents.core.learners import adam
 from dtail.agents.core.networks import build_mlp
-from dtail.data import ReplayBuffer, ReplaySample
+from dtail.agents.core.rollout import Rollout
+from dtail.data import Demonstrations, ReplayBuffer, ReplaySample
 
 __all__ = [
     "INPUTS",
@@ -139,6 +140,53 @@ def absorbing_logit(
     p_e = (expert_terminal + 0.5) / (expert_steps + 1.0)
     p_l = (learner_terminal + 0.5) / (learner_steps + 1.0)
     return float(np.log(p_e) - np.log(p_l))
+
+
+class TerminalCounts:
+    """Terminations and transitions of each discriminator's expert data (demonstrations,
+    fixed) and of the learner rollouts the discriminators were trained on: what the
+    absorbing state's logits are estimated from (`AlignmentConfig.absorbing`).
+
+    Args:
+        experts: each discriminator's expert demonstrations (DAIL-GAN: the expert domain's;
+            TAIL-GAN: the source's for the aligned D, the target's for D_T).
+    """
+
+    def __init__(self, experts: Sequence[Demonstrations]) -> None:
+        self.experts = [
+            [float(sum(bool(t.terminal) for t in d)), float(d.n_transitions)] for d in experts
+        ]
+        self.learner = [0.0, 0.0]
+
+    def observe(self, ro: Rollout) -> None:
+        """Counts a learner rollout's terminations (call where D trains on it)."""
+        self.learner[0] += float(ro.terminated.sum())
+        self.learner[1] += float(ro.n_transitions)
+
+    def logit(self, expert: int = 0) -> float:
+        """ℓ_abs of discriminator `expert` (`absorbing_logit`); 0 (D can't tell, as an
+        untrained D's logits are near 0) until D has trained on a learner rollout."""
+        if self.learner[1] == 0:
+            return 0.0
+        return absorbing_logit(*self.experts[expert], *self.learner)
+
+    def state(self) -> dict[str, list[float]]:
+        """The learner's counts (the experts' come from the demonstrations)."""
+        return {"learner": list(self.learner)}
+
+    def load(self, state: Mapping[str, Any] | None) -> None:
+        """Restores `state` (None: a checkpoint from before absorbing states; counts stay)."""
+        if state is not None:
+            self.learner = [float(x) for x in state["learner"]]
+
+
+def with_absorbing(
+    rew: np.ndarray, ro: Rollout, r_abs: float, *, gamma: float, scale: float = 1.0
+) -> np.ndarray:
+    """`rew` `(n_steps, n_envs)` with each terminal step's absorbing-state value added:
+    γ/(1 − γ)·r_abs, times `scale` (the reward normalization's factor, so that the
+    absorbing state is paid in the same units as the steps)."""
+    return rew + ro.terminated * np.float32(scale * r_abs * gamma / (1.0 - gamma))
 
 
 def gumbel_noise(rng: np.random.Generator, n: int, k: int) -> np.ndarray:

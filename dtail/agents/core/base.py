@@ -571,6 +571,11 @@ class AdversarialAgent(PolicyPredictor):
         st["var"], st["count"] = m2 / total, total
         return (rew / np.sqrt(st["var"] + 1e-8)).astype(np.float32)
 
+    def _reward_scale(self, c: int) -> float:
+        """1 / the std `_normalized` divides task c's learned rewards by now."""
+        st = self._reward_stats.get(c)
+        return 1.0 if st is None else float(1.0 / np.sqrt(st["var"] + 1e-8))
+
     def _advantages(self, c: int, ro: Rollout, rew: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """4. GAE advantages and returns (Rust)."""
         return gae(
