@@ -9,7 +9,7 @@ angle, the Acrobot's first link. Two kinds:
   (pendulum: PD with gravity compensation from a start near the top; CartPole: PD on the
   pole angle's error, bang-bang for Discrete(2) — the cart accelerates to hold the lean);
 - ``swing(A)``: oscillate the primary angle with amplitude A (pendulum and Acrobot: energy
-  pumping around the bottom up to the energy of amplitude A, then coasting; CartPole: PD
+  pumping around the bottom up to the energy of amplitude A, braking above it; CartPole: PD
   tracking of ``A sin(2π t / 50)`` around upright — the pole cannot swing down).
 
 Per pair (`ALIGNMENT_PAIRS`), the tasks whose state regions correspond: Pendulum ↔ CartPole
@@ -149,9 +149,11 @@ def _acrobot_swing(amplitude: float) -> Controller:
         c1, _s1, _, _, v1, v2 = (float(v) for v in obs)
         # an energy index of the first link (0 at rest hanging down)
         energy = (1.0 - c1) + 0.05 * v1**2
-        if energy >= target:
-            return np.int64(1)  # no torque: coast
-        return np.int64(2 if v2 > 0 else 0)  # pump (tests/agents/acrobot_controller.py)
+        if abs(energy - target) < 0.05 * target:
+            return np.int64(1)  # no torque: at the energy of amplitude A
+        pump = energy < target
+        # pump (tests/agents/acrobot_controller.py) below that energy, brake above it
+        return np.int64(2 if (v2 > 0) == pump else 0)
 
     return act
 
