@@ -190,7 +190,7 @@ class DAILGAN(AdversarialAgent):
         stats: dict[str, float] = {}
         if cfg.disc_updates > 0:  # the learner's terminations, as D's data
             self.terminal_counts.observe(ro)
-        for _ in range(cfg.disc_updates):
+        for _ in range(cfg.disc_updates if cfg.train_networks else 0):
             e, a, paired, keep, gumbel = aligned_batch(
                 demos,
                 replay,

@@ -202,7 +202,7 @@ class TAILGAN(AdversarialAgent):
         stats: dict[str, float] = {}
         if cfg.disc_updates > 0:  # the learner's terminations, as the discriminators' data
             self.terminal_counts.observe(ro)
-        for _ in range(cfg.disc_updates):
+        for _ in range(cfg.disc_updates if cfg.train_networks else 0):
             e, a, paired, keep, gumbel = aligned_batch(
                 demos,
                 replay,
@@ -223,7 +223,7 @@ class TAILGAN(AdversarialAgent):
                 grad_penalty=cfg.disc_grad_penalty,
                 max_grad_norm=cfg.max_grad_norm,
             )
-        if cfg.target_weight > 0:
+        if cfg.target_weight > 0 and cfg.train_networks:
             target_stats = super()._update_discriminator(c, ro)
             stats.update({f"target_{k}": v for k, v in target_stats.items()})
         if cfg.absorbing:

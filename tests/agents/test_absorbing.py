@@ -169,3 +169,13 @@ def test_the_default_is_the_thesis_reward(demos) -> None:
     agent.terminal_counts.learner = [1e6, 1e6]
     agent._reward_stats.clear()
     np.testing.assert_array_equal(agent._learned_reward(0, ro), before)
+
+
+def test_untrained_networks_still_count_terminations(demos) -> None:
+    cfg = {**TINY, "absorbing": True, "train_networks": False}
+    agent = DAILGAN("pendulum", demos["pendulum"], "cartpole", config=cfg, seed=0)
+    before = [p.detach().clone() for p in agent.alignment.parameters()]
+    agent.train(128 * 2)
+    assert agent.terminal_counts.learner[0] > 0 and agent.terminal_counts.logit() < -2
+    for a, b in zip(before, agent.alignment.parameters(), strict=True):
+        assert torch.equal(a, b)

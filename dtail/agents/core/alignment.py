@@ -119,6 +119,10 @@ class AlignmentConfig(AdversarialConfig):
     `absorbing_logit`). Without it (the thesis), ending an episode is worth 0 whatever D
     says, which a reward of one sign turns into a bias: softplus(ℓ) > 0 pays for surviving,
     log D < 0 for ending early."""
+    train_networks: bool = True
+    """False: F, G and D (and TAIL-GAN's D_T) keep their initial weights while the absorbing
+    state's counts still accrue — the control that shows what knowing only *whether* the
+    expert's episodes end is worth (`absorbing: true`), with no feature alignment at all."""
 
     _choices: ClassVar[dict[str, tuple[str, ...]]] = {
         **AdversarialConfig._choices,
