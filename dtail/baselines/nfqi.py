@@ -270,12 +270,16 @@ class _Data:
         for k in self.KEYS:
             setattr(self, k, np.concatenate([getattr(self, k), rows[k]])[-self.limit :])
 
-    def state(self) -> dict[str, np.ndarray]:
-        return {k: getattr(self, k).copy() for k in self.KEYS}
+    def state(self) -> dict[str, torch.Tensor]:
+        # tensors, not arrays: an empty numpy array pickles through `bytes`, which the
+        # safe checkpoint loader refuses
+        return {k: torch.from_numpy(getattr(self, k).copy()) for k in self.KEYS}
 
     def restore(self, state: Mapping[str, Any]) -> None:
         for k in self.KEYS:
-            setattr(self, k, np.asarray(state[k]).copy())
+            value = state[k]
+            arr = value.numpy() if isinstance(value, torch.Tensor) else np.asarray(value)
+            setattr(self, k, arr.copy())
 
 
 class NFQI:

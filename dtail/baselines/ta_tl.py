@@ -34,6 +34,7 @@ before that the apprentice's.
 
 from __future__ import annotations
 
+import copy
 import os
 import time
 from collections.abc import Mapping
@@ -95,6 +96,8 @@ class TATLConfig(ConfigDict):
     """Hidden layers of χ and ψ (empty: linear maps)."""
     cycle_weight: float = 1.0
     """Weight of the cycle-consistency term."""
+    mapping_restarts: int = 4
+    """Alignment fits from fresh random maps; the lowest objective is kept."""
     model_hidden: tuple[int, ...] = (64, 64)
     """Hidden layers of the dynamics models."""
     model_lr: float = 1e-3
@@ -125,6 +128,7 @@ class TATLConfig(ConfigDict):
         for name in (
             "mapping_episodes",
             "mapping_steps",
+            "mapping_restarts",
             "mapping_batch",
             "model_batch",
             "model_updates",
@@ -218,6 +222,16 @@ def _pairs(obs: np.ndarray, nxt: np.ndarray, idx: np.ndarray) -> tuple[torch.Ten
     return torch.as_tensor(obs[idx]), torch.as_tensor(nxt[idx])
 
 
+def _reinit(net: nn.Module, generator: torch.Generator) -> None:
+    """PyTorch's default Linear initialization, drawn from `generator`."""
+    with torch.no_grad():
+        for m in net.modules():
+            if isinstance(m, nn.Linear):
+                bound = 1.0 / np.sqrt(m.in_features)
+                m.weight.uniform_(-bound, bound, generator=generator)
+                m.bias.uniform_(-bound, bound, generator=generator)
+
+
 def fit_alignment(
     alignment: StateAlignment,
     source: tuple[np.ndarray, np.ndarray],
@@ -228,10 +242,13 @@ def fit_alignment(
     batch: int,
     cycle_weight: float,
     rng: np.random.Generator,
+    restarts: int = 1,
 ) -> list[float]:
     """Fits `alignment` (its norms first) on unpaired ``(states, next states)`` of the
-    source and the target; returns the objective on a fixed evaluation batch (≤ 256 pairs
-    of each) before and every 100 steps and after."""
+    source and the target: `restarts` fits of `steps` Adam steps from fresh random maps (the
+    objective has local minima), the one with the lowest final objective kept. Returns that
+    fit's objective on a fixed evaluation batch (≤ 256 pairs of each task) before, every 100
+    steps and after."""
     (s_obs, s_nxt), (t_obs, t_nxt) = source, target
     for name, arr in (("source", s_obs), ("target", t_obs)):
         if len(arr) < 2 or not np.all(np.isfinite(arr)):
@@ -240,27 +257,36 @@ def fit_alignment(
     alignment.norm_t.set(np.concatenate([t_obs, t_nxt]))
     ev_s = _pairs(s_obs, s_nxt, np.arange(min(256, len(s_obs))))
     ev_t = _pairs(t_obs, t_nxt, np.arange(min(256, len(t_obs))))
+    nets = [alignment.chi_net, alignment.psi_net]
 
     def objective() -> float:
         with torch.no_grad():
             return float(alignment.loss(ev_s, ev_t, cycle_weight))  # type: ignore[arg-type]
 
-    curve = [objective()]
-    opt = torch.optim.Adam(
-        [*alignment.chi_net.parameters(), *alignment.psi_net.parameters()], lr=lr
-    )
-    for step in range(steps):
-        bs = _pairs(s_obs, s_nxt, rng.integers(len(s_obs), size=batch))
-        bt = _pairs(t_obs, t_nxt, rng.integers(len(t_obs), size=batch))
-        loss = alignment.loss(bs, bt, cycle_weight)  # type: ignore[arg-type]
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-        if (step + 1) % 100 == 0:
+    best: tuple[float, list[float], list[dict[str, Any]]] | None = None
+    for _ in range(restarts):
+        gen = torch.Generator().manual_seed(int(rng.integers(2**63 - 1)))
+        for net in nets:
+            _reinit(net, gen)
+        curve = [objective()]
+        opt = torch.optim.Adam([p for net in nets for p in net.parameters()], lr=lr)
+        for step in range(steps):
+            bs = _pairs(s_obs, s_nxt, rng.integers(len(s_obs), size=batch))
+            bt = _pairs(t_obs, t_nxt, rng.integers(len(t_obs), size=batch))
+            loss = alignment.loss(bs, bt, cycle_weight)  # type: ignore[arg-type]
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            if (step + 1) % 100 == 0:
+                curve.append(objective())
+        if steps % 100:
             curve.append(objective())
-    if steps % 100:
-        curve.append(objective())
-    return curve
+        if best is None or curve[-1] < best[0]:
+            best = (curve[-1], curve, [copy.deepcopy(net.state_dict()) for net in nets])
+    assert best is not None
+    for net, state in zip(nets, best[2], strict=True):
+        net.load_state_dict(state)
+    return best[1]
 
 
 class _Dynamics(nn.Module):
@@ -417,6 +443,7 @@ class NFQITATL:
             batch=c.mapping_batch,
             cycle_weight=c.cycle_weight,
             rng=self._rng,
+            restarts=c.mapping_restarts,
         )
         src = self.source_model.data
         s_data = (
