@@ -224,9 +224,13 @@ _PROTOCOL_BUDGETS: dict[str, tuple[str, ...]] = {
     "TAIL-GAN (untrained D)": ("tail_timesteps",),
     "PPO + fine-tuning": ("ppo_source_timesteps", "ppo_target_timesteps"),
     "GAMA-PA": ("gama_iterations", "gama_bc_epochs"),
+    "NFQI + TA-TL": ("nfqi_source_iterations", "nfqi_target_iterations"),
 }
 #: Budgets counted in something else than env steps.
 _BUDGET_UNITS = {"gama_iterations": " (alignment iterations)", "gama_bc_epochs": " (BC epochs)"}
+_BUDGET_UNITS |= dict.fromkeys(
+    ("nfqi_source_iterations", "nfqi_target_iterations"), " (NFQI iterations)"
+)
 #: Budgets that may be null (the tuned budget).
 _NULLABLE_BUDGETS = ("trpo_timesteps",)
 
@@ -679,6 +683,14 @@ def _check_protocol(c: _Checks, job: str) -> None:
         hyper = c.get("ppo_finetune", None)
         if hyper is not None and hyper is not _MISSING and not isinstance(hyper, Mapping):
             c.add(f"ppo_finetune must be null or a mapping of PPO settings, got {hyper!r}")
+        tatl = c.get("nfqi_tatl", None)
+        if tatl is not None and tatl is not _MISSING:
+            from dtail.baselines.ta_tl import tatl_config
+
+            try:
+                tatl_config(tatl)
+            except ValueError as e:
+                c.add(f"nfqi_tatl: {e}")
     readers = {
         "dail_agent": ("DAIL-GAN", "DAIL-GAN (untrained D)"),
         "dail_thesis_agent": ("DAIL-GAN (thesis)",),

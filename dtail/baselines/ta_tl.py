@@ -51,7 +51,14 @@ from dtail.agents.core.checkpoint import read_checkpoint, require_keys, restorin
 from dtail.agents.core.config import ConfigDict
 from dtail.baselines.nfqi import NFQI, ActionGrid, NFQIConfig, discretization_problem, mlp
 
-__all__ = ["NFQITATL", "StateAlignment", "TATLConfig", "fit_alignment", "tatl_problem"]
+__all__ = [
+    "NFQITATL",
+    "StateAlignment",
+    "TATLConfig",
+    "fit_alignment",
+    "tatl_config",
+    "tatl_problem",
+]
 
 _FORMAT = "dtail.NFQITATL"
 _BANDWIDTHS = (0.5, 1.0, 2.0, 4.0)
@@ -147,6 +154,25 @@ class TATLConfig(ConfigDict):
             if name not in skip and not 0 <= getattr(self, name) <= 1:
                 out.append(f"{name} must be in [0, 1], got {getattr(self, name)!r}")
         return out
+
+
+def tatl_config(overrides: Mapping[str, Any] | None = None) -> TATLConfig:
+    """The packaged ``dtail/configs/baseline/nfqi_tatl.yaml`` with `overrides` merged over it
+    (``source`` / ``target`` key by key). Bad keys or values: a `ValueError` naming them."""
+    from importlib import resources
+
+    import yaml
+
+    text = (resources.files("dtail.configs") / "baseline" / "nfqi_tatl.yaml").read_text()
+    values = dict(yaml.safe_load(text))
+    if overrides is not None and not isinstance(overrides, Mapping):
+        raise ValueError(f"nfqi_tatl must be null or a mapping of settings, got {overrides!r}")
+    for key, value in (overrides or {}).items():
+        if key in ("source", "target") and isinstance(value, Mapping):
+            values[key] = {**values.get(key, {}), **value}
+        else:
+            values[key] = value
+    return TATLConfig.from_dict(values)
 
 
 def _mmd(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:

@@ -259,8 +259,9 @@ TASK_EXPERIMENTS: dict[str, str] = {
     "tail_windowopen_windowclose": "WindowOpen→WindowClose",
     "tail_door_hammer": "Door→Hammer",
 }
-#: Table 4.3's rows. NFQI + TA-TL is the thesis's figure only (its own issue); "TAIL-GAN
-#: (untrained D)" is our control (no discriminator trained: a constant positive reward).
+#: Table 4.3's rows. NFQI + TA-TL is `dtail.baselines.NFQITATL` (RL transfer on the true
+#: reward); "TAIL-GAN (untrained D)" is our control (no discriminator trained: a constant
+#: positive reward).
 TASK_METHODS: tuple[str, ...] = (
     "TAIL-GAN",
     "TAIL-GAN (literal)",
@@ -509,8 +510,9 @@ def table_4_3(rows: Iterable[Mapping[str, Any]]) -> str:
         "[thesis figure]; — not measured. TAIL-GAN (untrained D) is TAIL-GAN whose "
         "discriminators are never trained: a near-constant positive reward that pays for "
         "surviving, with nothing learnt from the demonstrations. PPO + fine-tuning learns "
-        "from the true rewards. "
-        "NFQI + TA-TL is not implemented here (its own issue). Compare on success: the "
+        "from the true rewards; so does NFQI + TA-TL (NFQI on the source, Target-Apprentice "
+        "transfer guiding NFQI on the target's true reward; no demonstrations). Compare on "
+        "success: the "
         "thesis's Hammer returns are on inconsistent scales between tables. "
         f"Goal (issue 12): {PROTOCOL_GOALS['4.3']}."
     )

@@ -25,3 +25,9 @@ budget:
   tail_timesteps: 1000000
   ppo_source_timesteps: 1000000  # as in dtail_door_hammer
   ppo_target_timesteps: 500000
+  nfqi_source_iterations: 30     # NFQI + TA-TL; not measured on Adroit
+  nfqi_target_iterations: 60
+# NFQI + TA-TL on Box(28)/Box(26): 3 levels → the axes sets (57 / 53 actions); not tuned
+nfqi_tatl:
+  source: {action_levels: 3, reward_scale: 0.1}
+  target: {action_levels: 3, reward_scale: 0.1}

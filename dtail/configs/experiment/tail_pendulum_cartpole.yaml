@@ -26,10 +26,13 @@ budget:
   tail_timesteps: 480000   # TAIL-GAN (both presets), both tasks together; not yet measured
   ppo_source_timesteps: 200000   # PPO + fine-tuning, as in dtail_pendulum_cartpole
   ppo_target_timesteps: 480000
+  nfqi_source_iterations: 30     # NFQI + TA-TL: NFQI iterations (2 episodes each) on the source
+  nfqi_target_iterations: 120    # ... and on the target (docs/baselines.md)
 # The rows of Table 4.3 (dtail.experiments.protocols.methods("task_adaptation")).
 # "TAIL-GAN (untrained D)" is the control: tail_agent with disc_updates 0 (a near-constant
 # positive reward that survives CartPole without using the demonstrations).
-methods: ["TAIL-GAN", "TAIL-GAN (literal)", "TAIL-GAN (untrained D)", "PPO + fine-tuning", "BC"]
+methods: ["TAIL-GAN", "TAIL-GAN (literal)", "TAIL-GAN (untrained D)", "PPO + fine-tuning", "BC",
+          "NFQI + TA-TL"]
 eval:
   episodes: 100
 # TAIL-GAN, ours (target discriminator on the 15 target demonstrations next to L_F) and the
@@ -39,6 +42,8 @@ tail_agent: {}
 tail_literal_agent: {}
 # PPO + fine-tuning: overrides of configs/baseline/ppo_finetune.yaml (null: its settings)
 ppo_finetune: null
+# NFQI + TA-TL: overrides of configs/baseline/nfqi_tatl.yaml (null: its settings)
+nfqi_tatl: null
 # BC on the target demonstrations
 bc:
   epochs: 200

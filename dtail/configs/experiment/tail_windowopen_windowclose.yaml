@@ -16,3 +16,13 @@ budget:
   tail_timesteps: 600000
   ppo_source_timesteps: 300000   # as in dtail_windowopen_windowclose
   ppo_target_timesteps: 300000
+  nfqi_source_iterations: 40     # NFQI + TA-TL (one 500-step episode per iteration); not tuned
+  nfqi_target_iterations: 40
+# NFQI + TA-TL on Box(4): 3 levels → the axes set of 9 actions (stand still, ±1 along x, y, z,
+# gripper open / close); Meta-World rewards (0–10 per step) × 0.1
+nfqi_tatl:
+  source: {action_levels: 3, reward_scale: 0.1, gamma: 0.99, episodes_per_iteration: 1,
+           warmup_episodes: 2}
+  target: {action_levels: 3, reward_scale: 0.1, gamma: 0.99, episodes_per_iteration: 1,
+           warmup_episodes: 0}
+  mapping_episodes: 5

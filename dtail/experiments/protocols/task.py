@@ -20,7 +20,12 @@ Methods (`dtail.experiments.protocols.registry`):
   near-constant positive reward: on CartPole it survives without using the demonstrations);
 - ``PPO + fine-tuning``: `dtail.baselines.PPOFineTune` on the true reward, source then
   target (`budget.ppo_source_timesteps`, `budget.ppo_target_timesteps`; Box actions only);
-- ``BC``: behaviour cloning on the target demonstrations alone.
+- ``BC``: behaviour cloning on the target demonstrations alone;
+- ``NFQI + TA-TL``: `dtail.baselines.NFQITATL` on the true reward of both tasks (an RL
+  transfer baseline, no demonstrations): NFQI on the source for
+  `budget.nfqi_source_iterations`, the unpaired state mapping, then NFQI on the target
+  exploring with the target apprentice for `budget.nfqi_target_iterations`
+  (settings: configs/baseline/nfqi_tatl.yaml with the `nfqi_tatl` node over it).
 """
 
 from __future__ import annotations
@@ -174,6 +179,57 @@ def _bc(run: TaskRun) -> dict[str, Any]:
     return run.entry(res, wall_time_s=model.wall_time_s, env_steps=0, epochs=epochs, config=bc_cfg)
 
 
+def _nfqi_tatl(run: TaskRun) -> dict[str, Any]:
+    """NFQI on the source, the TA-TL mapping, NFQI on the target guided by the apprentice;
+    one checkpoint (``nfqi_tatl.pt``) saved after each stage and every `checkpoint_every`
+    iterations, from which a rerun continues (the resume is bit-exact)."""
+    from dtail.baselines import NFQITATL
+    from dtail.baselines.ta_tl import tatl_config
+
+    config = tatl_config(run.settings("nfqi_tatl"))
+    n_source = int(run.cfg.budget.nfqi_source_iterations)
+    n_target = int(run.cfg.budget.nfqi_target_iterations)
+    path = run.checkpoint("nfqi_tatl.pt")
+    if path.exists():
+        model = NFQITATL.load(path)
+    else:
+        model = NFQITATL(run.source, run.target, config=config, seed=run.seed)
+    every = max(1, run.checkpoint_every)
+    while model.source_model.iterations < n_source:
+        model.train_source(min(every, n_source - model.source_model.iterations))
+        model.save(path)
+    if not model.mapped:
+        model.fit_mapping()
+        model.save(path)
+    while model.target_model.iterations < n_target:
+        model.train_target(min(every, n_target - model.target_model.iterations))
+        model.save(path)
+    source = run.stage_eval(
+        "nfqi_tatl/source", lambda: run.evaluate(model.source_model, run.source)
+    )
+    res = run.stage_eval("nfqi_tatl/target", lambda: run.evaluate(model, run.target))
+    steps, wall = model.env_steps, model.wall_time_s
+    model.close()
+    return run.entry(
+        res,
+        wall_time_s=wall["mapping"] + wall["target"],
+        env_steps=steps["target"],
+        source_env_steps=steps["source"],
+        source_wall_time_s=wall["source"],
+        source=source.to_dict(),
+        mapping_objective=[model.mapping_curve[0], model.mapping_curve[-1]],
+        iterations={"source": n_source, "target": n_target},
+        reward="true env reward (RL transfer baseline)",
+        config=config.to_dict(),
+    )
+
+
+def _nfqi_tatl_check(tasks: Tasks) -> str | None:
+    from dtail.baselines.ta_tl import tatl_problem
+
+    return tatl_problem(tasks["source"], tasks["target"])
+
+
 def _box_actions_check(tasks: Tasks) -> str | None:
     discrete = [
         str(tasks[role]["name"])
@@ -230,6 +286,17 @@ for _method in (
         run=_bc,
         reads=("bc",),
         summary="BC on the target demonstrations",
+    ),
+    Method(
+        name="NFQI + TA-TL",
+        protocol=TASK_ADAPTATION,
+        run=_nfqi_tatl,
+        reads=("nfqi_tatl",),
+        check=_nfqi_tatl_check,
+        summary=(
+            "NFQI on the source's true reward, Target-Apprentice transfer (unpaired state "
+            "mapping + dynamics models) guiding NFQI on the target's true reward"
+        ),
     ),
 ):
     register_method(_method)
