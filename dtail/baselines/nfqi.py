@@ -55,6 +55,7 @@ __all__ = ["NFQI", "ActionGrid", "NFQIConfig", "discretization_problem", "mlp"]
 
 _FORMAT = "dtail.NFQI"
 _MULTI_DIM = ("auto", "grid", "axes")
+_SELECTIONS = ("final", "best_return")
 
 
 def mlp(n_in: int, n_out: int, hidden: tuple[int, ...], activation: str) -> nn.Sequential:
@@ -200,6 +201,11 @@ class NFQIConfig(ConfigDict):
     """The largest grid "auto" builds."""
     obs_clip: float = 10.0
     """Standardized observations are clipped to ±obs_clip."""
+    selection: str = "final"
+    """The policy `predict` uses: ``final`` (the last Q) or ``best_return`` (the Q that
+    collected the iteration of highest mean return among those run with ε = epsilon_end and
+    no guide — its own near-greedy episodes; the latest on ties). Training episodes only:
+    no evaluation episode is ever consulted."""
 
     def _value_problems(self, skip: set[str]) -> list[str]:
         out = []
@@ -207,6 +213,8 @@ class NFQIConfig(ConfigDict):
             out.append(f"activation must be relu or tanh, got {self.activation!r}")
         if "loss" not in skip and self.loss not in ("huber", "mse"):
             out.append(f"loss must be huber or mse, got {self.loss!r}")
+        if "selection" not in skip and self.selection not in _SELECTIONS:
+            out.append(f"selection must be one of {_SELECTIONS}, got {self.selection!r}")
         if "multi_dim" not in skip and self.multi_dim not in _MULTI_DIM:
             out.append(f"multi_dim must be one of {_MULTI_DIM}, got {self.multi_dim!r}")
         for name in (
@@ -336,6 +344,9 @@ class NFQI:
         self.env_steps = 0
         self.history: list[dict[str, float]] = []
         self.wall_time_s = 0.0
+        self.best: dict[str, Any] | None = None
+        """``selection: best_return``: ``{"iteration", "return", "q"}`` of the policy kept."""
+        self._policy_q: nn.Module | None = None
 
     # -- acting --------------------------------------------------------------------------
 
@@ -347,9 +358,18 @@ class NFQI:
             )
         return torch.as_tensor(x, dtype=torch.float32)
 
-    def q_values(self, obs: Any) -> np.ndarray:
+    def policy_net(self) -> nn.Module:
+        """The Q network `predict` acts with (see `NFQIConfig.selection`)."""
+        if self.best is None:
+            return self.q
+        if self._policy_q is None:
+            self._policy_q = copy.deepcopy(self.q)
+            self._policy_q.load_state_dict(self.best["q"])
+        return self._policy_q
+
+    def q_values(self, obs: Any, *, policy: bool = False) -> np.ndarray:
         """Q of every action of `grid`: shape ``(n,)`` for one observation, ``(B, n)`` for a
-        batch."""
+        batch; the current Q, or with `policy` the network `predict` uses."""
         x = np.asarray(obs, dtype=np.float32)
         single = x.ndim == 1
         if x.shape[-1] != self.n_obs:
@@ -357,12 +377,15 @@ class NFQI:
                 f"{self.ref.name} observations have {self.n_obs} values, got shape {x.shape}"
             )
         with torch.no_grad():
-            q = self.q(self._norm(x.reshape(-1, self.n_obs))).numpy()
+            net = self.policy_net() if policy else self.q
+            q = net(self._norm(x.reshape(-1, self.n_obs))).numpy()
         return q[0] if single else q
 
-    def greedy_index(self, obs: Any) -> int:
-        """The index of Q's best action at one observation."""
-        return int(np.argmax(self.q_values(np.asarray(obs, dtype=np.float32).reshape(-1))))
+    def greedy_index(self, obs: Any, *, policy: bool = False) -> int:
+        """The index of Q's best action at one observation (the current Q, or with `policy`
+        the network `predict` uses)."""
+        x = np.asarray(obs, dtype=np.float32).reshape(-1)
+        return int(np.argmax(self.q_values(x, policy=policy)))
 
     def epsilon(self, iteration: int | None = None) -> float:
         """ε of `iteration` (default: the next one to be trained)."""
@@ -376,7 +399,7 @@ class NFQI:
         `deterministic`) in the env's own action space; a batch of observations gives a
         batch of actions."""
         x = np.asarray(obs, dtype=np.float32)
-        q = self.q_values(x.reshape(-1, self.n_obs))
+        q = self.q_values(x.reshape(-1, self.n_obs), policy=True)
         idx = q.argmax(1)
         if not deterministic:
             explore = self._rng.random(len(idx)) < self.config.epsilon_end
@@ -496,9 +519,26 @@ class NFQI:
             returns = []
             if self.iterations == 0 and self.config.warmup_episodes:
                 returns += self.collect(self.config.warmup_episodes, epsilon=1.0)
-            returns += self.collect(
+            own = (
+                self.config.selection == "best_return"
+                and self.obs_mean is not None
+                and p == 0.0
+                and eps <= self.config.epsilon_end + 1e-12
+            )
+            before = copy.deepcopy(self.q.state_dict()) if own else None
+            collected = self.collect(
                 self.config.episodes_per_iteration, epsilon=eps, guide=guide, guide_prob=p
             )
+            returns += collected
+            if before is not None and (
+                self.best is None or float(np.mean(collected)) >= self.best["return"]
+            ):
+                self.best = {
+                    "iteration": self.iterations,
+                    "return": float(np.mean(collected)),
+                    "q": before,
+                }
+                self._policy_q = None
             if after_collect is not None:
                 after_collect(self)
             stats = self.fit()
@@ -537,6 +577,7 @@ class NFQI:
             "env_steps": self.env_steps,
             "history": list(self.history),
             "wall_time_s": self.wall_time_s,
+            "best": self.best,
         }
 
     _KEYS: ClassVar[dict[str, type | tuple[type, ...]]] = {
@@ -573,6 +614,13 @@ class NFQI:
                 model.env_steps = int(state["env_steps"])
                 model.history = list(state["history"])
                 model.wall_time_s = float(state["wall_time_s"])
+                best = state.get("best")
+                if best is not None:
+                    model.best = {
+                        "iteration": int(best["iteration"]),
+                        "return": float(best["return"]),
+                        "q": dict(best["q"]),
+                    }
         finally:
             torch.set_rng_state(torch_rng)  # loading leaves the global generator as it was
         return model

@@ -499,7 +499,7 @@ class NFQITATL:
             raise RuntimeError("the apprentice needs the mapping: call fit_mapping first")
         s_t = np.asarray(obs, np.float32).reshape(1, -1)
         x = self.alignment.chi(s_t)
-        a_s = self.source_model.greedy_index(x[0])
+        a_s = self.source_model.greedy_index(x[0], policy=True)
         desired = self.alignment.psi(self.f_source.predict(x, np.array([a_s])))
         n = self.target_model.grid.n
         pred = self.f_target.predict(np.repeat(s_t, n, 0), np.arange(n))

@@ -161,3 +161,25 @@ def test_a_checkpoint_of_another_type_is_a_named_error(tmp_path) -> None:
     (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
     with pytest.raises(ValueError, match=r"junk\.pt"):
         NFQI.load(tmp_path / "junk.pt")
+
+
+def test_best_return_selection_keeps_the_q_that_collected_the_best_episodes(tmp_path) -> None:
+    cfg = {**TINY, "selection": "best_return", "epsilon_decay_iterations": 1}
+    m = NFQI("cartpole", config=cfg, seed=0).train(6)
+    # iteration 0 explores at ε = 1 (and has no Q of its own yet): never a candidate
+    own = [(i, h["mean_return"]) for i, h in enumerate(m.history) if i >= 1]
+    best = max(r for _, r in own)
+    assert m.best is not None and m.best["return"] == best
+    assert m.best["iteration"] == max(i for i, r in own if r == best)  # the latest on ties
+    obs = np.array([0.01, -0.02, 0.03, 0.0], np.float32)
+    kept = NFQI("cartpole", config=cfg, seed=0)
+    kept.q.load_state_dict(m.best["q"])
+    kept.obs_mean, kept.obs_std = m.obs_mean, m.obs_std
+    np.testing.assert_array_equal(m.q_values(obs, policy=True), kept.q_values(obs))
+    assert m.predict(obs)[0] == kept.greedy_index(obs)
+    loaded = NFQI.load(m.save(tmp_path / "best.pt"))
+    assert loaded.best is not None and loaded.best["iteration"] == m.best["iteration"]
+    np.testing.assert_array_equal(loaded.q_values(obs, policy=True), m.q_values(obs, policy=True))
+    with pytest.raises(ValueError, match="selection"):
+        NFQIConfig(selection="oracle")
+    assert NFQI("cartpole", config=TINY, seed=0).train(3).best is None  # "final": the last Q

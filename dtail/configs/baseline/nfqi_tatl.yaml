@@ -13,8 +13,11 @@ source:
   action_levels: 5
 target:
   # CartPole (continuous): the two pushes ±1 (CartPole's own discrete action set); NFQI's
-  # defaults otherwise (γ 0.97, 50 epochs capped at 500 minibatch steps per iteration)
+  # defaults otherwise (γ 0.97, 50 epochs capped at 500 minibatch steps per iteration). The
+  # policy reported: the Q whose own (ε = 0.05, unguided) training episodes scored best —
+  # NFQI's greedy policy oscillates on CartPole (the last Q scored 0 % / 205 in one run)
   action_levels: 2
+  selection: best_return
 mapping_episodes: 20       # random episodes of each task for the alignment and the models
 mapping_steps: 600
 mapping_lr: 0.01
