@@ -120,6 +120,8 @@ def test_the_registry_lists_each_protocols_rows_in_table_order() -> None:
         "DAIL-GAN",
         "DAIL-GAN (thesis)",
         "DAIL-GAN (untrained D)",
+        "DAIL-GAN (ending only)",
+        "GAMA-PA",
         "GAIL",
         "BC",
         "TRPO",
@@ -128,8 +130,10 @@ def test_the_registry_lists_each_protocols_rows_in_table_order() -> None:
         "TAIL-GAN",
         "TAIL-GAN (literal)",
         "TAIL-GAN (untrained D)",
+        "TAIL-GAN (ending only)",
         "PPO + fine-tuning",
         "BC",
+        "NFQI + TA-TL",
     ]
     assert methods(DOMAIN_ADAPTATION)["TRPO"].unavailable() is None
     missing = protocols.Method(
@@ -246,7 +250,9 @@ def test_domain_adaptation_runs_writes_table_3_3_and_resumes(
     demo_files, tmp_path, monkeypatch
 ) -> None:
     out = tmp_path / "run"
-    cfg = compose_cfg(*domain_overrides(demo_files, out))
+    rows = ["DAIL-GAN", "DAIL-GAN (thesis)", "DAIL-GAN (untrained D)", "DAIL-GAN (ending only)"]
+    methods_override = "methods=[" + ",".join(f"'{m}'" for m in [*rows, "TRPO"]) + "]"
+    cfg = compose_cfg(*domain_overrides(demo_files, out, methods_override))  # GAMA-PA: its own
     assert config_problems(cfg, overrides=[]) == []
     result = run_domain_adaptation(cfg)
     for name in (
@@ -261,9 +267,12 @@ def test_domain_adaptation_runs_writes_table_3_3_and_resumes(
         assert (out / name).exists(), name
     saved = json.loads((out / "result.json").read_text())
     entries = saved["metrics"]["methods"]
-    assert list(entries) == ["DAIL-GAN", "DAIL-GAN (thesis)", "DAIL-GAN (untrained D)", "TRPO"]
+    assert list(entries) == [*rows, "TRPO"]
     assert entries["DAIL-GAN (untrained D)"]["config"]["disc_updates"] == 0
     assert entries["DAIL-GAN"]["config"]["disc_updates"] > 0
+    assert entries["DAIL-GAN"]["config"]["absorbing"] is True  # ours; the thesis's: no
+    assert entries["DAIL-GAN (thesis)"]["config"]["absorbing"] is False
+    assert entries["DAIL-GAN (ending only)"]["config"]["train_networks"] is False
     for entry in entries.values():
         learner = entry["learner"]
         assert learner["env_name"] == "cartpole" and learner["n_episodes"] == 2

@@ -16,3 +16,4 @@ inputs: pad
 normalize_reward: false
 disc_grad_penalty: 0.0
 reward_kind: gail          # softplus(ℓ) = −log(1 − D) (the printed −log D(F(s_E, a_E)) is a typo)
+absorbing: false            # an ending is worth 0 (the thesis; docs/agents.md "Absorbing states")

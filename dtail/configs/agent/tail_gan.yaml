@@ -3,7 +3,9 @@
 # task the policy acts in, plus a target discriminator D_T on the 15 target demonstrations
 # (target rollouts negative); reward (1 − β)·softplus(ℓ_align) + β·softplus(ℓ_T), β =
 # target_weight. Thesis Table 3.2 sizes, TRPO, λ = 1, pairing by normalized time t/H.
-# Not tuned yet (docs/agents.md).
+# Absorbing states (DAC), as agent=dail_gan: a terminal step earns the absorbing state's
+# reward forever. Measured (docs/agents.md, seed 0, 200k steps): Pendulum → CartPole 98 %
+# against 0 % for the untrained-D control (without them both reach 100 %: survival pays).
 defaults:
   - tail_gan_schema
   - _self_
@@ -15,3 +17,5 @@ pairing: normalized
 inputs: pad
 size: low
 normalize_reward: true
+reward_kind: gail
+absorbing: true

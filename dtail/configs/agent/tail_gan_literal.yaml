@@ -18,3 +18,4 @@ inputs: pad
 normalize_reward: false
 disc_grad_penalty: 0.0
 reward_kind: gail
+absorbing: false           # an ending is worth 0 (the thesis; docs/agents.md "Absorbing states")

@@ -37,9 +37,11 @@ budget:
 # BC imitate the expert-domain demonstrations in the learner domain as they are, which needs
 # the same spaces (pendulum Box(3)/Box(1) vs acrobot Box(6)/Discrete(3)): refused here.
 # "DAIL-GAN (untrained D)" is the control: dail_agent with disc_updates 0 (a near-constant
-# positive reward; on CartPole it survives to 500 without any transfer, docs/agents.md).
+# reward, the absorbing logit 0); "DAIL-GAN (ending only)" the second: F, G, D at init while
+# the absorbing counts accrue (D knows only that the expert's episodes never end).
 # "GAMA-PA": the chapter-3 baseline (dtail.baselines.GAMAPA), zero-shot through learned maps.
-methods: ["DAIL-GAN", "DAIL-GAN (thesis)", "DAIL-GAN (untrained D)", "GAMA-PA", "TRPO"]
+methods: ["DAIL-GAN", "DAIL-GAN (thesis)", "DAIL-GAN (untrained D)", "DAIL-GAN (ending only)",
+          "GAMA-PA", "TRPO"]
 eval:
   episodes: 100
 # DAIL-GAN, ours and the thesis's settings (dtail.agents.DAILGANConfig): the presets

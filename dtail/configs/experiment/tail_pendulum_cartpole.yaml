@@ -30,9 +30,10 @@ budget:
   nfqi_target_iterations: 120    # ... and on the target (docs/baselines.md)
 # The rows of Table 4.3 (dtail.experiments.protocols.methods("task_adaptation")).
 # "TAIL-GAN (untrained D)" is the control: tail_agent with disc_updates 0 (a near-constant
-# positive reward that survives CartPole without using the demonstrations).
-methods: ["TAIL-GAN", "TAIL-GAN (literal)", "TAIL-GAN (untrained D)", "PPO + fine-tuning", "BC",
-          "NFQI + TA-TL"]
+# reward, the absorbing logit 0); "TAIL-GAN (ending only)" the second: no network trained
+# while the absorbing counts accrue (D knows only whether the demonstrations' episodes end).
+methods: ["TAIL-GAN", "TAIL-GAN (literal)", "TAIL-GAN (untrained D)", "TAIL-GAN (ending only)",
+          "PPO + fine-tuning", "BC", "NFQI + TA-TL"]
 eval:
   episodes: 100
 # TAIL-GAN, ours (target discriminator on the 15 target demonstrations next to L_F) and the

@@ -115,8 +115,12 @@ class DomainRun(ProtocolRun):
 
 
 #: The control row's change to `dail_agent`: D (and F, G) never updated, so the reward is a
-#: near-constant softplus(ℓ) > 0 that pays for surviving, whatever the demonstrations say.
+#: near-constant one (and the absorbing state's logit 0), whatever the demonstrations say.
 UNTRAINED_D: dict[str, Any] = {"disc_updates": 0}
+#: The second control's change to `dail_agent` (with `absorbing: true`): F, G and D stay at
+#: init, only the absorbing state's counts accrue — D knows whether the expert's episodes
+#: end, and nothing else.
+ENDING_ONLY: dict[str, Any] = {"train_networks": False}
 
 
 def _dail(
@@ -330,6 +334,19 @@ for _method in (
         summary=(
             "control: DAIL-GAN (dail_agent) with disc_updates 0 — what the reward's sign "
             "alone earns (surviving on CartPole), with no transfer from the demonstrations"
+        ),
+    ),
+    Method(
+        name="DAIL-GAN (ending only)",
+        protocol=DOMAIN_ADAPTATION,
+        run=lambda run: _dail(
+            run, "DAIL-GAN (ending only)", "dail_agent", "dail_ending", ENDING_ONLY
+        ),
+        reads=("dail_agent",),
+        requires="dtail.agents:DAILGAN",
+        summary=(
+            "control: DAIL-GAN (dail_agent) whose F, G, D stay at init while the absorbing "
+            "state's counts accrue — what knowing only whether the expert's episodes end earns"
         ),
     ),
     Method(

@@ -87,6 +87,9 @@ class TaskRun(ProtocolRun):
 #: is a near-constant positive one that pays for surviving (CartPole), whatever the
 #: demonstrations say.
 UNTRAINED_D: dict[str, Any] = {"disc_updates": 0}
+#: The second control's change to `tail_agent` (with `absorbing: true`): no network trained,
+#: only the absorbing state's counts accrue (whether the demonstrations' episodes end).
+ENDING_ONLY: dict[str, Any] = {"train_networks": False}
 
 
 def _tail(
@@ -270,6 +273,17 @@ for _method in (
         summary=(
             "control: TAIL-GAN (tail_agent) with disc_updates 0 — what the reward's sign "
             "alone earns, with nothing learnt from the demonstrations"
+        ),
+    ),
+    Method(
+        name="TAIL-GAN (ending only)",
+        protocol=TASK_ADAPTATION,
+        run=lambda run: _tail(run, "tail_agent", "tail_ending", ENDING_ONLY),
+        reads=("tail_agent",),
+        requires="dtail.agents:TAILGAN",
+        summary=(
+            "control: TAIL-GAN (tail_agent) whose networks stay at init while the absorbing "
+            "state's counts accrue — what knowing only whether the demonstrations end earns"
         ),
     ),
     Method(
