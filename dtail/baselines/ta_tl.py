@@ -40,7 +40,7 @@ import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any, ClassVar, cast
 
 import numpy as np
 import torch
@@ -180,13 +180,17 @@ def _mmd(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
     the feature dimension)."""
     z = torch.cat([x, y])
     d2 = torch.cdist(z, z).pow(2) / z.shape[1]
-    k = sum(torch.exp(-d2 / (2 * b * b)) for b in _BANDWIDTHS) / len(_BANDWIDTHS)
+    k = cast(torch.Tensor, sum(torch.exp(-d2 / (2 * b * b)) for b in _BANDWIDTHS))
+    k = k / len(_BANDWIDTHS)
     n = len(x)
     return k[:n, :n].mean() + k[n:, n:].mean() - 2 * k[:n, n:].mean()
 
 
 class _Norm(nn.Module):
     """Fixed standardization of a state space (mean, std as buffers)."""
+
+    mean: torch.Tensor
+    std: torch.Tensor
 
     def __init__(self, n: int) -> None:
         super().__init__()
@@ -439,14 +443,9 @@ class NFQITATL:
                 obs = nxt
             steps += n
         self.mapping_env_steps["source" if model is self.source_model else "target"] = steps
-        obs, act, rew, nxt, term = (np.array(v) for v in zip(*rows, strict=True))
-        return (
-            obs.astype(np.float32),
-            act.astype(np.int64),
-            rew.astype(np.float32),
-            nxt.astype(np.float32),
-            term.astype(bool),
-        )
+        cols = [np.array(v) for v in zip(*rows, strict=True)]
+        types = (np.float32, np.int64, np.float32, np.float32, bool)
+        return tuple(col.astype(t) for col, t in zip(cols, types, strict=True))
 
     def fit_mapping(self) -> NFQITATL:
         """Stage 2 (module docstring): random-exploration episodes of both tasks, the state
@@ -479,11 +478,13 @@ class NFQITATL:
         )
         self.f_source.norm.set(s_data[0])
         self.f_target.norm.set(t_obs)
-        fit = dict(updates=c.model_updates, batch=c.model_batch, rng=self._rng)
-        self.model_losses["source"].append(self.f_source.fit(self._opt_source, s_data, **fit))
-        self.model_losses["target"].append(
-            self.f_target.fit(self._opt_target, (t_obs, t_act, t_nxt), **fit)
-        )
+        for role, dyn, opt, data in (
+            ("source", self.f_source, self._opt_source, s_data),
+            ("target", self.f_target, self._opt_target, (t_obs, t_act, t_nxt)),
+        ):
+            self.model_losses[role].append(
+                dyn.fit(opt, data, updates=c.model_updates, batch=c.model_batch, rng=self._rng)
+            )
         tgt = self.target_model
         tgt.data.extend(
             {"obs": t_obs, "act": t_act, "rew": t_rew, "next_obs": t_nxt, "terminated": t_term}
