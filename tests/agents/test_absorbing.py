@@ -159,12 +159,14 @@ def test_absorbing_runs_resume_bit_exactly(demos, tmp_path, kind) -> None:
         assert torch.equal(a, b)
 
 
-def test_the_default_is_the_thesis_reward(demos) -> None:
-    """absorbing=False: the terminal step earns nothing extra (the thesis), so the learned
-    reward is the same whatever the counts say."""
-    agent = DAILGAN("pendulum", demos["pendulum"], "cartpole", config=TINY, seed=0)
-    assert agent.config.absorbing is False
+def test_without_absorbing_states_an_ending_is_worth_nothing(demos) -> None:
+    """absorbing=False (the thesis): the terminal step earns nothing extra, so the learned
+    reward is the same whatever the counts say; ours (the default) is absorbing=True."""
+    assert DAILGAN("pendulum", demos["pendulum"], "cartpole", config=TINY).config.absorbing
+    cfg = {**TINY, "absorbing": False}
+    agent = DAILGAN("pendulum", demos["pendulum"], "cartpole", config=cfg, seed=0)
     ro = agent._roll_out(0)
+    assert ro.terminated.sum() > 0
     before = agent._learned_reward(0, ro)
     agent.terminal_counts.learner = [1e6, 1e6]
     agent._reward_stats.clear()

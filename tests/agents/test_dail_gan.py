@@ -187,7 +187,7 @@ def test_per_row_aligned_sampling_follows_t() -> None:
 
 
 def test_learned_reward_is_softplus_of_the_aligned_logits(demos) -> None:
-    cfg = {**TINY, "normalize_reward": False}
+    cfg = {**TINY, "normalize_reward": False, "absorbing": False}
     agent = DAILGAN("pendulum", demos["pendulum"], "cartpole", config=cfg)
     ro = agent._roll_out(0)
     logits = agent.alignment.logits(ro.flat("inputs"), ro.flat("actions"), 1)
@@ -282,10 +282,11 @@ def test_bad_input_is_refused_before_work(demos, tmp_path) -> None:
 
 
 @pytest.mark.slow
-def test_pendulum_to_cartpole_reaches_the_goal() -> None:
+def test_pendulum_to_cartpole_reaches_the_goal_and_beats_its_control() -> None:
     """Issue 12's Pendulum → CartPole goal (≥ 450 over 20 deterministic episodes) at 100k
-    learner steps, defaults. Not evidence of transfer on its own: on CartPole an untrained
-    D's positive reward reaches it too (docs/agents.md, DAIL-GAN)."""
+    learner steps with the defaults (ours: absorbing states), while the untrained-D control
+    (`disc_updates: 0`, same seed) stays far below: the discriminator, not the reward's
+    sign, makes the difference (docs/agents.md, "Absorbing states")."""
     from dtail.eval import evaluate
 
     demos = collect("pendulum", 20, 1000)
@@ -293,3 +294,8 @@ def test_pendulum_to_cartpole_reaches_the_goal() -> None:
     agent.train(100_000)
     res = evaluate(agent, "cartpole", n_episodes=20, seed=123456)
     assert res.mean_return >= 450
+    control = DAILGAN(
+        "pendulum", demos, "cartpole", config={"eval_every": 0, "disc_updates": 0}, seed=0
+    )
+    control.train(100_000)
+    assert evaluate(control, "cartpole", n_episodes=20, seed=123456).mean_return < 100

@@ -86,7 +86,7 @@ def test_loss_terms_move_the_right_way_in_the_agents_update(demos, lam) -> None:
 
 
 def test_reward_combines_the_two_parts(demos) -> None:
-    agent = _agent(demos, normalize_reward=False, target_weight=0.25)
+    agent = _agent(demos, normalize_reward=False, target_weight=0.25, absorbing=False)
     ro = agent._roll_out(1)
     x, a = ro.flat("inputs"), ro.flat("actions")
     r_align = rewards.from_logits(agent.alignment.logits(x[:, :4], a[:, :1], 1), "gail")
@@ -95,7 +95,7 @@ def test_reward_combines_the_two_parts(demos) -> None:
     assert not np.allclose(r_align, r_t)
     rew = agent._learned_reward(1, ro) - agent._gamma(1) * ro.truncated_value
     np.testing.assert_allclose(rew.reshape(-1), 0.75 * r_align + 0.25 * r_t, rtol=1e-5)
-    literal = _agent(demos, normalize_reward=False, target_weight=0.0)
+    literal = _agent(demos, normalize_reward=False, target_weight=0.0, absorbing=False)
     ro = literal._roll_out(1)
     x, a = ro.flat("inputs"), ro.flat("actions")
     r_align = rewards.from_logits(literal.alignment.logits(x[:, :4], a[:, :1], 1), "gail")

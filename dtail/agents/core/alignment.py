@@ -110,7 +110,7 @@ class AlignmentConfig(AdversarialConfig):
     """Temperature of G's Gumbel-softmax relaxed one-hot (Discrete learner actions)."""
     normalize_reward: bool = True
     """Divide the learned reward by the running std of its discounted return (as GAIL)."""
-    absorbing: bool = False
+    absorbing: bool = True
     """Absorbing states (Kostrikov et al. 2019, DAC): an episode that *terminates* enters an
     absorbing state, and its terminal step earns γ/(1 − γ)·r(ℓ_abs), the absorbing state's
     reward forever. D's logit of that one state is its maximum-likelihood value from the
