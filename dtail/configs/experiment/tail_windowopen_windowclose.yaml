@@ -16,8 +16,8 @@ budget:
   tail_timesteps: 600000
   ppo_source_timesteps: 300000   # as in dtail_windowopen_windowclose
   ppo_target_timesteps: 300000
-  nfqi_source_iterations: 40     # NFQI + TA-TL (one 500-step episode per iteration); not tuned
-  nfqi_target_iterations: 40
+  nfqi_source_iterations: 150    # NFQI + TA-TL (one 500-step episode per iteration): seed 0
+  nfqi_target_iterations: 150    # 65 % target success in 332 s (40 + 40: 0 %); docs/baselines.md
 # NFQI + TA-TL on Box(4): 3 levels → the axes set of 9 actions (stand still, ±1 along x, y, z,
 # gripper open / close); Meta-World rewards (0–10 per step) × 0.1
 nfqi_tatl:
