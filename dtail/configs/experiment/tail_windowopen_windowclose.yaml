@@ -13,7 +13,7 @@ demos:
   source_expert: {kind: scripted}
   target_expert: {kind: scripted}
 budget:
-  tail_timesteps: 600000
+  tail_timesteps: 300000   # measured (docs/agents.md, TAIL-GAN): 100 % at 300k, seed 0
   ppo_source_timesteps: 300000   # as in dtail_windowopen_windowclose
   ppo_target_timesteps: 300000
   nfqi_source_iterations: 150    # NFQI + TA-TL (one 500-step episode per iteration): seed 0
@@ -26,3 +26,8 @@ nfqi_tatl:
   target: {action_levels: 3, reward_scale: 0.1, gamma: 0.99, episodes_per_iteration: 1,
            warmup_episodes: 0}
   mapping_episodes: 5
+# TAIL-GAN on Meta-World: PPO with GAIL's chapter-5 step settings (as dtail_windowopen_
+# windowclose's task_settings). With the preset's TRPO it reached 0 % at 200k and 600k steps
+# (runs/ch4w); with these, 100 % at 300k (seed 0, docs/agents.md). The literal preset keeps
+# the thesis's settings.
+tail_agent: {learner: ppo, n_epochs: 5, target_kl: 0.01, n_steps: 200}
