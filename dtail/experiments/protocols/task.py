@@ -223,6 +223,12 @@ def _nfqi_tatl(run: TaskRun) -> dict[str, Any]:
         mapping_objective=[model.mapping_curve[0], model.mapping_curve[-1]],
         iterations={"source": n_source, "target": n_target},
         reward="true env reward (RL transfer baseline)",
+        selection=(
+            "best_return: the target Q whose own training episodes scored best (the true "
+            "reward NFQI learns from; no evaluation episode is read)"
+            if config.target.get("selection") == "best_return"
+            else "final"
+        ),
         config=config.to_dict(),
     )
 
