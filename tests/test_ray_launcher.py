@@ -216,6 +216,21 @@ def test_two_job_sweep_on_a_local_ray_head_aggregates_both_seeds(tmp_path) -> No
         bc = aggregated["experiments"]["dtail_pendulum_cartpole"]["BC"]
         assert bc["seeds"] == [0, 1]
         assert bc["metrics"]["target_after.success_pct"]["n"] == 2
+        # a job that exits (dtail's config check) ends the sweep with its message, as locally
+        bad = [*_tiny_sweep(tmp_path, tmp_path / "bad"), 'methods=["Nope"]']
+        start = time.monotonic()
+        proc = subprocess.run(
+            bad,
+            cwd=tmp_path,
+            env=_env(RAY_ADDRESS=f"127.0.0.1:{port}"),
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        assert proc.returncode != 0
+        assert "methods has unknown methods ['Nope']" in proc.stderr
+        assert "WorkerCrashedError" not in proc.stderr
+        assert time.monotonic() - start < 60
     finally:
         _stop_head(head)
         shutil.rmtree(temp_dir, ignore_errors=True)

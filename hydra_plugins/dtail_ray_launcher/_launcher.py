@@ -16,6 +16,7 @@ import logging
 import os
 import socket
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 from urllib.parse import urlsplit
@@ -95,6 +96,13 @@ def check_reachable(address: str, timeout_s: float) -> None:
         ) from None
 
 
+@dataclass(frozen=True)
+class _JobExit:
+    """A job that called `sys.exit` (dtail's config errors do): its exit code or message."""
+
+    code: Any
+
+
 def _run_one(
     hydra_context: HydraContext,
     sweep_config: DictConfig,
@@ -102,8 +110,10 @@ def _run_one(
     singleton_state: dict[Any, Any],
     env: dict[str, str],
     cwd: str | None,
-) -> JobReturn:
-    """Body of one Ray task: one Hydra job, run as the basic launcher runs it."""
+) -> JobReturn | _JobExit:
+    """Body of one Ray task: one Hydra job, run as the basic launcher runs it. A `SystemExit`
+    is returned, not raised: raised, it would end the Ray worker, which Ray retries and then
+    reports as a crash, losing the message."""
     from hydra.core.hydra_config import HydraConfig
     from hydra.core.singleton import Singleton
     from hydra.core.utils import run_job, setup_globals
@@ -124,6 +134,8 @@ def _run_one(
             job_dir_key="hydra.sweep.dir",
             job_subdir_key="hydra.sweep.subdir",
         )
+    except SystemExit as exit_:
+        return _JobExit(exit_.code)
     finally:  # Ray reuses its worker processes
         os.chdir(saved_cwd)
         for k, v in saved_env.items():
@@ -268,6 +280,9 @@ class RayLauncher(Launcher):
             if self.shutdown:
                 ray.shutdown()
         configure_log(self.config.hydra.hydra_logging, self.config.hydra.verbose)
-        for run in runs:
+        for i, run in enumerate(runs):
+            if isinstance(run, _JobExit):  # as the basic launcher: the sweep exits with it
+                log.error(f"job #{initial_job_idx + i} exited: {run.code}")
+                raise SystemExit(run.code)
             assert isinstance(run, JobReturn)
         return runs
