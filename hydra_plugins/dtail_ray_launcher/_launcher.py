@@ -261,7 +261,7 @@ class RayLauncher(Launcher):
                     self.config, list(overrides)
                 )
                 with open_dict(sweep_config):
-                    # resolved here: `${now:...}` on a worker would name another folder
+                    # absolute: a relative folder would be taken from the worker's cwd
                     sweep_config.hydra.sweep.dir = str(sweep_dir)
                     sweep_config.hydra.job.id = f"ray_{idx}"
                     sweep_config.hydra.job.num = idx
