@@ -119,6 +119,8 @@ def test_unreachable_or_malformed_address_fails_fast_naming_it() -> None:
         check_reachable("just-a-host", timeout_s=0.5)
     with pytest.raises(RayLauncherError, match="connect_timeout_s"):
         RayLauncher(connect_timeout_s=0)
+    with pytest.raises(RayLauncherError, match="init_timeout_s"):
+        RayLauncher(init_timeout_s=-1)
 
 
 def test_sweep_against_an_unreachable_ray_address_exits_naming_it(tmp_path) -> None:
@@ -138,6 +140,29 @@ def test_sweep_against_an_unreachable_ray_address_exits_naming_it(tmp_path) -> N
     assert f"cannot reach the Ray cluster at '127.0.0.1:{port}'" in proc.stderr + proc.stdout
     assert time.monotonic() - start < 60
     assert not list((tmp_path / "sweep").rglob("result.json"))
+
+
+def test_sweep_against_an_address_that_is_no_ray_head_times_out(tmp_path) -> None:
+    pytest.importorskip("ray")
+    with socket.socket() as server:  # accepts TCP connections, never speaks Ray's protocol
+        server.bind(("127.0.0.1", 0))
+        server.listen(16)
+        address = f"127.0.0.1:{server.getsockname()[1]}"
+        cmd = [*_tiny_sweep(tmp_path, tmp_path / "sweep"), "hydra.launcher.init_timeout_s=4"]
+        start = time.monotonic()
+        proc = subprocess.run(
+            cmd,
+            cwd=tmp_path,
+            env=_env(RAY_ADDRESS=address),
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+    assert proc.returncode != 0
+    assert f"the Ray cluster at '{address}' did not accept the connection within 4 s" in (
+        proc.stderr
+    )
+    assert time.monotonic() - start < 60
 
 
 def _start_head(temp_dir: Path, port: int, log: Path) -> subprocess.Popen:

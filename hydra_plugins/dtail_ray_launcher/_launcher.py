@@ -15,6 +15,7 @@ from __future__ import annotations
 import logging
 import os
 import socket
+import threading
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -162,6 +163,8 @@ class RayLauncher(Launcher):
         address: ``host:port`` of a running head (``ray start --head``), ``ray://host:port``
             (Ray Client), ``auto``, or ``local``; ``None``: ``$RAY_ADDRESS``, else local.
         connect_timeout_s: how long to wait for the address to answer before failing.
+        init_timeout_s: how long ``ray.init`` may take (an address that answers but is no
+            Ray cluster would otherwise keep it retrying for minutes).
         init: extra ``ray.init`` keyword arguments (``runtime_env``, ``num_cpus`` of a local
             Ray, ...).
         remote: ``ray.remote`` options of each job (``num_cpus``, ``memory``, ...).
@@ -177,18 +180,22 @@ class RayLauncher(Launcher):
         *,
         address: str | None = None,
         connect_timeout_s: float = 15.0,
+        init_timeout_s: float = 120.0,
         init: Mapping[str, Any] | None = None,
         remote: Mapping[str, Any] | None = None,
         env_vars: Sequence[str] = (),
         chdir_to_client_cwd: bool = True,
         shutdown: bool = True,
     ) -> None:
-        if not connect_timeout_s > 0:
-            raise RayLauncherError(
-                f"hydra.launcher.connect_timeout_s must be > 0, got {connect_timeout_s!r}"
-            )
+        for name, value in (
+            ("connect_timeout_s", connect_timeout_s),
+            ("init_timeout_s", init_timeout_s),
+        ):
+            if not value > 0:
+                raise RayLauncherError(f"hydra.launcher.{name} must be > 0, got {value!r}")
         self.address = address
         self.connect_timeout_s = float(connect_timeout_s)
+        self.init_timeout_s = float(init_timeout_s)
         self.init = _plain(init)
         self.remote = _plain(remote)
         self.env_vars = [str(v) for v in env_vars]
@@ -224,10 +231,28 @@ class RayLauncher(Launcher):
             check_reachable(address, self.connect_timeout_s)
             log.info(f"Connecting to the Ray cluster at {address}")
         kwargs.setdefault("log_to_driver", True)
-        try:
-            ray.init(address=address, **kwargs)
-        except (ConnectionError, TimeoutError, RuntimeError) as err:
-            where = f"at {address!r}" if address else "(local)"
+        where = f"at {address!r}" if address else "(local)"
+        outcome: list[BaseException | None] = []
+
+        def init() -> None:
+            try:
+                ray.init(address=address, **kwargs)
+                outcome.append(None)
+            except BaseException as err:
+                outcome.append(err)
+
+        # in a daemon thread: ray.init has no overall timeout of its own
+        thread = threading.Thread(target=init, name="dtail-ray-init", daemon=True)
+        thread.start()
+        thread.join(self.init_timeout_s)
+        if thread.is_alive():
+            raise RayLauncherError(
+                f"the Ray cluster {where} did not accept the connection within "
+                f"{self.init_timeout_s:g} s (hydra.launcher.init_timeout_s): is a Ray head "
+                "(`ray start --head`) of the same Ray and Python versions listening there?"
+            )
+        if outcome and outcome[0] is not None:
+            err = outcome[0]
             raise RayLauncherError(f"cannot connect to the Ray cluster {where}: {err}") from err
 
     def launch(

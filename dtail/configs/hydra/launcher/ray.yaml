@@ -6,6 +6,9 @@ _target_: hydra_plugins.dtail_ray_launcher._launcher.RayLauncher
 address: null
 # fail, naming the address, when it does not answer within this many seconds
 connect_timeout_s: 15
+# fail when ray.init has not connected within this many seconds (an address that answers
+# but is no Ray head would keep it retrying)
+init_timeout_s: 120
 # extra ray.init arguments, e.g. runtime_env: {pip: [/shared/dtail-0.1.0-cp311-abi3-....whl]}
 init: {}
 # ray.remote options of each job (each job is one Ray task)
