@@ -225,7 +225,7 @@ class RayLauncher(Launcher):
         kwargs.pop("address", None)
         if address is None:
             log.info("No Ray address (hydra.launcher.address, RAY_ADDRESS): starting a local Ray")
-            if "RAY_ADDRESS" in os.environ:  # set but empty or 'local'
+            if "RAY_ADDRESS" in os.environ:  # empty or "local": ray.init would read it
                 os.environ.pop("RAY_ADDRESS")
         else:
             check_reachable(address, self.connect_timeout_s)
