@@ -48,6 +48,12 @@ def v3_env_names() -> dict[str, str]:
     }
 
 
+#: The seed of metaworld's draw of a task's 50 goals for envs built without a seed. Before
+#: 2026-12-16 those envs drew their goals from fresh entropy, so two envs of one task, and two
+#: runs of one seed, saw different goals (window positions within a few cm).
+GOALS_SEED = 0
+
+
 class MT1TaskSampling(gym.Wrapper[Any, Any, Any, Any]):
     """Picks a Meta-World task (goal) at every reset and declares the true observation space.
 
@@ -85,12 +91,14 @@ def make_mt1_env(env_name: str, seed: int | None = None, **kwargs: Any) -> gym.E
     Args:
         env_name: metaworld v3 name, e.g. ``"window-open-v3"``.
         seed: seeds metaworld's draw of the 50 goals (``MT1(env_name, seed=seed)``) and the
-            env's ``np_random``; ``None`` draws both from fresh entropy / numpy's global state.
+            env's ``np_random``; ``None``: the goals of `GOALS_SEED` (so that every env built
+            without a seed is the same task, and ``reset(seed=s)`` the same episode) and an
+            unseeded ``np_random`` until the first seeded reset.
         **kwargs: passed to the task class (``render_mode``, ``camera_name``, ``width``, …).
     """
     import metaworld
 
-    benchmark = metaworld.MT1(env_name, seed=seed)
+    benchmark = metaworld.MT1(env_name, seed=GOALS_SEED if seed is None else seed)
     env = benchmark.train_classes[env_name](**kwargs)
     if seed is not None:
         env.np_random, _ = seeding.np_random(seed)
