@@ -14,9 +14,12 @@ results.md (Table 3.3's column of this experiment).
 Methods (`dtail.experiments.protocols.registry`):
 - ``DAIL-GAN`` / ``DAIL-GAN (thesis)``: `dtail.agents.DAILGAN` with `dail_agent` /
   `dail_thesis_agent` for `budget.dail_timesteps` env steps;
-- ``DAIL-GAN (untrained D)``: the control — `dail_agent` with ``disc_updates: 0``, so the
-  reward is a near-constant softplus(ℓ) > 0: on CartPole it pays for surviving and reaches
-  500 with no transfer at all (docs/agents.md); a DAIL-GAN row is worth what it adds over it;
+- ``DAIL-GAN (untrained D)``: the control — `dail_agent` with ``disc_updates: 0``: a
+  near-constant reward and an absorbing-state logit of 0 (without absorbing states its
+  softplus(ℓ) > 0 alone reaches 500 on CartPole; docs/agents.md);
+- ``DAIL-GAN (ending only)``: the second control — `dail_agent` with ``train_networks:
+  false``: F, G, D at init while the absorbing-state logit learns whether the expert's
+  episodes end; a DAIL-GAN row is worth what it adds over both controls;
 - ``GAIL`` / ``BC``: the expert-domain demonstrations imitated in the learner domain as if
   they were its own — only where both domains have the same observation and action spaces
   (e.g. Door → Door with friction 4); refused before any work otherwise;

@@ -17,7 +17,9 @@ Methods (`dtail.experiments.protocols.registry`):
   start with `tail_agent` / `tail_literal_agent` (the literal reading of Algorithm 3:
   source-likeness reward only) for `budget.tail_timesteps` env steps;
 - ``TAIL-GAN (untrained D)``: the control — `tail_agent` with ``disc_updates: 0`` (a
-  near-constant positive reward: on CartPole it survives without using the demonstrations);
+  near-constant reward, the absorbing-state logits 0);
+- ``TAIL-GAN (ending only)``: `tail_agent` with ``train_networks: false`` (no network
+  trained; the absorbing-state logits learn whether the demonstrations' episodes end);
 - ``PPO + fine-tuning``: `dtail.baselines.PPOFineTune` on the true reward, source then
   target (`budget.ppo_source_timesteps`, `budget.ppo_target_timesteps`; Box actions only);
 - ``BC``: behaviour cloning on the target demonstrations alone;
@@ -84,8 +86,8 @@ class TaskRun(ProtocolRun):
 
 
 #: The control row's change to `tail_agent`: no discriminator is ever updated, so the reward
-#: is a near-constant positive one that pays for surviving (CartPole), whatever the
-#: demonstrations say.
+#: is a near-constant one (and the absorbing state's logits 0), whatever the demonstrations
+#: say.
 UNTRAINED_D: dict[str, Any] = {"disc_updates": 0}
 #: The second control's change to `tail_agent` (with `absorbing: true`): no network trained,
 #: only the absorbing state's counts accrue (whether the demonstrations' episodes end).
