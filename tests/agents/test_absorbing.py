@@ -50,6 +50,7 @@ def test_reward_kinds_have_their_signs() -> None:
 
 def test_absorbing_logit_is_the_log_ratio_of_termination_rates() -> None:
     assert absorbing_logit(0, 0, 0, 0) == 0.0  # no data: D can't tell
+    assert absorbing_logit(0, 15_000, 0, 300_000) == 0.0  # no side ever ended (Meta-World)
     assert absorbing_logit(10, 1000, 10, 1000) == pytest.approx(0.0)
     # an expert that never terminates against a learner that ends every 20 steps
     ell = absorbing_logit(0, 4000, 200, 4000)

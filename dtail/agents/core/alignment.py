@@ -140,7 +140,10 @@ def absorbing_logit(
 ) -> float:
     """ℓ_abs = log(p_E / p_L): D's maximum-likelihood logit of the absorbing state, one point
     met `terminal` times per `steps` transitions by each side, with p = (terminal + ½) /
-    (steps + 1) (Jeffreys smoothing: no counts at all give ℓ_abs = 0, D's "can't tell")."""
+    (steps + 1) (Jeffreys smoothing); 0, D's "can't tell", while neither side has ever
+    terminated (else the smoothing alone would read the two sample sizes as rates)."""
+    if expert_terminal == 0 and learner_terminal == 0:
+        return 0.0
     p_e = (expert_terminal + 0.5) / (expert_steps + 1.0)
     p_l = (learner_terminal + 0.5) / (learner_steps + 1.0)
     return float(np.log(p_e) - np.log(p_l))
