@@ -62,6 +62,7 @@ from dtail.agents.core.checkpoint import (
     write_checkpoint,
 )
 from dtail.agents.core.config import ConfigDict
+from dtail.agents.core.networks import build_mlp
 from dtail.agents.core.tasks import TaskSlot, as_task_ref
 from dtail.baselines.alignment_tasks import AlignmentSet, AlignmentTask, alignment_set
 from dtail.data import Demonstrations
@@ -155,15 +156,6 @@ def domain_name(task: Any) -> str:
     return as_task_ref(task).name
 
 
-def _mlp(n_in: int, hidden: Sequence[int], n_out: int) -> nn.Sequential:
-    layers: list[nn.Module] = []
-    for h in hidden:
-        layers += [nn.Linear(n_in, h), nn.Tanh()]
-        n_in = h
-    layers.append(nn.Linear(n_in, n_out))
-    return nn.Sequential(*layers)
-
-
 def _hard(logits: torch.Tensor) -> torch.Tensor:
     """Straight-through one-hot: the argmax forward, the softmax's gradient backward."""
     soft = logits.softmax(-1)
@@ -178,7 +170,7 @@ class _Policy(nn.Module):
     def __init__(self, n_in: int, hidden: Sequence[int], n_act: int, discrete: bool) -> None:
         super().__init__()
         self.discrete = discrete
-        self.net = _mlp(n_in, hidden, n_act)
+        self.net = build_mlp(n_in, hidden, n_act)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.net(x)
@@ -279,12 +271,12 @@ class GAMAPA:
         ax, ay = self.x_slot.act_dim, self.y_slot.act_dim
         torch.manual_seed(seed)
         self._rng = np.random.default_rng(seed)
-        self.f = _mlp(ny, c.state_map_hidden, nx)
-        self.g = _mlp(ax, c.action_map_hidden, ay)
+        self.f = build_mlp(ny, c.state_map_hidden, nx)
+        self.g = build_mlp(ax, c.action_map_hidden, ay)
         self.pi_align = _Policy(nx + self.K, c.hidden, ax, self.x_slot.discrete)
-        self.p_x = _mlp(nx + ax, c.hidden, nx)
-        self.p_y = _mlp(ny + ay, c.hidden, ny)
-        self.disc = _mlp(2 * nx + ax, c.hidden, self.K)
+        self.p_x = build_mlp(nx + ax, c.hidden, nx)
+        self.p_y = build_mlp(ny + ay, c.hidden, ny)
+        self.disc = build_mlp(2 * nx + ax, c.hidden, self.K)
         self.pi_target = _Policy(nx, c.hidden, ax, self.x_slot.discrete)
         self.target_stats = (torch.zeros(nx), torch.ones(nx))
         self.target_demos: Demonstrations | None = None

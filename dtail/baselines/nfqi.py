@@ -50,23 +50,13 @@ from dtail.agents.core import as_task_ref
 from dtail.agents.core.base import check_agent_seed
 from dtail.agents.core.checkpoint import read_checkpoint, require_keys, restoring, write_checkpoint
 from dtail.agents.core.config import ConfigDict
+from dtail.agents.core.networks import build_mlp
 
-__all__ = ["NFQI", "ActionGrid", "NFQIConfig", "discretization_problem", "mlp"]
+__all__ = ["NFQI", "ActionGrid", "NFQIConfig", "discretization_problem"]
 
 _FORMAT = "dtail.NFQI"
 _MULTI_DIM = ("auto", "grid", "axes")
 _SELECTIONS = ("final", "best_return")
-
-
-def mlp(n_in: int, n_out: int, hidden: tuple[int, ...], activation: str) -> nn.Sequential:
-    """A plain MLP (``relu`` or ``tanh`` hidden layers, linear output)."""
-    act = {"relu": nn.ReLU, "tanh": nn.Tanh}[activation]
-    layers: list[nn.Module] = []
-    for h in hidden:
-        layers += [nn.Linear(n_in, h), act()]
-        n_in = h
-    layers.append(nn.Linear(n_in, n_out))
-    return nn.Sequential(*layers)
 
 
 def discretization_problem(space: gym.Space[Any]) -> str | None:
@@ -335,7 +325,7 @@ class NFQI:
             raise ValueError(f"{self.ref.name}: {e}") from e
         torch.manual_seed(seed)
         self._rng = np.random.default_rng(seed)
-        self.q = mlp(self.n_obs, self.grid.n, c.q_hidden, c.activation)
+        self.q = build_mlp(self.n_obs, c.q_hidden, self.grid.n, activation=c.activation)
         self.optimizer = torch.optim.Adam(self.q.parameters(), lr=c.lr)
         self.data = _Data(self.n_obs, c.max_dataset)
         self.obs_mean: np.ndarray | None = None

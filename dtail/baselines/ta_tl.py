@@ -49,7 +49,8 @@ from torch import nn
 from dtail.agents.core.base import check_agent_seed
 from dtail.agents.core.checkpoint import read_checkpoint, require_keys, restoring, write_checkpoint
 from dtail.agents.core.config import ConfigDict
-from dtail.baselines.nfqi import NFQI, ActionGrid, NFQIConfig, discretization_problem, mlp
+from dtail.agents.core.networks import build_mlp
+from dtail.baselines.nfqi import NFQI, ActionGrid, NFQIConfig, discretization_problem
 
 __all__ = [
     "NFQITATL",
@@ -215,8 +216,8 @@ class StateAlignment(nn.Module):
     def __init__(self, n_source: int, n_target: int, hidden: tuple[int, ...] = ()) -> None:
         super().__init__()
         self.norm_s, self.norm_t = _Norm(n_source), _Norm(n_target)
-        self.chi_net = mlp(n_target, n_source, hidden, "tanh")
-        self.psi_net = mlp(n_source, n_target, hidden, "tanh")
+        self.chi_net = build_mlp(n_target, hidden, n_source, activation="tanh")
+        self.psi_net = build_mlp(n_source, hidden, n_target, activation="tanh")
 
     def chi(self, s_t: Any) -> np.ndarray:
         """χ(s_T) in source units (numpy in, numpy out; one state or a batch)."""
@@ -328,7 +329,7 @@ class _Dynamics(nn.Module):
         self.grid = grid
         self.norm = _Norm(n_obs)
         n_act = grid.n if grid.discrete else grid.actions.shape[1]
-        self.net = mlp(n_obs + n_act, n_obs, hidden, "relu")
+        self.net = build_mlp(n_obs + n_act, hidden, n_obs, activation="relu")
 
     def _inputs(self, obs: torch.Tensor, act: np.ndarray) -> torch.Tensor:
         return torch.cat([self.norm.fwd(obs), torch.as_tensor(self.grid.features(act))], 1)
