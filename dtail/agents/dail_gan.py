@@ -37,7 +37,6 @@ from dtail.agents.core.alignment import (
     DomainSpec,
     TerminalCounts,
     aligned_batch,
-    with_absorbing,
 )
 from dtail.agents.core.checkpoint import demos_bytes, demos_from_bytes
 from dtail.agents.core.rollout import Rollout
@@ -221,15 +220,10 @@ class DAILGAN(AdversarialAgent):
         logits = self.alignment.logits(ro.flat("inputs"), ro.flat("actions"), 1)
         kind: Any = self.config.reward_kind  # "gail" | "airl" | "logd", checked by the config
         rew = rewards.from_logits(logits, kind).reshape(ro.inputs.shape[:2])
-        scale = 1.0
-        if self.config.normalize_reward:
-            rew = self._normalized(c, rew, ro.episode_starts)
-            scale = self._reward_scale(c)
-        gamma = self._gamma(c)
+        r_abs = None
         if self.config.absorbing:
-            r_abs = rewards.from_logits(np.float32([self.terminal_counts.logit()]), kind)[0]
-            rew = with_absorbing(rew, ro, float(r_abs), gamma=gamma, scale=scale)
-        return rew + gamma * ro.truncated_value
+            r_abs = float(rewards.from_logits(np.float32([self.terminal_counts.logit()]), kind)[0])
+        return self._shaped(c, rew, ro, absorbing_reward=r_abs)
 
     # -- training ---------------------------------------------------------------------------
 

@@ -36,7 +36,6 @@ from dtail.agents.core.alignment import (
     DomainSpec,
     TerminalCounts,
     aligned_batch,
-    with_absorbing,
 )
 from dtail.agents.core.rollout import Rollout
 from dtail.agents.core.tasks import TaskSlot
@@ -253,19 +252,14 @@ class TAILGAN(AdversarialAgent):
         r_align, r_target = self._rewards(ro)
         rew = r_align if r_target is None else (1.0 - beta) * r_align + beta * r_target
         rew = rew.astype(np.float32).reshape(ro.inputs.shape[:2])
-        scale = 1.0
-        if cfg.normalize_reward:
-            rew = self._normalized(c, rew, ro.episode_starts)
-            scale = self._reward_scale(c)
-        gamma = self._gamma(c)
+        r_abs = None
         if cfg.absorbing:
             kind: Any = cfg.reward_kind
             counts = self.terminal_counts
             ells = np.float32([counts.logit(SOURCE), counts.logit(TARGET)])
             r_src, r_tgt = (float(r) for r in rewards.from_logits(ells, kind))
             r_abs = r_src if beta == 0 else (1.0 - beta) * r_src + beta * r_tgt
-            rew = with_absorbing(rew, ro, r_abs, gamma=gamma, scale=scale)
-        return rew + gamma * ro.truncated_value
+        return self._shaped(c, rew, ro, absorbing_reward=r_abs)
 
     # -- training ---------------------------------------------------------------------------
 

@@ -12,7 +12,8 @@ from controllers import collect
 
 from dtail import rewards
 from dtail.agents import DAILGAN, TAILGAN
-from dtail.agents.core.alignment import absorbing_logit, with_absorbing
+from dtail.agents.core.alignment import absorbing_logit
+from dtail.agents.core.rollout import with_absorbing
 
 TINY = dict(
     n_envs=2,

@@ -140,9 +140,10 @@ def absorbing_logit(
 ) -> float:
     """ℓ_abs = log(p_E / p_L): D's maximum-likelihood logit of the absorbing state, one point
     met `terminal` times per `steps` transitions by each side, with p = (terminal + ½) /
-    (steps + 1) (Jeffreys smoothing); 0, D's "can't tell", while neither side has ever
-    terminated (else the smoothing alone would read the two sample sizes as rates)."""
-    if expert_terminal == 0 and learner_terminal == 0:
+    (steps + 1) (Jeffreys smoothing); 0, D's "can't tell" (an untrained D's logits are near
+    0), until D has seen a learner transition and while neither side has ever terminated
+    (else the smoothing alone would read the two sample sizes as rates)."""
+    if learner_steps == 0 or (expert_terminal == 0 and learner_terminal == 0):
         return 0.0
     p_e = (expert_terminal + 0.5) / (expert_steps + 1.0)
     p_l = (learner_terminal + 0.5) / (learner_steps + 1.0)
@@ -171,10 +172,7 @@ class TerminalCounts:
         self.learner[1] += float(ro.n_transitions)
 
     def logit(self, expert: int = 0) -> float:
-        """ℓ_abs of discriminator `expert` (`absorbing_logit`); 0 (D can't tell, as an
-        untrained D's logits are near 0) until D has trained on a learner rollout."""
-        if self.learner[1] == 0:
-            return 0.0
+        """ℓ_abs of discriminator `expert` (`absorbing_logit`)."""
         return absorbing_logit(*self.experts[expert], *self.learner)
 
     def state(self) -> dict[str, list[float]]:
@@ -185,15 +183,6 @@ class TerminalCounts:
         """Restores `state` (None: a checkpoint from before absorbing states; counts stay)."""
         if state is not None:
             self.learner = [float(x) for x in state["learner"]]
-
-
-def with_absorbing(
-    rew: np.ndarray, ro: Rollout, r_abs: float, *, gamma: float, scale: float = 1.0
-) -> np.ndarray:
-    """`rew` `(n_steps, n_envs)` with each terminal step's absorbing-state value added:
-    γ/(1 − γ)·r_abs, times `scale` (the reward normalization's factor, so that the
-    absorbing state is paid in the same units as the steps)."""
-    return rew + ro.terminated * np.float32(scale * r_abs * gamma / (1.0 - gamma))
 
 
 def gumbel_noise(rng: np.random.Generator, n: int, k: int) -> np.ndarray:

@@ -47,7 +47,7 @@ from dtail.agents.core.device import DEVICES, is_device_name, resolve_device, te
 from dtail.agents.core.discriminator import Discriminators
 from dtail.agents.core.learners import PPOStats, adam, ppo_update, trpo_update
 from dtail.agents.core.policy import Policy, PolicyPredictor
-from dtail.agents.core.rollout import Rollout, collect_rollout
+from dtail.agents.core.rollout import Rollout, collect_rollout, with_absorbing
 from dtail.agents.core.tasks import TaskSet, TaskSlot
 from dtail.data import Demonstrations, ReplayBuffer
 from dtail.eval.seeds import CURVE_BASE_SEED_OFFSET, EVAL_SEEDS_PER_RUN
@@ -548,10 +548,23 @@ class AdversarialAgent(PolicyPredictor):
         x, a = ro.flat("inputs"), ro.flat("actions")
         disc = self.discriminators
         rew = disc.reward(disc.inputs(x, a, c), c, self.config.reward_kind)
-        rew = rew.reshape(ro.inputs.shape[:2])
+        return self._shaped(c, rew.reshape(ro.inputs.shape[:2]), ro)
+
+    def _shaped(
+        self, c: int, rew: np.ndarray, ro: Rollout, *, absorbing_reward: float | None = None
+    ) -> np.ndarray:
+        """The end of step 3 for task c's learned rewards `(n_steps, n_envs)`: normalized
+        (`normalize_reward`), each terminal step given the absorbing state's value when
+        `absorbing_reward` is given (`with_absorbing`, in the normalized units), and γ·V of
+        the final state added where an episode was truncated."""
+        scale = 1.0
         if self.config.normalize_reward:
             rew = self._normalized(c, rew, ro.episode_starts)
-        return rew + self._gamma(c) * ro.truncated_value
+            scale = float(1.0 / np.sqrt(self._reward_stats[c]["var"] + 1e-8))
+        gamma = self._gamma(c)
+        if absorbing_reward is not None:
+            rew = with_absorbing(rew, ro, absorbing_reward, gamma=gamma, scale=scale)
+        return rew + gamma * ro.truncated_value
 
     def _normalized(self, c: int, rew: np.ndarray, starts: np.ndarray) -> np.ndarray:
         """`rew` over the running std of the discounted return of task c's envs."""
@@ -570,11 +583,6 @@ class AdversarialAgent(PolicyPredictor):
         st["mean"] += delta * n / total
         st["var"], st["count"] = m2 / total, total
         return (rew / np.sqrt(st["var"] + 1e-8)).astype(np.float32)
-
-    def _reward_scale(self, c: int) -> float:
-        """1 / the std `_normalized` divides task c's learned rewards by now."""
-        st = self._reward_stats.get(c)
-        return 1.0 if st is None else float(1.0 / np.sqrt(st["var"] + 1e-8))
 
     def _advantages(self, c: int, ro: Rollout, rew: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """4. GAE advantages and returns (Rust)."""

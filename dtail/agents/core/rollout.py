@@ -9,7 +9,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-__all__ = ["Rollout", "collect_rollout"]
+__all__ = ["Rollout", "collect_rollout", "with_absorbing"]
 
 
 @dataclass
@@ -127,3 +127,12 @@ def collect_rollout(
         episode_returns=returns,
         episode_successes=successes,
     )
+
+
+def with_absorbing(
+    rew: np.ndarray, ro: Rollout, r_abs: float, *, gamma: float, scale: float = 1.0
+) -> np.ndarray:
+    """`rew` `(n_steps, n_envs)` with each terminal step's absorbing-state value added:
+    γ/(1 − γ)·r_abs, times `scale` (the reward normalization's factor, so that the
+    absorbing state is paid in the same units as the steps)."""
+    return rew + ro.terminated * np.float32(scale * r_abs * gamma / (1.0 - gamma))
