@@ -8,7 +8,10 @@ On the adversarial core (`dtail.agents.core`), DTAIL-GAN adds:
   step 6 of the core's iteration (`_auxiliary_update`);
 - optional one generator G per task on the shared E (`task_heads`);
 - `adapt`: from the source-trained agent, a repetition schedule decides at every
-  iteration whether to review the source task or learn the target task;
+  iteration whether to review the source task or learn the target task; called again and
+  again (tasks 2, 3, …) it adds one task per call and a review selector
+  (`dtail.adaptation.continual`) picks which earlier task to review (continual adaptation,
+  docs/continual.md);
 - optional distillation toward the actor frozen when adaptation began (`distill_weight`).
 """
 
@@ -25,15 +28,30 @@ import torch
 from torch import nn
 
 from dtail import losses
+from dtail.adaptation.continual import ReviewSelector, UniformReview
 from dtail.adaptation.schedules import Schedule
 from dtail.agents.core import AdversarialAgent, AdversarialConfig, TaskSlot, as_task_ref
+from dtail.agents.core.base import Phase
+from dtail.agents.core.callbacks import demo_action_error
 from dtail.agents.core.device import tensor
 from dtail.agents.core.learners import adam
 from dtail.agents.core.policy import state_copy
 from dtail.data import Demonstrations
 from dtail.features import mlp_forward
 
-__all__ = ["DTAILGAN", "DTAILGANConfig"]
+__all__ = ["DTAILGAN", "DTAILGANConfig", "adapt_phase"]
+
+RETENTION_PROBE_PAIRS = 2048
+"""Demonstration pairs per earlier task on which a `LowestRetention` selector's action error
+is measured (a fixed, seeded subset; all pairs when a task has fewer)."""
+
+
+def adapt_phase(k: int) -> str:
+    """The phase name of the adaptation to task k: "adapt" for the first target (k = 1,
+    the two-task protocol), "adapt<k>" for later ones."""
+    if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+        raise ValueError(f"k must be an int >= 1 (task 0 is trained by train()), got {k!r}")
+    return "adapt" if k == 1 else f"adapt{k}"
 
 
 @dataclass
@@ -67,8 +85,8 @@ class DTAILGANConfig(AdversarialConfig):
     distill_batch_size: int = 256
     """Source states per PPO minibatch for the distillation term."""
     task_heads: bool = False
-    """One generator G per task (a new task's G starts as a copy of the source's) on the
-    shared embedding E, instead of one G for all tasks (the thesis)."""
+    """One generator G per task (a new task's G starts as a copy of the latest task's) on
+    the shared embedding E, instead of one G for all tasks (the thesis)."""
     aux_steps: int = 4
     """Minibatches of the auxiliary step (contrastive / generator / BC) per iteration."""
     aux_batch_size: int = 256
@@ -146,15 +164,31 @@ class DTAILGAN(AdversarialAgent):
         self.schedule_state: dict[str, Any] | None = None
         # distillation: source states and the actor frozen when adaptation began
         self.anchor: dict[str, Any] | None = None
-        # built from `anchor` on first use: the frozen actor and the noise scale
-        self._teacher: tuple[nn.Sequential, np.ndarray] | None = None
+        # built from `anchor` on first use: per earlier task, the frozen actor and the noise
+        # scale
+        self._teacher: list[tuple[nn.Sequential, np.ndarray]] | None = None
 
     # -- the networks, by their DTAIL names ------------------------------------------------
 
     @property
     def target(self) -> TaskSlot | None:
-        """The target task's slot (after `adapt`)."""
+        """The first target task's slot (after `adapt`)."""
         return self.tasks[1] if len(self.tasks) > 1 else None
+
+    @property
+    def latest(self) -> TaskSlot:
+        """The task added last (the one the current adaptation learns)."""
+        return self.tasks[len(self.tasks) - 1]
+
+    def reviews_per_phase(self) -> dict[str, list[int]]:
+        """Per adaptation phase, the iterations spent reviewing each earlier task (the
+        phase's last task is the one it learned and is left out)."""
+        out = {}
+        for k in range(1, len(self.tasks)):
+            p = self.counters.phases.get(adapt_phase(k))
+            if p is not None:
+                out[adapt_phase(k)] = list(p.task_iterations[:k])
+        return out
 
     @property
     def embedding(self) -> nn.Sequential:
@@ -195,9 +229,14 @@ class DTAILGAN(AdversarialAgent):
             [*self.embedding.parameters(), *self.generators.parameters()], lr=self.config.lr
         )
 
+    @staticmethod
+    def _adapting(phase: str) -> bool:
+        """Whether `phase` is an adaptation phase ("adapt", "adapt2", …)."""
+        return phase.startswith("adapt")
+
     def _optimizers(self, phase: str) -> list[tuple[torch.optim.Optimizer, float]]:
         cfg = self.config
-        disc_lr = cfg.adapt_disc_lr if phase == "adapt" and cfg.adapt_disc_lr else cfg.disc_lr
+        disc_lr = cfg.adapt_disc_lr if self._adapting(phase) and cfg.adapt_disc_lr else cfg.disc_lr
         return [
             (self.policy_optimizer, cfg.lr),
             (self.aux_optimizer, cfg.lr),
@@ -220,54 +259,98 @@ class DTAILGAN(AdversarialAgent):
 
     def _extra_policy_loss(self, c: int, phase: str) -> Callable[[], torch.Tensor] | None:
         """Distillation while adapting, then the core's BC anchor."""
-        distill = phase == "adapt" and self.anchor is not None
+        distill = self._adapting(phase) and self.anchor is not None
         bc = super()._extra_policy_loss(c, phase)
         if not distill:
             return bc
         return lambda: self._distill_loss() + (bc() if bc is not None else 0.0)
 
     def _distill_loss(self) -> torch.Tensor:
-        """The distillation term on a minibatch of source states (see `distill_weight`)."""
+        """The distillation term on a minibatch of earlier tasks' states (see
+        `distill_weight`): with one earlier task (the two-task protocol) the source's states
+        alone; with several, an equal share of the minibatch per earlier task, each held to
+        its own frozen head, and the mean of their terms."""
         assert self.anchor is not None
         cfg = self.config
-        d = self.source.obs_dim
+        entries = self._anchor_entries()
         if self._teacher is None:
-            e0, g0 = copy.deepcopy(self.embedding), copy.deepcopy(self.head(0))
-            e0.load_state_dict(self.anchor["embedding"])
-            g0.load_state_dict(self.anchor["generator"])
-            self._teacher = (
-                nn.Sequential(e0, g0).requires_grad_(False),
-                self._aug_scale(self.source)[:d],
-            )
-        teacher, scale = self._teacher
-        pool = self.anchor["obs"]
-        x = pool[self._rng.integers(0, len(pool), cfg.distill_batch_size)]
-        x[:, :d] += self._rng.standard_normal((len(x), d)).astype(np.float32) * scale
-        xt = tensor(x, self.device)
-        with torch.no_grad():
-            a0 = teacher(xt)
-        mean = self.head(0)(self.embedding(xt))
-        mask = self.tasks.masks[0].to(mean.device)
-        return cfg.distill_weight * ((mean - a0).pow(2) * mask).sum(1).mean()
+            self._teacher = []
+            for j, _, generator in entries:
+                e0, g0 = copy.deepcopy(self.embedding), copy.deepcopy(self.head(j))
+                e0.load_state_dict(self.anchor["embedding"])
+                g0.load_state_dict(generator)
+                self._teacher.append(
+                    (
+                        nn.Sequential(e0, g0).requires_grad_(False),
+                        self._aug_scale(self.tasks[j])[: self.tasks[j].obs_dim],
+                    )
+                )
+        n = len(entries)
+        size = cfg.distill_batch_size if n == 1 else max(1, cfg.distill_batch_size // n)
+        terms = []
+        for (j, pool, _), (teacher, scale) in zip(entries, self._teacher, strict=True):
+            d = self.tasks[j].obs_dim
+            x = pool[self._rng.integers(0, len(pool), size)]
+            x[:, :d] += self._rng.standard_normal((len(x), d)).astype(np.float32) * scale
+            xt = tensor(x, self.device)
+            with torch.no_grad():
+                a0 = teacher(xt)
+            mean = self.head(j)(self.embedding(xt))
+            mask = self.tasks.masks[j].to(mean.device)
+            terms.append(((mean - a0).pow(2) * mask).sum(1).mean())
+        term = terms[0] if n == 1 else torch.stack(terms).mean()
+        return cfg.distill_weight * term
 
-    def _make_anchor(self, own_states: np.ndarray) -> None:
-        """Freezes the actor and collects the distillation states (demos + own rollouts)."""
-        src = self.source.buffer
-        assert src is not None
-        own = np.zeros((len(own_states), self.max_obs), np.float32)
-        own[:, : own_states.shape[1]] = own_states  # inputs grow at the end when padding
+    def _anchor_entries(self) -> list[tuple[int, np.ndarray, dict[str, torch.Tensor]]]:
+        """(task, states, frozen head) per earlier task of the anchor: the source's under
+        the anchor's "obs" / "generator" keys (the two-task layout), later ones in "more"."""
+        assert self.anchor is not None
+        return [
+            (0, self.anchor["obs"], self.anchor["generator"]),
+            *((int(m["task"]), m["obs"], m["generator"]) for m in self.anchor.get("more", [])),
+        ]
+
+    def _earlier_states(self, k: int) -> list[np.ndarray]:
+        """Per earlier task j < k, the agent's own last rollouts' states (for the anchor),
+        read before task k is added."""
+        out = []
+        for j in range(k):
+            own = self._replays.get(j)
+            out.append(
+                np.array(own.obs, dtype=np.float32)
+                if own is not None
+                else np.zeros((0, self.max_obs), np.float32)
+            )
+        return out
+
+    def _make_anchor(self, own_states: np.ndarray | list[np.ndarray]) -> None:
+        """Freezes the actor and collects the distillation states (demos + own rollouts) of
+        every earlier task (all tasks but the one just added)."""
+        per_task = [own_states] if isinstance(own_states, np.ndarray) else list(own_states)
+        pools = []
+        for j, states in enumerate(per_task):
+            demo = self.tasks[j].buffer
+            assert demo is not None
+            own = np.zeros((len(states), self.max_obs), np.float32)
+            own[:, : states.shape[1]] = states  # inputs grow at the end when padding
+            pools.append(np.concatenate([np.array(demo.obs, dtype=np.float32), own]))
         self.anchor = {
-            "obs": np.concatenate([np.array(src.obs, dtype=np.float32), own]),
+            "obs": pools[0],
             "embedding": state_copy(self.embedding),
             "generator": state_copy(self.head(0)),
         }
+        if len(pools) > 1:
+            self.anchor["more"] = [
+                {"task": j, "obs": pools[j], "generator": state_copy(self.head(j))}
+                for j in range(1, len(pools))
+            ]
         self._teacher = None
 
     def _auxiliary_update(self, c: int, phase: str) -> dict[str, float]:
         """Contrastive loss, the generator's adversarial loss, optional BC (and
         distillation while adapting) on minibatches of task c's demonstration states."""
         cfg = self.config
-        adapting = phase == "adapt"
+        adapting = self._adapting(phase)
         distill = adapting and self.anchor is not None
         if cfg.aux_steps == 0 or (
             cfg.contrastive_weight == 0
@@ -363,48 +446,106 @@ class DTAILGAN(AdversarialAgent):
         target_task: Any,
         target_demos: Demonstrations,
         *,
-        schedule: Schedule,
+        schedule: Schedule | ReviewSelector,
         total_timesteps: int,
         checkpoint_path: str | os.PathLike[str] | None = None,
         checkpoint_every: int = 10,
         callback: Callable[[DTAILGAN, dict[str, float]], bool | None] | None = None,
     ) -> DTAILGAN:
-        """Adapts to `target_task` from the source-trained agent: at every iteration the
-        `schedule` decides whether to review the source task or learn the target task, until
+        """Adapts to `target_task` from the agent trained so far: at every iteration the
+        `schedule` decides whether to review an earlier task or learn the target task, until
         the adaptation phase has `total_timesteps` env steps (reviews included).
 
-        A resumed agent (loaded from an adaptation checkpoint) continues its phase; the
-        schedule given must then be of the kind it was checkpointed with, and its saved
-        state is restored into it.
+        Called again with a new task (tasks 2, 3, …), it adds that task and learns it in a
+        phase of its own (`adapt_phase(k)`: "adapt", "adapt2", …), reviewing the earlier
+        tasks 0..k−1. `schedule` is either a two-task `Schedule` (``step() → bool``: review
+        or not; with several earlier tasks the reviewed one is drawn uniformly, seeded from
+        the agent's seed and k) or a `dtail.adaptation.continual.ReviewSelector`, which
+        names the earlier task to review (e.g. `LowestRetention`, by the estimated
+        retention of each earlier task; no reward, no env step).
+
+        Calling it with the task added last continues that phase (e.g. a resumed agent
+        loaded from an adaptation checkpoint); the schedule given must then be of the kind
+        it was checkpointed with, and its saved state is restored into it. A task learned
+        in an earlier phase, or the source, raises `ValueError`.
         """
         self._check_steps(total_timesteps, checkpoint_every)
-        if not isinstance(schedule, Schedule):
-            raise TypeError(f"schedule must be a dtail schedule, got {type(schedule).__name__}")
+        if not isinstance(schedule, Schedule | ReviewSelector):
+            raise TypeError(
+                "schedule must be a dtail schedule or review selector, "
+                f"got {type(schedule).__name__}"
+            )
         ref = as_task_ref(target_task)
-        if self.target is None:
-            if ref == self.source.ref:
-                raise ValueError("the target task is the source task")
+        known = [s.index for s in self.tasks if s.ref == ref]
+        if known and known[0] == 0:
+            raise ValueError("the target task is the source task")
+        if known and known[0] != len(self.tasks) - 1:
+            raise ValueError(
+                f"task {ref.name!r} was learned in an earlier phase; this agent now adapts to "
+                f"{self.latest.ref.name!r} (adapt() continues the task added last or adds a "
+                "new one)"
+            )
+        if not known:
+            k = len(self.tasks)
+            if k > 1:
+                prev = self.counters.phases.get(adapt_phase(k - 1))
+                if prev is None or prev.env_steps == 0:
+                    raise ValueError(
+                        f"task {self.latest.ref.name!r} has not been learned yet (its phase has "
+                        f"no env steps); finish adapt() on it before adding {ref.name!r}"
+                    )
             distill = self.config.distill_weight > 0
-            own = self._replays.get(0) if distill else None  # the source's last rollouts
-            own_states = np.array(own.obs) if own is not None else np.zeros((0, self.max_obs))
+            own_states = self._earlier_states(k) if distill else []  # their last rollouts
             self._add_task(ref, target_demos)
             if distill:
-                self._make_anchor(own_states.astype(np.float32, copy=False))
-        elif self.target.ref != ref:
-            raise ValueError(
-                f"this agent already adapts to {self.target.ref.name!r}, not {ref.name!r}"
-            )
+                self._make_anchor(own_states)
+            self.schedule_state = None  # a new phase: the schedule given starts afresh
+            self.counters.phases.setdefault(adapt_phase(k), Phase(task_iterations=[0] * (k + 1)))
+        k = len(self.tasks) - 1
+        selector: Schedule | ReviewSelector = schedule
+        if k > 1 and isinstance(schedule, Schedule):
+            selector = UniformReview(schedule, seed=(self.seed * 7919 + k) % 2**32)
         if self.schedule_state is not None:
-            schedule.load_state_dict(self.schedule_state)
+            selector.load_state_dict(self.schedule_state)
 
         def pick() -> int:
-            review = schedule.step()
-            self.schedule_state = schedule.state_dict()
-            return 0 if review else 1
+            if isinstance(selector, Schedule):  # the two-task protocol
+                review = selector.step()
+                self.schedule_state = selector.state_dict()
+                return 0 if review else 1
+            j = selector.choose(k, lambda: self.demo_errors(k))
+            self.schedule_state = selector.state_dict()
+            return k if j is None else j
 
         return self._loop(
-            "adapt", total_timesteps, pick, checkpoint_path, checkpoint_every, callback
+            adapt_phase(k), total_timesteps, pick, checkpoint_path, checkpoint_every, callback
         )
+
+    def demo_errors(self, n: int | None = None) -> np.ndarray:
+        """The policy's action error on each of the first `n` tasks' demonstrations (default:
+        every task): the mean squared error of its clipped deterministic action over the
+        task's real action dimensions, on a fixed seeded subset of at most
+        `RETENTION_PROBE_PAIRS` demonstration pairs per task. No env step, no reward: what a
+        `LowestRetention` selector estimates retention from."""
+        n = len(self.tasks) if n is None else n
+        out = np.zeros(n)
+        for j in range(n):
+            buf = self.tasks[j].buffer
+            assert buf is not None
+            size = len(np.asarray(buf.obs))
+            if size <= RETENTION_PROBE_PAIRS:
+                out[j] = demo_action_error(self, j)
+                continue
+            idx = np.sort(
+                np.random.default_rng((self.seed * 1_000_003 + j) % 2**32).choice(
+                    size, RETENTION_PROBE_PAIRS, replace=False
+                )
+            )
+            x, a = np.asarray(buf.obs)[idx], np.asarray(buf.act)[idx]
+            mask = self.tasks.masks[j]
+            pred = self.policy.deterministic_actions(x, j, mask)
+            out[j] = float(np.mean(((np.clip(pred, -1.0, 1.0) - a) ** 2 * mask.numpy()).sum(1)))
+        return out
 
     # -- checkpoints ----------------------------------------------------------------------
 

@@ -42,7 +42,7 @@ class Policy(nn.Module):
         critic_hidden: the critic's hidden layers.
         activation: "tanh" or "relu".
         log_std_init: initial log σ (Box actions).
-        task_heads: one G per task (a new task's G starts as a copy of the first).
+        task_heads: one G per task (a new task's G starts as a copy of the latest task's).
         discrete: categorical actions (one-hot, padded) instead of Gaussian ones.
     """
 
@@ -112,7 +112,7 @@ class Policy(nn.Module):
         for g in self.generators:
             grow_linear_out(g, n_act)
         if self.task_heads:
-            self.generators.append(copy.deepcopy(self.generators[0]))
+            self.generators.append(copy.deepcopy(self.generators[-1]))
         device = self.log_std.device
         with torch.no_grad():
             log_std = torch.full((old_n + 1, n_act), self.log_std_init, device=device)
