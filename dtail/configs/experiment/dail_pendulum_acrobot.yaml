@@ -28,7 +28,7 @@ demos:
   expert: {kind: ppo, total_timesteps: null}
   cache_dir: null          # default: $DTAIL_CACHE/demos or ~/.cache/dtail/demos
 budget:
-  dail_timesteps: 500000   # DAIL-GAN (both presets); not yet measured
+  dail_timesteps: 200000   # DAIL-GAN (both presets): what Table 3.3 was measured with
   gail_timesteps: 500000   # GAIL (only where both domains have the same spaces)
   trpo_timesteps: null     # TRPO upper bound; null: the tuned budget (expert/tuned/trpo.yaml)
   gama_iterations: 5000    # GAMA-PA: alignment iterations (no env steps: demonstrations only)

@@ -17,8 +17,8 @@ budget:
   adapt_timesteps: 500000
   ppo_source_timesteps: 1000000
   ppo_target_timesteps: 500000
-methods: ["DTAIL-GAN", "DTAIL-GAN (thesis)", "DTAIL-GAN + fine-tuning", "GAIL + fine-tuning",
-          "BC", "BC + fine-tuning", "BC (joint)", "PPO + fine-tuning"]
+methods: ["PPO", "DTAIL-GAN", "DTAIL-GAN (thesis)", "DTAIL-GAN + fine-tuning",
+          "GAIL + fine-tuning", "BC", "BC + fine-tuning", "BC (joint)", "PPO + fine-tuning"]
 task_settings:
   gamma: 0.99
   target_gamma: 0.99

@@ -15,8 +15,8 @@ budget:                    # what 2 CPU cores allow for 3 seeds (docs/results.md
   adapt_timesteps: 300000
   ppo_source_timesteps: 300000
   ppo_target_timesteps: 300000
-methods: ["DTAIL-GAN", "DTAIL-GAN (thesis)", "DTAIL-GAN + fine-tuning", "GAIL + fine-tuning",
-          "BC", "BC + fine-tuning", "BC (joint)", "PPO + fine-tuning"]
+methods: ["PPO", "DTAIL-GAN", "DTAIL-GAN (thesis)", "DTAIL-GAN + fine-tuning",
+          "GAIL + fine-tuning", "BC", "BC + fine-tuning", "BC (joint)", "PPO + fine-tuning"]
 task_settings:
   gamma: 0.99
   target_gamma: 0.99

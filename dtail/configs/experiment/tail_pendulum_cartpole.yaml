@@ -23,7 +23,7 @@ demos:
   target_expert: {kind: ppo, total_timesteps: null}
   cache_dir: null          # default: $DTAIL_CACHE/demos or ~/.cache/dtail/demos
 budget:
-  tail_timesteps: 480000   # TAIL-GAN (both presets), both tasks together; not yet measured
+  tail_timesteps: 200000   # TAIL-GAN (both presets), both tasks together (Table 4.3)
   ppo_source_timesteps: 200000   # PPO + fine-tuning, as in dtail_pendulum_cartpole
   ppo_target_timesteps: 480000
   nfqi_source_iterations: 30     # NFQI + TA-TL: NFQI iterations (2 episodes each) on the source

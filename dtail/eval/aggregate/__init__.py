@@ -9,6 +9,10 @@ also give Tables 3.3 and 4.3 (`protocol_tables`: returns pooled over every episo
 seed, success mean ± std over seeds). Command line::
 
     python -m dtail.eval.aggregate FOLDER [--out results.md] [--json aggregate.json]
+        [--update-docs docs/results.md]
+
+``--update-docs`` rewrites the generated block of a page with every thesis table the folder
+has rows for (`dtail.eval.aggregate.docs`).
 
 A result file is ``{"experiment", "seed", "methods": {method: entry}, ...}`` (the shape
 `dtail.eval.method_summary` / `dtail.eval.source_summary` produce); files written by
@@ -27,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from dtail.eval.aggregate.docs import tables_report, update_docs
 from dtail.eval.aggregate.protocols import protocol_rows, protocol_tables
 from dtail.eval.results import read_result
 from dtail.eval.tables import METHODS, experiment_key, thesis_tables
@@ -39,6 +44,8 @@ __all__ = [
     "main",
     "protocol_rows",
     "protocol_tables",
+    "tables_report",
+    "update_docs",
 ]
 
 #: Subtrees and leaves of a method entry that are not metrics.
@@ -240,10 +247,13 @@ def _seed_of(data: Mapping[str, Any], path: Path) -> int:
 def aggregate(folder: str | Path) -> AggregateResult:
     """Read every ``result.json`` under ``folder`` and aggregate across seeds.
 
+    Files of one experiment and seed pool their methods (runs of different rows made
+    apart, copied into one folder).
+
     Raises:
         FileNotFoundError: ``folder`` does not exist or holds no ``result.json``.
         ValueError: a file without ``experiment`` / ``seed`` / ``methods``, or two files
-            with the same experiment and seed (both named).
+            with the same method of the same experiment and seed (both named).
     """
     root = Path(folder)
     if not root.is_dir():
@@ -252,22 +262,25 @@ def aggregate(folder: str | Path) -> AggregateResult:
     if not files:
         raise FileNotFoundError(f"aggregate: no result.json under {root}")
     per_seed: dict[tuple[str, str], dict[int, dict[str, float]]] = {}
-    origin: dict[tuple[str, int], Path] = {}
+    origin: dict[tuple[str, int, str], Path] = {}
     for path in files:
         data = read_result(path)
         experiment = data.get("experiment")
         if not isinstance(experiment, str) or not experiment:
             raise ValueError(f"{path}: a result file needs an 'experiment' name")
         seed = _seed_of(data, path)
-        if (experiment, seed) in origin:
-            raise ValueError(
-                f"aggregate: {origin[(experiment, seed)]} and {path} both hold experiment "
-                f"{experiment!r} seed {seed}"
-            )
-        origin[(experiment, seed)] = path
         for method, entry in _methods_of(data, path).items():
             if not isinstance(entry, Mapping):
                 raise ValueError(f"{path}: method {method!r} must map to an object")
+            # runs of different methods of one (experiment, seed) pool; the same method twice
+            # is ambiguous
+            key = (experiment, seed, str(method))
+            if key in origin:
+                raise ValueError(
+                    f"aggregate: {origin[key]} and {path} both hold experiment "
+                    f"{experiment!r} seed {seed}, method {str(method)!r}"
+                )
+            origin[key] = path
             per_seed.setdefault((experiment, str(method)), {})[seed] = flatten_metrics(entry)
     seeds: dict[tuple[str, str], tuple[int, ...]] = {}
     metrics: dict[tuple[str, str], dict[str, MetricStats]] = {}
@@ -296,6 +309,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("folder", type=Path, help="the multirun folder (searched recursively)")
     parser.add_argument("--out", type=Path, help="write the Markdown here instead of stdout")
     parser.add_argument("--json", type=Path, help="also write the aggregate as JSON here")
+    parser.add_argument(
+        "--update-docs",
+        type=Path,
+        metavar="PAGE",
+        help="rewrite the generated tables block of this Markdown page (docs/results.md)",
+    )
     args = parser.parse_args(argv)
     try:
         result = aggregate(args.folder)
@@ -322,4 +341,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(result.to_dict(), indent=2) + "\n", encoding="utf-8")
         print(f"wrote {args.json}")
+    if args.update_docs is not None:
+        try:
+            update_docs(args.update_docs, tables_report(args.folder))
+        except (FileNotFoundError, ValueError) as err:
+            print(f"error: {err}", file=sys.stderr)
+            return 1
+        print(f"updated {args.update_docs}")
     return 0

@@ -26,7 +26,7 @@ from dtail.eval.tables import (
     table_4_3,
 )
 
-__all__ = ["PROTOCOL_EVAL_KEY", "protocol_rows", "protocol_tables"]
+__all__ = ["PROTOCOL_EVAL_KEY", "protocol_rows", "protocol_tables", "seed_lines"]
 
 #: Protocol → the entry key of the evaluation its table reports.
 PROTOCOL_EVAL_KEY: dict[str, str] = {"domain_adaptation": "learner", "task_adaptation": "target"}
@@ -40,9 +40,11 @@ def protocol_rows(folder: str | Path) -> dict[str, list[dict[str, Any]]]:
     own).
 
     Raises:
-        ValueError: a protocol result whose method entry has no evaluation.
+        ValueError: a protocol result whose method entry has no evaluation; two files with
+            the same method of the same column and seed.
     """
     found: dict[tuple[str, str, str], dict[int, Mapping[str, Any]]] = {}
+    origin: dict[tuple[str, str, str, int], Path] = {}
     for path in sorted(Path(folder).rglob("result.json")):
         data = read_result(path)
         metrics = data.get("metrics")
@@ -67,6 +69,13 @@ def protocol_rows(folder: str | Path) -> dict[str, list[dict[str, Any]]]:
                 raise ValueError(
                     f"{path}: method {method!r} has no {PROTOCOL_EVAL_KEY[protocol]!r} evaluation"
                 )
+            key = (protocol, column, str(method), int(seed))
+            if key in origin:
+                raise ValueError(
+                    f"{origin[key]} and {path} both hold {column!r} seed {seed}, "
+                    f"method {str(method)!r}"
+                )
+            origin[key] = path
             found.setdefault((protocol, column, str(method)), {})[int(seed)] = res
     rows: dict[str, list[dict[str, Any]]] = {}
     for (protocol, column, method), by_seed in sorted(found.items()):
@@ -102,9 +111,27 @@ def protocol_tables(folder: str | Path) -> str:
         if not rows:
             continue
         out.append(render(rows))
-        out += [
-            f"- {r['experiment']} / {r['method']}: seeds {r['seeds']}, {r['episodes']} episodes"
-            for r in rows
-        ]
+        out += seed_lines(
+            [
+                (r["experiment"], r["method"], f"seeds {r['seeds']}, {r['episodes']} episodes")
+                for r in rows
+            ]
+        )
         out.append("")
     return "\n".join(out)
+
+
+def seed_lines(rows: list[tuple[str, str, str]]) -> list[str]:
+    """Markdown bullets saying what each row of a table pools: one bullet per experiment
+    whose rows all pool the same (``"- exp: seeds [0, 1, 2], 300 episodes (every row)"``),
+    else one per row."""
+    by_experiment: dict[str, list[tuple[str, str]]] = {}
+    for experiment, method, what in rows:
+        by_experiment.setdefault(experiment, []).append((method, what))
+    out = []
+    for experiment, entries in by_experiment.items():
+        if len({what for _, what in entries}) == 1:
+            out.append(f"- {experiment}: {entries[0][1]} (every row)")
+        else:
+            out += [f"- {experiment} / {method}: {what}" for method, what in entries]
+    return out

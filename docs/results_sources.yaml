@@ -1,0 +1,52 @@
+# Which run folder gives which rows of the generated tables block of docs/results.md.
+# Regenerate that block (on the machine that holds runs/):
+#   python -m dtail.eval.aggregate.pool docs/results_sources.yaml runs/tables_pooled
+#   python -m dtail.eval.aggregate runs/tables_pooled --update-docs docs/results.md
+# A fresh reproduction has every row in one folder and needs no manifest (docs/experiments.md,
+# "Every table in one command"). Folders are relative to this file; the commands that made
+# each one are in docs/results.md.
+# Table 3.3: session 6 (absorbing states) and session 5 (thesis preset, TRPO)
+- folder: ../runs/ch3b
+  methods: [DAIL-GAN, "DAIL-GAN (untrained D)", "DAIL-GAN (ending only)"]
+- folder: ../runs/ch3
+  methods: ["DAIL-GAN (thesis)", TRPO]
+- folder: ../runs/gama_pc
+  methods: [GAMA-PA]
+- folder: ../runs/gama_pc_s1
+  methods: [GAMA-PA]
+- folder: ../runs/gama_pc_s2
+  methods: [GAMA-PA]
+- folder: ../runs/gama_pa2
+  methods: [GAMA-PA]
+- folder: ../runs/gama_pa_s1
+  methods: [GAMA-PA]
+- folder: ../runs/gama_pa_s2
+  methods: [GAMA-PA]
+- folder: ../runs/gama_ac2
+  methods: [GAMA-PA]
+- folder: ../runs/gama_ac_s1
+  methods: [GAMA-PA]
+- folder: ../runs/gama_ac_s2
+  methods: [GAMA-PA]
+# Table 4.3: session 6 (absorbing states, NFQI + TA-TL) and session 5 (literal preset, BC)
+- folder: ../runs/ch4b
+  methods: [TAIL-GAN, "TAIL-GAN (untrained D)", "TAIL-GAN (ending only)"]
+- folder: ../runs/ch4
+  methods: ["TAIL-GAN (literal)", BC]
+- folder: ../runs/ch4wb
+  methods: [TAIL-GAN, "TAIL-GAN (untrained D)"]
+- folder: ../runs/ch4w
+  methods: ["TAIL-GAN (literal)", BC]
+- folder: ../runs/nfqi_agg
+  methods: ["NFQI + TA-TL"]
+- folder: ../runs/nfqi_ww_agg
+  methods: ["NFQI + TA-TL"]
+# Tables 5.3-5.6: sessions 4-6
+- folder: ../runs/pc_final
+  methods: [PPO, DTAIL-GAN, "DTAIL-GAN (thesis)", "DTAIL-GAN + fine-tuning", "GAIL + fine-tuning",
+            BC, "BC + fine-tuning", "BC (joint)", "PPO + fine-tuning"]
+- folder: ../runs/wo_dtail
+  methods: [DTAIL-GAN, "DTAIL-GAN (thesis)", "DTAIL-GAN + fine-tuning", "GAIL + fine-tuning",
+            "PPO + fine-tuning"]
+- folder: ../runs/wo_bc
+  methods: [BC, "BC + fine-tuning", "BC (joint)"]
