@@ -22,6 +22,7 @@ JOBS: dict[str, str] = {
     "collect": "dtail.experts.jobs:run_collect",
     "dtail": "dtail.pipeline:run_dtail_experiment",
     "data_efficiency": "dtail.experiments.data_efficiency:run_data_efficiency",
+    "continual": "dtail.experiments.continual:run_continual",
     "domain_adaptation": "dtail.experiments.protocols:run_domain_adaptation",
     "task_adaptation": "dtail.experiments.protocols:run_task_adaptation",
 }

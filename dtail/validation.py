@@ -27,6 +27,9 @@ What it checks, by job (`dtail.cli.JOBS`):
   and `dtail.experiments.protocols.protocol_problems`: the same task and physics in both
   domains, methods the protocol cannot run (unknown, not installed, BC / GAIL across
   different spaces, PPO + fine-tuning on Discrete actions), λ (`lam`) < 0;
+- `continual` (`dtail.experiments.continual.continual_problems`): `continual.*` (tasks,
+  methods, schedules and their parameters, demonstration counts, budgets), `eval.episodes`,
+  `seed`, `agent`, `bc`;
 - `collect`: `env`, `expert` (algo, budget, path), `n_demos`, `max_attempts`,
   `only_successful`, `collect_seed`;
 - `info`: only that nothing else was chosen (it runs nothing).
@@ -764,6 +767,10 @@ def config_problems(cfg: DictConfig, *, overrides: Sequence[str] | None = None) 
         _check_protocol(c, str(job))
     elif job == "collect":
         _check_collect(c)
+    elif job == "continual":
+        from dtail.experiments.continual import continual_problems
+
+        c.problems += continual_problems(cfg)
     c.problems += _ignored_problems(cfg, overrides)
     return c.problems
 

@@ -2,6 +2,8 @@
 
 - `BC`: behaviour cloning on the agents' policy network (per task, sequentially
   fine-tuned, or jointly on several tasks' demonstrations);
+- `BCER`: BC trained on a sequence of tasks with experience replay of the earlier tasks'
+  demonstrations in every minibatch (LIBERO's ER; per-task heads);
 - `train_rl`: PPO (SB3) or TRPO (sb3-contrib) on a task's true reward (the upper bounds);
 - `PPOFineTune`: PPO trained on a source task with the true reward, then fine-tuned on a
   target task (one model over zero-padded spaces, weights and optimizer state carried over);
@@ -19,6 +21,7 @@ See docs/baselines.md.
 """
 
 from dtail.baselines.bc import BC, BCConfig
+from dtail.baselines.bc_er import BCER
 from dtail.baselines.finetune import PhaseRecord, PPOFineTune
 from dtail.baselines.gama import GAMAPA, GAMAConfig
 from dtail.baselines.nfqi import NFQI, NFQIConfig
@@ -35,6 +38,7 @@ from dtail.baselines.ta_tl import NFQITATL, TATLConfig
 
 __all__ = [
     "BC",
+    "BCER",
     "GAMAPA",
     "NFQI",
     "NFQITATL",
