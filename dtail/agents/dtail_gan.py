@@ -499,9 +499,8 @@ class DTAILGAN(AdversarialAgent):
             self._add_task(ref, target_demos)
             if distill:
                 self._make_anchor(own_states)
-            self.schedule_state = None  # a new phase: the schedule given starts afresh
-            self.counters.phases.setdefault(adapt_phase(k), Phase(task_iterations=[0] * (k + 1)))
         k = len(self.tasks) - 1
+        self.counters.phases.setdefault(adapt_phase(k), Phase(task_iterations=[0] * (k + 1)))
         selector: Schedule | ReviewSelector = schedule
         if k > 1 and isinstance(schedule, Schedule):
             selector = UniformReview(schedule, seed=(self.seed * 7919 + k) % 2**32)
@@ -520,6 +519,13 @@ class DTAILGAN(AdversarialAgent):
         return self._loop(
             adapt_phase(k), total_timesteps, pick, checkpoint_path, checkpoint_every, callback
         )
+
+    def _add_task(self, task: Any, demos: Demonstrations) -> TaskSlot:
+        """The core's `_add_task`; the schedule state belongs to the previous phase, so a
+        new task's phase starts its schedule afresh."""
+        slot = super()._add_task(task, demos)
+        self.schedule_state = None
+        return slot
 
     def demo_errors(self, n: int | None = None) -> np.ndarray:
         """The policy's action error on each of the first `n` tasks' demonstrations (default:

@@ -136,22 +136,29 @@ def continual_metrics(
     b: Sequence[float] | np.ndarray | None = None,
     curves: Sequence[Sequence[float]] | None = None,
 ) -> dict[str, Any]:
-    """Every metric of the module docstring as a JSON-able dict (NaN → None), with R."""
+    """Every metric of the module docstring as a JSON-able dict, with R; a metric that
+    needs a cell that was not measured (NaN) is None."""
 
     def clean(x: float) -> float | None:
         return None if not np.isfinite(x) else float(x)
 
+    def safe(fn: Any, *args: Any) -> float | None:
+        try:
+            return clean(fn(*args))
+        except ValueError:  # it needs a cell that was not measured
+            return None
+
     r = _square(r)
     out: dict[str, Any] = {
         "accuracy_matrix": [[clean(v) for v in row] for row in r],
-        "average_final_success": clean(average_final_success(r)),
-        "bwt": clean(bwt(r)),
-        "nbt_libero": clean(nbt_libero(r)),
-        "fwt_libero": clean(fwt_libero(r, curves)),
+        "average_final_success": safe(average_final_success, r),
+        "bwt": safe(bwt, r),
+        "nbt_libero": safe(nbt_libero, r),
+        "fwt_libero": safe(fwt_libero, r, curves),
     }
     if b is not None:
         out["initial_success"] = [clean(float(v)) for v in b]
-        out["fwt_gem"] = clean(fwt_gem(r, b))
+        out["fwt_gem"] = safe(fwt_gem, r, b)
     return out
 
 

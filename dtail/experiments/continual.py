@@ -5,7 +5,8 @@
 Tasks 0, 1, …, N−1 (`continual.tasks`, Meta-World by default: window-open → window-close →
 faucet-open → faucet-close → button-press) are learned one after the other from their
 demonstrations (`continual.n_first` for the first, `continual.n_later` for each later one,
-collected through the same cache as the chapter-5 runs; task k's with seed `seed + k`).
+collected through the same cache as the chapter-5 runs; task k's with seed `seed + k`;
+`continual.expert` is one demonstration spec for every task, or a list of one per task).
 Rows (`continual.methods`):
 
 - ``DTAIL-GAN``: source training on task 0, then `DTAILGAN.adapt` on each later task,
@@ -19,7 +20,8 @@ Rows (`continual.methods`):
 - ``BC + fine-tuning``: the same network fitted to each task in turn, no replay.
 
 After each task i every row is evaluated on tasks 0..i (and on task i+1 zero-shot with the
-policy of task i, for GEM's FWT; `continual.eval_next`), `eval.episodes` deterministic
+policy of task i, for GEM's FWT, where the two tasks' spaces have the same sizes;
+`continual.eval_next`), `eval.episodes` deterministic
 episodes on held-out seeds: R[i][j]. The initial (untrained) networks are evaluated on every
 task for b_j. The learners never see a reward or success; the review selectors read only
 the policy's action error on demonstration states. Metrics (`dtail.eval.continual`):
@@ -146,8 +148,16 @@ def continual_problems(cfg: DictConfig) -> list[str]:
     if not isinstance(ct.get("eval_next", True), bool):
         problems.append(f"continual.eval_next must be true or false, got {ct.get('eval_next')!r}")
     expert = ct.get("expert")
-    if not isinstance(expert, Mapping) or "kind" not in expert:
-        problems.append(f"continual.expert must be a demonstration spec with kind, got {expert!r}")
+    specs = expert if isinstance(expert, list) else [expert]
+    if isinstance(expert, list) and isinstance(tasks, list) and len(expert) != len(tasks):
+        problems.append(
+            f"continual.expert lists {len(expert)} demonstration specs for {len(tasks)} tasks"
+        )
+    if not all(isinstance(e, Mapping) and "kind" in e for e in specs):
+        problems.append(
+            "continual.expert must be a demonstration spec with kind (or one per task), "
+            f"got {expert!r}"
+        )
     episodes = OmegaConf.select(cfg, "eval.episodes", default=None)
     if isinstance(episodes, bool) or not isinstance(episodes, int) or not 1 <= episodes <= 10_000:
         problems.append(f"eval.episodes must be an int in [1, 10000], got {episodes!r}")
@@ -208,11 +218,12 @@ class _Run:
         self.ckpt.mkdir(parents=True, exist_ok=True)
         cache = _cache_dir(cfg)
         self.demos = []
+        experts = ct["expert"]
         for k, name in enumerate(self.tasks):
             n = int(ct["n_first"] if k == 0 else ct["n_later"])
             d, _ = get_demonstrations(
                 {"name": name, "physics": None},
-                dict(ct["expert"]),
+                dict(experts[k] if isinstance(experts, list) else experts),
                 n=n,
                 seed=self.seed + k,
                 cache_dir=cache,
@@ -234,12 +245,18 @@ class _Run:
         n = len(self.tasks)
         row: list[float | None] = [None] * n
         last = min(n - 1, i + 1) if self.eval_next else i
+        if last > i and not self._same_spaces(i, last):
+            last = i  # zero-shot needs task i's observation and action sizes
         for j in range(last + 1):
             cell = f"{key}/eval{j}"
             if not self.stages.done(cell):
                 self.stages.put(cell, self._success(policy, j, min(j, i)))
             row[j] = float(self.stages.get(cell))
         return row
+
+    def _same_spaces(self, i: int, j: int) -> bool:
+        a, b = self.demos[i], self.demos[j]
+        return (a.obs_dim, a.act_dim) == (b.obs_dim, b.act_dim)
 
     def _initial(self, family: str, build: Any) -> list[float]:
         """b_j: the untrained network of a family ("dtail" / "bc") on every task."""
