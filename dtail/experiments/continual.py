@@ -6,7 +6,8 @@ Tasks 0, 1, …, N−1 (`continual.tasks`, Meta-World by default: window-open �
 faucet-open → faucet-close → button-press) are learned one after the other from their
 demonstrations (`continual.n_first` for the first, `continual.n_later` for each later one,
 collected through the same cache as the chapter-5 runs; task k's with seed `seed + k`;
-`continual.expert` is one demonstration spec for every task, or a list of one per task).
+`continual.expert` is one demonstration spec for every task; `continual.experts`, if set,
+a list of one per task).
 Rows (`continual.methods`):
 
 - ``DTAIL-GAN``: source training on task 0, then `DTAILGAN.adapt` on each later task,
@@ -147,16 +148,15 @@ def continual_problems(cfg: DictConfig) -> list[str]:
         problems.append(f"continual.er_memory_demos must be null or an int >= 1, got {mem!r}")
     if not isinstance(ct.get("eval_next", True), bool):
         problems.append(f"continual.eval_next must be true or false, got {ct.get('eval_next')!r}")
-    expert = ct.get("expert")
+    expert = ct.get("experts") or ct.get("expert")
+    key = "continual.experts" if ct.get("experts") else "continual.expert"
     specs = expert if isinstance(expert, list) else [expert]
     if isinstance(expert, list) and isinstance(tasks, list) and len(expert) != len(tasks):
-        problems.append(
-            f"continual.expert lists {len(expert)} demonstration specs for {len(tasks)} tasks"
-        )
+        problems.append(f"{key} lists {len(expert)} demonstration specs for {len(tasks)} tasks")
     if not all(isinstance(e, Mapping) and "kind" in e for e in specs):
         problems.append(
-            "continual.expert must be a demonstration spec with kind (or one per task), "
-            f"got {expert!r}"
+            f"{key} must be a demonstration spec with kind (continual.experts: a list of one "
+            f"per task), got {expert!r}"
         )
     episodes = OmegaConf.select(cfg, "eval.episodes", default=None)
     if isinstance(episodes, bool) or not isinstance(episodes, int) or not 1 <= episodes <= 10_000:
@@ -218,7 +218,7 @@ class _Run:
         self.ckpt.mkdir(parents=True, exist_ok=True)
         cache = _cache_dir(cfg)
         self.demos = []
-        experts = ct["expert"]
+        experts = ct.get("experts") or ct["expert"]
         for k, name in enumerate(self.tasks):
             n = int(ct["n_first"] if k == 0 else ct["n_later"])
             d, _ = get_demonstrations(

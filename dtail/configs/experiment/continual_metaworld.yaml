@@ -17,7 +17,8 @@ continual:
     bernoulli: {lam: 0.1}               # review with probability λ, uniform over earlier tasks
     retention: {threshold: 0.5, epsilon: 0.01, min_interval: 2}
     forgetting_curve: {initial_strength: 5.0, growth: 1.5, threshold: 0.5}
-  expert: {kind: scripted}
+  expert: {kind: scripted}             # the demonstrations of every task ...
+  experts: null                         # ... or a list of one spec per task (e.g. kind: file)
   n_first: 30                           # demonstrations of the first task ...
   n_later: 15                           # ... and of each later one
   first_timesteps: 300000               # env steps of task 0 (DTAIL-GAN rows)
