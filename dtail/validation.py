@@ -720,7 +720,7 @@ def _check_collect(c: _Checks) -> None:
     from dtail.experts.settings import RL_ALGOS
 
     name = _check_task(c, "env")
-    algo = c.choice("expert.algo", [*RL_ALGOS, "scripted", "mpc"])
+    algo = c.choice("expert.algo", [*RL_ALGOS, "scripted", "mpc", "adroit"])
     if algo in RL_ALGOS:
         c.integer("expert.total_timesteps", optional=True, what=" (env steps)")
         path = c.get("expert.path", None)
@@ -731,6 +731,13 @@ def _check_collect(c: _Checks) -> None:
 
         if name not in scripted_tasks():
             c.add(f"expert=scripted: env {name!r} has no scripted expert (Meta-World tasks only)")
+    if algo == "adroit" and name is not None:
+        from dtail.envs import get_task
+        from dtail.experts.adroit import adroit_tasks
+
+        entry = get_task(name)
+        if (entry.variant_of or entry.name) not in adroit_tasks():
+            c.add(f"expert=adroit: env {name!r} has no scripted Adroit controller (door only)")
     n = c.integer("n_demos", what=" (demonstrations to collect)")
     c.boolean("only_successful", default=True)
     attempts = c.integer("max_attempts", minimum=n or 1, optional=True, what=" (>= n_demos)")

@@ -5,12 +5,14 @@
 - `scripted_expert`: Meta-World's shipped scripted policies;
 - `mpc_expert` / `MPPIExpert`: sampling-based MPC over copies of the MuJoCo state (door,
   hammer);
+- `adroit_expert` / `AdroitDoorExpert`: a scripted phase controller for the Adroit door;
 - `collect_demos` → `dtail.data.Demonstrations`; `evaluate_expert` (DESIGN §3 protocol).
 
 Heavy dependencies (SB3, torch, Meta-World, MuJoCo) load when these functions run.
 See docs/experts.md.
 """
 
+from dtail.experts.adroit import AdroitDoorExpert, adroit_expert, adroit_settings, adroit_tasks
 from dtail.experts.collect import (
     CollectStats,
     EnvAttached,
@@ -42,6 +44,7 @@ from dtail.experts.training import (
 
 __all__ = [
     "RL_ALGOS",
+    "AdroitDoorExpert",
     "CollectStats",
     "DoorReward",
     "EnvAttached",
@@ -52,6 +55,9 @@ __all__ = [
     "ScriptedExpert",
     "TaskReward",
     "TunedSettings",
+    "adroit_expert",
+    "adroit_settings",
+    "adroit_tasks",
     "collect_demos",
     "collect_with_stats",
     "evaluate_expert",

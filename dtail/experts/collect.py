@@ -247,7 +247,8 @@ def collect_with_stats(
         raise RuntimeError(
             f"collect_demos({name!r}, expert {kind!r}, seed={seed}): only {len(kept)} of "
             f"{stats.attempts} attempted episodes succeeded; needed n={n} successful "
-            f"episodes within max_attempts={max_attempts}{early}"
+            f"episodes within max_attempts={max_attempts}{early}; success rule of "
+            f"{name!r}: {entry.success.description}"
         )
     demos = Demonstrations(tuple(kept), expert=kind, seed=seed, env_spec=env_spec)
     return demos, stats

@@ -12,7 +12,9 @@ Experts by ``expert.algo``:
   one, TensorBoard logs in ``<output_dir>/tensorboard``) and saved there;
 - ``scripted``: Meta-World's shipped policy for the task (`dtail.experts.scripted_expert`);
 - ``mpc``: the MPPI planner (`dtail.experts.mpc_expert`, ``expert.params`` override the tuned
-  settings), seeded with ``seed``.
+  settings), seeded with ``seed``;
+- ``adroit``: the scripted door controller (`dtail.experts.adroit_expert`, ``expert.params``
+  override the tuned parameters).
 
 Demonstration episodes are seeded ``collect_seed + i`` with ``collect_seed = seed + 10000``
 unless ``+collect_seed=`` is given, so they never start from a training env's first seed
@@ -77,12 +79,20 @@ def _get_expert(
         expert = mpc_expert(name, seed=int(cfg.seed), **params)
         info["mpc"] = dict(vars(expert.config))
         return expert, info
+    if algo == "adroit":
+        from dtail.experts.adroit import adroit_expert
+
+        params = _plain(expert_cfg.get("params")) or {}
+        door = adroit_expert(name, seed=int(cfg.seed), **params)
+        info["adroit"] = dict(door.params)
+        return door, info
     from dtail.experts.settings import RL_ALGOS
     from dtail.experts.training import load_expert, train_expert
 
     if algo not in RL_ALGOS:
         raise ValueError(
-            f"unknown expert.algo {algo!r}; expected one of {', '.join(RL_ALGOS)}, scripted, mpc"
+            f"unknown expert.algo {algo!r}; expected one of {', '.join(RL_ALGOS)}, scripted, mpc, "
+            "adroit"
         )
     given = cfg.get("expert_path") or expert_cfg.get("path")
     path = Path(given) if given else out_dir / "expert.zip"

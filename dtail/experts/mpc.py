@@ -24,6 +24,7 @@ hammer). Collected demonstrations always record the env's own reward. See docs/e
 
 from __future__ import annotations
 
+import copy
 import functools
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -63,6 +64,15 @@ class MPPIConfig:
             shipped dense reward formula, sign bug included).
         reward_weights: overrides of the shaped reward's weights (`DoorReward`,
             `HammerReward` ``DEFAULT_WEIGHTS``).
+        replan_every: optimize the plan every this many env steps and execute the plan's
+            next actions in between (1: replan at every step).
+        noslip_iterations: the planning model's ``opt.noslip_iterations`` (None: the env's,
+            20 for Adroit). The planning model is a copy of the env's model (physics
+            overrides included); only this solver setting may differ.
+        hold_when_solved: when > 0, stop planning once the live state has met the task's
+            per-step success test (`TaskReward.solved`) on this many consecutive steps and
+            repeat the last action (hold the posture) for as long as it keeps meeting it;
+            planning resumes when it does not. 0: always plan.
     """
 
     horizon: int = 16
@@ -74,9 +84,15 @@ class MPPIConfig:
     gamma: float = 1.0
     reward: str = "shaped"
     reward_weights: dict[str, float] | None = None
+    replan_every: int = 1
+    noslip_iterations: int | None = None
+    hold_when_solved: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("horizon", "n_samples", "n_iterations"):
+        hold = self.hold_when_solved
+        if isinstance(hold, bool) or not isinstance(hold, int | np.integer) or hold < 0:
+            raise ValueError(f"MPPIConfig.hold_when_solved must be an int >= 0, got {hold!r}")
+        for name in ("horizon", "n_samples", "n_iterations", "replan_every"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
                 raise ValueError(f"MPPIConfig.{name} must be a positive int, got {value!r}")
@@ -92,6 +108,18 @@ class MPPIConfig:
             raise ValueError(f"MPPIConfig.gamma must be in (0, 1], got {self.gamma!r}")
         if self.reward not in ("shaped", "env"):
             raise ValueError(f"MPPIConfig.reward must be 'shaped' or 'env', got {self.reward!r}")
+        if self.replan_every > self.horizon:
+            raise ValueError(
+                f"MPPIConfig.replan_every ({self.replan_every}) must not exceed the horizon "
+                f"({self.horizon})"
+            )
+        ns = self.noslip_iterations
+        if ns is not None and (
+            isinstance(ns, bool) or not isinstance(ns, int | np.integer) or ns < 0
+        ):
+            raise ValueError(
+                f"MPPIConfig.noslip_iterations must be None or an int >= 0, got {ns!r}"
+            )
 
 
 class TaskReward:
@@ -144,6 +172,10 @@ class TaskReward:
     ) -> NDArray[np.float64]:
         raise NotImplementedError
 
+    def solved(self, pos: Mapping[str, NDArray[np.float64]], qpos: NDArray[Any]) -> NDArray[Any]:
+        """The env's per-step success test (``info["success"]``) for each row."""
+        raise NotImplementedError
+
 
 class DoorReward(TaskReward):
     """Door opening reward.
@@ -182,6 +214,11 @@ class DoorReward(TaskReward):
             return 0.1 * dist - 0.1 * (hinge - 1.57) ** 2 - vel + bonus
         latch = np.clip(qpos[:, self.latch], 0.0, 1.0)
         return -w["reach"] * dist + w["latch"] * latch + w["hinge"] * hinge - vel + bonus
+
+    def solved(self, pos: Mapping[str, NDArray[np.float64]], qpos: NDArray[Any]) -> NDArray[Any]:
+        """AdroitHandDoor's ``success``: door hinge angle ≥ 1.35 rad."""
+        del pos
+        return qpos[:, self.hinge] >= 1.35
 
 
 class HammerReward(TaskReward):
@@ -235,6 +272,11 @@ class HammerReward(TaskReward):
             - vel
             + bonus
         )
+
+    def solved(self, pos: Mapping[str, NDArray[np.float64]], qpos: NDArray[Any]) -> NDArray[Any]:
+        """AdroitHandHammer's ``success``: the nail head within 0.01 of its goal."""
+        del qpos
+        return np.linalg.norm(pos["nail"] - pos["goal"], axis=-1) < 0.01
 
 
 def _reward_for(task: str, kind: str, weights: Mapping[str, float] | None) -> TaskReward:
@@ -290,14 +332,28 @@ class MPPIExpert:
                 )
         self._env = base
         self.model, self.data = base.model, base.data
+        # The planning model: a copy of the env's model (so physics overrides and the
+        # per-episode randomization written into the model at reset are both included).
+        self.plan_model = copy.copy(self.model)
+        if self.config.noslip_iterations is not None:
+            self.plan_model.opt.noslip_iterations = int(self.config.noslip_iterations)
         self.frame_skip = int(base.frame_skip)
         self.act_mean = np.asarray(base.act_mean, dtype=np.float64)
         self.act_rng = np.asarray(base.act_rng, dtype=np.float64)
         self.scratch = mujoco.MjData(self.model)
-        self.rollout_data = mujoco.MjData(self.model)
+        self.rollout_data = mujoco.MjData(self.plan_model)
         self.state_spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
         self.state_size = mujoco.mj_stateSize(self.model, self.state_spec)
         self.reward.bind(self.model)
+        cfg = self.config
+        nstep = cfg.horizon * self.frame_skip
+        self._models = [self.plan_model] * cfg.n_samples
+        self._state0 = np.empty((cfg.n_samples, self.state_size))
+        self._states = np.empty((cfg.n_samples, nstep, self.state_size))
+        self._sensors = np.empty((cfg.n_samples, nstep, self.model.nsensordata))
+        self._steps = 0  # env steps since attach
+        self._solved_run = 0  # consecutive steps the live state has met the success test
+        self._last_action: NDArray[np.float64] | None = None
         nq, nv = self.model.nq, self.model.nv
         self._qpos = slice(1, 1 + nq)  # full-physics state: time, qpos, qvel, act, ...
         self._qvel = slice(1 + nq, 1 + nq + nv)
@@ -321,16 +377,24 @@ class MPPIExpert:
         noise[0] = 0.0  # the nominal sequence itself
         return noise
 
-    def _returns(self, actions: NDArray[np.float64], state0: NDArray[np.float64]) -> Any:
+    def _returns(self, actions: NDArray[np.float64]) -> Any:
         import mujoco.rollout
 
         cfg = self.config
         ctrl = self.act_mean + actions * self.act_rng
         ctrl = np.repeat(ctrl, self.frame_skip, axis=1)
-        states, _ = mujoco.rollout.rollout(
-            self.model, self.rollout_data, state0[None, :], ctrl, skip_checks=False
+        # Inputs are built here with the shapes rollout expects, so its checks are skipped.
+        mujoco.rollout.rollout(
+            self._models,
+            [self.rollout_data],
+            self._state0,
+            ctrl,
+            nstep=ctrl.shape[1],
+            skip_checks=True,
+            state=self._states,
+            sensordata=self._sensors,
         )
-        after = states[:, self.frame_skip - 1 :: self.frame_skip]  # after each env step
+        after = self._states[:, self.frame_skip - 1 :: self.frame_skip]  # after each env step
         flat = after.reshape(-1, after.shape[-1])
         qpos, qvel = flat[:, self._qpos], flat[:, self._qvel]
         pos = self.reward.positions(self.model, self.scratch, qpos)
@@ -348,19 +412,32 @@ class MPPIExpert:
             raise RuntimeError("MPPIExpert.plan: call attach(env) after env.reset() first")
         start = time.perf_counter()
         cfg = self.config
-        state0 = np.empty(self.state_size)
-        mujoco.mj_getState(self.model, self.data, state0, self.state_spec)
-        for _ in range(cfg.n_iterations):
-            noise = self._noise()
-            actions = np.clip(self.nominal[None] + noise, -1.0, 1.0)
-            returns = self._returns(actions, state0)
-            spread = float(returns.max() - returns.min())
-            scaled = (returns - returns.max()) / (spread + 1e-9)
-            weights = np.exp(scaled / cfg.temperature)
-            weights /= weights.sum()
-            self.nominal = np.einsum("k,khu->hu", weights, actions)
+        if cfg.hold_when_solved:
+            qpos = self.data.qpos[None, :]
+            solved = bool(
+                self.reward.solved(self.reward.positions(self.model, self.scratch, qpos), qpos)[0]
+            )
+            self._solved_run = self._solved_run + 1 if solved else 0
+            if self._solved_run >= cfg.hold_when_solved and self._last_action is not None:
+                self._steps += 1
+                self.plan_seconds += time.perf_counter() - start
+                return self._last_action.copy()
+        if self._steps % cfg.replan_every == 0:
+            mujoco.mj_getState(self.model, self.data, self._state0[0], self.state_spec)
+            self._state0[1:] = self._state0[0]
+            for _ in range(cfg.n_iterations):
+                noise = self._noise()
+                actions = np.clip(self.nominal[None] + noise, -1.0, 1.0)
+                returns = self._returns(actions)
+                spread = float(returns.max() - returns.min())
+                scaled = (returns - returns.max()) / (spread + 1e-9)
+                weights = np.exp(scaled / cfg.temperature)
+                weights /= weights.sum()
+                self.nominal = np.einsum("k,khu->hu", weights, actions)
+        self._steps += 1
         action = self.nominal[0].copy()
         self.nominal = np.concatenate([self.nominal[1:], self.nominal[-1:]], axis=0)
+        self._last_action = action
         self.plan_seconds += time.perf_counter() - start
         return action
 
