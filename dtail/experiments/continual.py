@@ -326,8 +326,9 @@ class _Run:
                 if h["phase"] == phase_name and h["task"] == name
             ]
             reviews = list(phase.task_iterations[:i]) if i else []
-            stage = {
-                "row": self._row(key, agent, i),
+            row_i = self._row(key, agent, i)
+            stage: dict[str, Any] = {
+                "row": row_i,
                 "reviews": reviews,
                 "review_env_steps": round(
                     sum(reviews) * phase.env_steps / max(1, phase.iterations)
@@ -340,7 +341,7 @@ class _Run:
                 "schedule_state": _jsonable(agent.schedule_state) if i else None,
             }
             self.stages.put(key, stage)
-            print(f"[continual] {row} after {name}: R = {_fmt(stage['row'])} reviews={reviews}")
+            print(f"[continual] {row} after {name}: R = {_fmt(row_i)} reviews={reviews}")
             stages.append(stage)
         if agent is not None:
             agent.close()
@@ -383,14 +384,15 @@ class _Run:
                 model.finetune(name, self.demos[i], epochs=epochs)
             wall = time.perf_counter() - t0
             model.save(path)
+            row_i = self._row(key, model, i)
             stage = {
-                "row": self._row(key, model, i),
+                "row": row_i,
                 "epochs": epochs,
                 "wall_time_s": wall,
                 "replayed_pairs": int(getattr(model, "replayed", 0)),
             }
             self.stages.put(key, stage)
-            print(f"[continual] {row} after {name}: R = {_fmt(stage['row'])}")
+            print(f"[continual] {row} after {name}: R = {_fmt(row_i)}")
             stages.append(stage)
         return {"stages": stages, "epochs": epochs, "memory_demos": memory if replay else None}
 
