@@ -3,6 +3,9 @@
     python benchmarks/experts_report.py                       # everything (~20 min, 2 cores)
     python benchmarks/experts_report.py --only ppo            # the four PPO experts
     python benchmarks/experts_report.py --only scripted,mpc --mpc-episodes 3
+    python benchmarks/experts_report.py --only adroit --adroit-episodes 100 --cross
+    python benchmarks/experts_report.py --only mpc --mpc-tasks hammer,hammer-mass1 \
+        --mpc-episodes 100 --mpc-seed 10000 --cross       # hammer: ~1 min per episode
     python benchmarks/experts_report.py --json experts.json   # also write the rows
 
 Single process, torch on one thread, one training or collection at a time.
@@ -15,7 +18,13 @@ Single process, torch on one thread, one training or collection at a time.
   each, seeded 0..49 (`evaluate_expert`).
 - ``mpc``: the MPPI expert (tuned settings of ``tuned/mpc.yaml``) on door and hammer (and,
   with ``--variants``, door-friction4 and hammer-mass1), ``--mpc-episodes`` episodes seeded
-  100.. — the planner's cost is the wall time per episode.
+  100.. (``--mpc-seed``; ``--mpc-tasks`` picks the tasks) — the planner's cost is the wall
+  time per episode. With ``--cross``, also each variant acted in while planning in its base
+  task's physics and the reverse (``MPPIConfig.plan_task``: is the domain shift real?).
+- ``adroit``: the scripted door controller (``tuned/adroit.yaml``) on door and
+  door-friction4, ``--adroit-episodes`` (100) episodes seeded 10000..; with ``--cross``,
+  also the door-tuned parameters acting in door-friction4 and the reverse, when the two have
+  their own entries.
 """
 
 from __future__ import annotations
@@ -81,16 +90,44 @@ def _scripted(episodes: int) -> list[dict[str, Any]]:
     return rows
 
 
-def _mpc(seed: int, episodes: int, tasks: tuple[str, ...]) -> list[dict[str, Any]]:
+def _mpc(
+    seed: int, episodes: int, tasks: tuple[str, ...], first_seed: int, cross: bool
+) -> list[dict[str, Any]]:
+    from dtail.envs import get_task
     from dtail.experts import evaluate_expert, mpc_expert
 
+    runs = [(task, None) for task in tasks]
+    if cross:  # plan in the base task's physics while acting in the variant, and the reverse
+        for task in tasks:
+            base = get_task(task).variant_of
+            if base is not None:
+                runs += [(task, base), (base, task)]
     rows = []
-    for task in tasks:
-        expert = mpc_expert(task, seed=seed)
+    for task, plan_task in runs:
+        expert = mpc_expert(task, seed=seed, plan_task=plan_task)
         cfg = expert.config
-        result = evaluate_expert(expert, task, n_episodes=episodes, seed=100)
+        result = evaluate_expert(expert, task, n_episodes=episodes, seed=first_seed)
         budget = f"H={cfg.horizon}, K={cfg.n_samples}, {cfg.reward} reward"
+        if plan_task is not None:
+            budget += f", planning in {plan_task}"
         rows.append({"expert": "mpc", "task": task, "budget": budget, "train_s": 0.0, **result})
+        _print_row(rows[-1])
+    return rows
+
+
+def _adroit(episodes: int, cross: bool) -> list[dict[str, Any]]:
+    from dtail.experts import adroit_expert, evaluate_expert
+
+    runs = [("door", "door"), ("door-friction4", "door-friction4")]
+    if cross:  # the parameters tuned for one acting in the other
+        runs += [("door", "door-friction4"), ("door-friction4", "door")]
+    rows = []
+    for params_of, task in runs:
+        result = evaluate_expert(
+            adroit_expert(params_of), task, n_episodes=episodes, seed=EVAL_SEED
+        )
+        budget = f"parameters of {params_of}"
+        rows.append({"expert": "adroit", "task": task, "budget": budget, "train_s": 0.0, **result})
         _print_row(rows[-1])
     return rows
 
@@ -126,18 +163,22 @@ def main() -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--only", default="ppo,scripted,mpc", help="comma-separated groups")
+    parser.add_argument("--only", default="ppo,scripted,mpc,adroit", help="comma-separated groups")
     parser.add_argument("--seed", type=int, default=0, help="training / planner seed")
     parser.add_argument("--eval-episodes", type=int, default=100)
     parser.add_argument("--scripted-episodes", type=int, default=50)
     parser.add_argument("--mpc-episodes", type=int, default=3)
+    parser.add_argument("--mpc-seed", type=int, default=100, help="first MPC episode seed")
+    parser.add_argument("--mpc-tasks", default=None, help="comma-separated (default: door, hammer)")
+    parser.add_argument("--adroit-episodes", type=int, default=100)
     parser.add_argument("--variants", action="store_true", help="also door-friction4 etc.")
+    parser.add_argument("--cross", action="store_true", help="shift checks (mpc, adroit)")
     parser.add_argument("--json", type=Path, default=None, help="write the rows as JSON here")
     args = parser.parse_args()
     groups = {g.strip() for g in args.only.split(",") if g.strip()}
-    unknown = groups - {"ppo", "scripted", "mpc"}
+    unknown = groups - {"ppo", "scripted", "mpc", "adroit"}
     if unknown:
-        parser.error(f"unknown group(s) {sorted(unknown)}; expected ppo, scripted, mpc")
+        parser.error(f"unknown group(s) {sorted(unknown)}; expected ppo, scripted, mpc, adroit")
 
     import torch
 
@@ -152,7 +193,11 @@ def main() -> int:
         rows += _scripted(args.scripted_episodes)
     if "mpc" in groups:
         tasks = MPC_TASKS + (MPC_VARIANTS if args.variants else ())
-        rows += _mpc(args.seed, args.mpc_episodes, tasks)
+        if args.mpc_tasks:
+            tasks = tuple(t.strip() for t in args.mpc_tasks.split(",") if t.strip())
+        rows += _mpc(args.seed, args.mpc_episodes, tasks, args.mpc_seed, args.cross)
+    if "adroit" in groups:
+        rows += _adroit(args.adroit_episodes, args.cross)
     print()
     print(markdown(rows))
     print(f"\ntotal wall time {time.perf_counter() - start:.0f} s")

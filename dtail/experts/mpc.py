@@ -73,6 +73,10 @@ class MPPIConfig:
             per-step success test (`TaskReward.solved`) on this many consecutive steps and
             repeat the last action (hold the posture) for as long as it keeps meeting it;
             planning resumes when it does not. 0: always plan.
+        plan_task: plan in the physics of this task (e.g. ``hammer`` while acting in
+            ``hammer-mass1``) instead of the attached env's own — a diagnostic for asking
+            whether a domain shift matters to the planner (the episode's layout, written
+            into the model at reset, is copied over). None (default): the env's own model.
     """
 
     horizon: int = 16
@@ -87,6 +91,7 @@ class MPPIConfig:
     replan_every: int = 1
     noslip_iterations: int | None = None
     hold_when_solved: int = 0
+    plan_task: str | None = None
 
     def __post_init__(self) -> None:
         hold = self.hold_when_solved
@@ -108,6 +113,10 @@ class MPPIConfig:
             raise ValueError(f"MPPIConfig.gamma must be in (0, 1], got {self.gamma!r}")
         if self.reward not in ("shaped", "env"):
             raise ValueError(f"MPPIConfig.reward must be 'shaped' or 'env', got {self.reward!r}")
+        if self.plan_task is not None:
+            from dtail.envs import get_task
+
+            get_task(self.plan_task)  # raises for an unknown name, with close matches
         if self.replan_every > self.horizon:
             raise ValueError(
                 f"MPPIConfig.replan_every ({self.replan_every}) must not exceed the horizon "
@@ -279,6 +288,17 @@ class HammerReward(TaskReward):
         return np.linalg.norm(pos["nail"] - pos["goal"], axis=-1) < 0.01
 
 
+@functools.cache
+def _model_of(task: str) -> Any:
+    """The MuJoCo model of ``task`` (its physics overrides applied), built once."""
+    from dtail.envs import make_env
+
+    env = make_env(task, seed=0)
+    model = env.unwrapped.model
+    env.close()
+    return model
+
+
 def _reward_for(task: str, kind: str, weights: Mapping[str, float] | None) -> TaskReward:
     if task == "door":
         return DoorReward(kind, weights)
@@ -335,6 +355,15 @@ class MPPIExpert:
         # The planning model: a copy of the env's model (so physics overrides and the
         # per-episode randomization written into the model at reset are both included).
         self.plan_model = copy.copy(self.model)
+        if self.config.plan_task is not None:
+            self.plan_model = copy.copy(_model_of(self.config.plan_task))
+            if self.plan_model.nq != self.model.nq or self.plan_model.nbody != self.model.nbody:
+                raise ValueError(
+                    f"MPPIConfig.plan_task={self.config.plan_task!r} has another model "
+                    f"structure than the attached env ({self.task!r})"
+                )
+            self.plan_model.body_pos[:] = self.model.body_pos  # this episode's layout
+            self.plan_model.body_quat[:] = self.model.body_quat
         if self.config.noslip_iterations is not None:
             self.plan_model.opt.noslip_iterations = int(self.config.noslip_iterations)
         self.frame_skip = int(base.frame_skip)

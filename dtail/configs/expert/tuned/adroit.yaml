@@ -3,18 +3,19 @@
 # Names and starting values: dtail.experts.adroit.DOOR_DEFAULTS. Found by random search
 # on training seeds (docs/experts.md, "Scripted door controller"); measured there.
 tasks:
+  # door-friction4 has no entry: it uses these (tuned on door and door-friction4 together)
   door:
-    reach_dx: 0.0349
-    reach_dy: -0.0505
-    reach_dz: 0.0354
-    ik_step: 0.2
-    press_step: 0.2859
+    reach_dx: 0.0653
+    reach_dy: -0.0605
+    reach_dz: 0.0615
+    ik_step: 0.1147
+    press_step: 0.3989
     grasp_steps: 2
-    finger_close: 0.9673
-    thumb_close: -0.3287
-    turn_dz: -0.0999
-    latch_open: 1.4
-    pull_ahead: 0.4803
-    pull_out: 0.1
-    pull_dz: -0.0285
-    regrasp_dist: 1.0
+    finger_close: 0.8782
+    thumb_close: -0.3768
+    turn_dz: -0.0579
+    latch_open: 1.3308
+    pull_ahead: 0.5397
+    pull_out: 0.1659
+    pull_dz: -0.0014
+    regrasp_dist: 0.2229

@@ -11,6 +11,10 @@ default:
   gamma: 1.0
   reward: shaped
   reward_weights: null
+  # Stop planning (hold the last action) once the task's per-step success test has held
+  # for 3 consecutive steps; planning resumes if it stops holding. Saves the planner's
+  # time after the door is open / the nail is in (docs/experts.md).
+  hold_when_solved: 3
 
 tasks:
   door: {}
