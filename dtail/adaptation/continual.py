@@ -18,7 +18,8 @@ whether to learn task k or to review one of the earlier tasks 0..k−1, and whic
 
   e_j the current mean squared action error on task j's probe pairs (normalized action
   units, summed over the task's action dimensions), e_j* the lowest error seen for task j
-  since it became an earlier task (its value when it was last learned or reviewed best), ε
+  by this selector — in its own phase, or (``carry_over``) since task j became an earlier
+  task, carried from phase to phase —, ε
   a floor that keeps tiny errors from reading as large relative changes. R_j = 1: the
   policy acts on j's demonstration states as well as it ever did; R_j = 0.5: its error has
   doubled. A review happens when min_j R_j < `threshold` and at least `min_interval`
@@ -152,10 +153,19 @@ class LowestRetention:
         threshold: review when min_j R_j < threshold (in (0, 1]; 0.5: an error doubled).
         epsilon: the error floor ε of R_j (normalized action units², > 0).
         min_interval: iterations from one review to the next at the least (≥ 1).
+        carry_over: take the best errors e_j* of the previous phase's selector (`inherit`,
+            called by `DTAILGAN.adapt` when a new task's phase begins), so drift is measured
+            from the lowest error since task j was learned; False: from the lowest error of
+            this selector's own phase (its error when the phase began, at the most).
     """
 
     def __init__(
-        self, threshold: float = 0.5, *, epsilon: float = 0.01, min_interval: int = 1
+        self,
+        threshold: float = 0.5,
+        *,
+        epsilon: float = 0.01,
+        min_interval: int = 1,
+        carry_over: bool = False,
     ) -> None:
         if isinstance(threshold, bool) or not isinstance(threshold, int | float):
             raise ValueError(f"threshold must be a number in (0, 1], got {threshold!r}")
@@ -165,9 +175,12 @@ class LowestRetention:
             raise ValueError(f"epsilon must be > 0, got {epsilon!r}")
         if isinstance(min_interval, bool) or not isinstance(min_interval, int) or min_interval < 1:
             raise ValueError(f"min_interval must be an int >= 1, got {min_interval!r}")
+        if not isinstance(carry_over, bool):
+            raise ValueError(f"carry_over must be True or False, got {carry_over!r}")
         self.threshold = float(threshold)
         self.epsilon = float(epsilon)
         self.min_interval = int(min_interval)
+        self.carry_over = carry_over
         self.best: list[float] = []
         """Lowest error seen per earlier task."""
         self.last_retention: list[float] = []
@@ -179,6 +192,12 @@ class LowestRetention:
     @property
     def reviews_per_task(self) -> list[int]:
         return list(self._reviews)
+
+    def inherit(self, previous: dict[str, Any]) -> None:
+        """With `carry_over`, starts from the best errors of `previous` (the state of the
+        previous phase's `LowestRetention`); otherwise, or for another kind, nothing."""
+        if self.carry_over and previous.get("kind") == "lowest_retention" and not self.steps:
+            self.best = [float(b) for b in previous["best"]]
 
     def retention(self, errors: Sequence[float] | np.ndarray) -> np.ndarray:
         """Updates the best errors with `errors` (one per earlier task; a task seen for the
@@ -216,6 +235,7 @@ class LowestRetention:
             "threshold": self.threshold,
             "epsilon": self.epsilon,
             "min_interval": self.min_interval,
+            "carry_over": self.carry_over,
             "best": list(self.best),
             "last_retention": list(self.last_retention),
             "steps": self.steps,
@@ -231,6 +251,7 @@ class LowestRetention:
         self.threshold = float(state["threshold"])
         self.epsilon = float(state["epsilon"])
         self.min_interval = int(state["min_interval"])
+        self.carry_over = bool(state.get("carry_over", False))
         self.best = [float(b) for b in state["best"]]
         self.last_retention = [float(b) for b in state["last_retention"]]
         self.steps = int(state["steps"])
@@ -240,7 +261,8 @@ class LowestRetention:
     def __repr__(self) -> str:
         return (
             f"LowestRetention(threshold={self.threshold}, epsilon={self.epsilon}, "
-            f"min_interval={self.min_interval}, reviews={self._reviews})"
+            f"min_interval={self.min_interval}, carry_over={self.carry_over}, "
+            f"reviews={self._reviews})"
         )
 
 

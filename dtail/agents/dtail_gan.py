@@ -162,6 +162,8 @@ class DTAILGAN(AdversarialAgent):
             verbose=verbose,
         )
         self.schedule_state: dict[str, Any] | None = None
+        # the final schedule state of each finished adaptation phase
+        self.schedule_history: dict[str, dict[str, Any]] = {}
         # distillation: source states and the actor frozen when adaptation began
         self.anchor: dict[str, Any] | None = None
         # built from `anchor` on first use: per earlier task, the frozen actor and the noise
@@ -506,6 +508,11 @@ class DTAILGAN(AdversarialAgent):
             selector = UniformReview(schedule, seed=(self.seed * 7919 + k) % 2**32)
         if self.schedule_state is not None:
             selector.load_state_dict(self.schedule_state)
+        elif k > 1:  # a new phase: a selector may start from what the last one learned
+            inherit = getattr(selector, "inherit", None)
+            previous = self.schedule_history.get(adapt_phase(k - 1))
+            if callable(inherit) and previous is not None:
+                inherit(previous)
 
         def pick() -> int:
             if isinstance(selector, Schedule):  # the two-task protocol
@@ -523,6 +530,9 @@ class DTAILGAN(AdversarialAgent):
     def _add_task(self, task: Any, demos: Demonstrations) -> TaskSlot:
         """The core's `_add_task`; the schedule state belongs to the previous phase, so a
         new task's phase starts its schedule afresh."""
+        latest = len(self.tasks) - 1
+        if latest >= 1 and self.schedule_state is not None:  # kept for the next selector
+            self.schedule_history[adapt_phase(latest)] = self.schedule_state
         slot = super()._add_task(task, demos)
         self.schedule_state = None
         return slot
@@ -559,10 +569,12 @@ class DTAILGAN(AdversarialAgent):
         return {
             "aux_optimizer": self.aux_optimizer.state_dict(),
             "schedule_state": self.schedule_state,
+            "schedule_history": self.schedule_history,
             "anchor": self.anchor,
         }
 
     def _load_extra_state(self, state: Mapping[str, Any]) -> None:
         self.aux_optimizer.load_state_dict(state["aux_optimizer"])
         self.schedule_state = state["schedule_state"]
+        self.schedule_history = dict(state.get("schedule_history") or {})
         self.anchor = state.get("anchor")

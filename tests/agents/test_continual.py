@@ -129,6 +129,13 @@ def test_lowest_retention_reviews_the_task_forgotten_most() -> None:
     nxt = np.array([0.5, 0.5, 0.5])
     assert copy.choose(3, lambda: nxt) == sel.choose(3, lambda: nxt)
     assert copy.state_dict() == sel.state_dict()
+    # carry_over: a new phase's selector starts from the previous one's best errors
+    carried = LowestRetention(carry_over=True)
+    carried.inherit(sel.state_dict())
+    assert carried.best == sel.best
+    fresh = LowestRetention()
+    fresh.inherit(sel.state_dict())
+    assert fresh.best == []
     with pytest.raises(ValueError, match="threshold"):
         LowestRetention(threshold=0.0)
     with pytest.raises(ValueError, match="2 values for 3"):
@@ -257,6 +264,20 @@ def test_three_task_run_reviews_earlier_tasks_and_resumes_bit_exactly(demos, tmp
     for name in TASKS:  # every task still acts
         a, _ = straight.predict(np.zeros(straight.tasks[TASKS.index(name)].obs_dim), task=name)
         assert np.all(np.isfinite(a))
+
+
+def test_retention_carries_over_to_the_next_phase(demos, tmp_path) -> None:
+    agent = make(demos)
+    agent.train(STEPS)
+    sel = lambda: LowestRetention(threshold=0.9, carry_over=True)  # noqa: E731
+    agent.adapt(TASKS[1], demos[TASKS[1]], schedule=sel(), total_timesteps=STEPS * 2)
+    first = agent.schedule_state
+    agent.adapt(TASKS[2], demos[TASKS[2]], schedule=sel(), total_timesteps=STEPS * 2)
+    assert agent.schedule_history["adapt"] == first
+    best = agent.schedule_state["best"]
+    assert len(best) == 2 and best[0] <= first["best"][0]  # the lowest since task 0 was learned
+    agent.save(tmp_path / "c.pt")
+    assert DTAILGAN.load(tmp_path / "c.pt", verbose=0).schedule_history == agent.schedule_history
 
 
 def test_adapt_refuses_what_it_cannot_continue(demos) -> None:

@@ -15,7 +15,7 @@ continual:
   schedules: [retention, bernoulli]     # one DTAIL-GAN row per review selector
   schedule_params:
     bernoulli: {lam: 0.1}               # review with probability λ, uniform over earlier tasks
-    retention: {threshold: 0.5, epsilon: 0.01, min_interval: 2}
+    retention: {threshold: 0.5, epsilon: 0.01, min_interval: 2, carry_over: false}
     forgetting_curve: {initial_strength: 5.0, growth: 1.5, threshold: 0.5}
   expert: {kind: scripted}             # the demonstrations of every task ...
   experts: null                         # ... or a list of one spec per task (e.g. kind: file)
