@@ -52,8 +52,9 @@ def test_deterministic() -> None:
 
 
 def test_settings_and_errors() -> None:
-    tuned = adroit_settings("door")
-    assert adroit_settings("door-friction4") == tuned or "door-friction4" in str(tuned)
+    tuned = adroit_settings("door")  # read from tuned/adroit.yaml
+    assert tuned and all(adroit_expert("door").params[k] == v for k, v in tuned.items())
+    assert adroit_settings("door-friction4") == tuned  # no entry of its own: the base's
     assert adroit_settings("door", pull_ahead=0.2)["pull_ahead"] == 0.2
     assert adroit_expert("door", latch_open=0.9).params["latch_open"] == 0.9
     with pytest.raises(ValueError, match="expert=mpc"):
@@ -126,3 +127,13 @@ def test_run_collect_with_the_adroit_expert(tmp_path: Path) -> None:
     result = run_collect(cfg)
     assert result["expert"] == "adroit" and result["episodes"] == 1
     assert result["adroit"]["pull_ahead"] == 0.45
+
+
+def test_validation_refuses_adroit_for_hammer() -> None:
+    from dtail.cli import run_job
+
+    overrides = ["experiment=collect", "env=hammer", "expert=adroit", "n_demos=1"]
+    with initialize_config_dir(config_dir=str(dtail.cli.config_dir()), version_base="1.3"):
+        cfg = compose("config", overrides=overrides)
+    with pytest.raises(SystemExit, match="expert=adroit: env 'hammer' has no scripted Adroit"):
+        run_job(cfg, overrides=overrides)
