@@ -55,7 +55,7 @@ def _compose(tmp_path: Path, *overrides: str):
         "continual.first_timesteps=64",
         "continual.task_timesteps=128",
         "continual.methods=[DTAIL-GAN,BC + ER]",
-        "continual.schedules=[retention]",
+        "continual.schedules=[retention,bernoulli]",
         "bc.epochs=2",
         "eval.episodes=1",
         f"+demos.cache_dir={tmp_path / 'cache'}",
@@ -70,7 +70,14 @@ def test_continual_runs_tiny_and_resumes(tmp_path) -> None:
     result = run_job(cfg, overrides=[])
     run = tmp_path / "run"
     rows = result["rows"]
-    assert list(rows) == ["DTAIL-GAN (retention)", "BC + ER"]
+    assert list(rows) == ["DTAIL-GAN (retention)", "DTAIL-GAN (bernoulli)", "BC + ER"]
+    # task 0 is trained once for both DTAIL-GAN rows: the same source policy
+    a, b = (rows[f"DTAIL-GAN ({s})"]["stages"][0] for s in ("retention", "bernoulli"))
+    assert a["row"] == b["row"] and a["env_steps"] == b["env_steps"] == 64
+    assert (run / "checkpoints" / "dtail-gan-task0.pt").exists()
+    assert result["review_comparison"]["bernoulli_reviews"] == sum(
+        map(sum, rows["DTAIL-GAN (bernoulli)"]["reviews_per_task"])
+    )
     for name, r in rows.items():
         m = np.array([[np.nan if v is None else v for v in row] for row in r["accuracy_matrix"]])
         assert m.shape == (3, 3)

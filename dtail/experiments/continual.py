@@ -29,9 +29,12 @@ the policy's action error on demonstration states. Metrics (`dtail.eval.continua
 average final success, BWT (GEM), NBT and FWT (LIBERO), FWT (GEM), and the reviews each
 selector spent. Writes result.json, results.md and accuracy_matrix.png in the run folder.
 
-Each trained task of each row and each evaluated cell is a stage of the run folder's
-`stages.json`; checkpoints (`checkpoints/`) are written during training, so a killed run
-continues from its last finished task (and within it, from its last checkpoint).
+Task 0 trains identically in every DTAIL-GAN row (the fine-tuning row differs only in
+`distill_weight`, which acts while adapting), so the first row's source checkpoint
+(`checkpoints/dtail-gan-task0.pt`) starts the others. Each trained task of each row and
+each evaluated cell is a stage of the run folder's `stages.json`; checkpoints
+(`checkpoints/`) are written during training, so a killed run continues from its last
+finished task (and within it, from its last checkpoint).
 """
 
 from __future__ import annotations
@@ -288,7 +291,11 @@ class _Run:
         from dtail.agents.dtail_gan import adapt_phase
 
         cfg = self._agent_config(finetune=schedule == "never")
+        base = self._agent_config(finetune=False)
         path = self.ckpt / f"{_slug(row)}.pt"
+        # task 0 trains the same way in every DTAIL-GAN row (distillation only acts while
+        # adapting): the first row's source checkpoint starts the others
+        shared = self.ckpt / "dtail-gan-task0.pt"
         tb = str(self.out / "tensorboard" / _slug(row))
         every = int(self.cfg.get("checkpoint_every", 10))
         agent = None
@@ -299,16 +306,23 @@ class _Run:
                 stages.append(self.stages.get(key))
                 continue
             if agent is None:
-                agent = (
-                    DTAILGAN.load(path, config=cfg, tensorboard_log=tb, verbose=0)
-                    if path.exists()
-                    else DTAILGAN(name, self.demos[0], config=cfg, seed=self.seed, verbose=0)
-                )
+                if path.exists():
+                    agent = DTAILGAN.load(path, config=cfg, tensorboard_log=tb, verbose=0)
+                elif i == 0 and shared.exists():  # another row's task 0: the same training
+                    agent = DTAILGAN.load(shared, config=base, tensorboard_log=tb, verbose=0)
+                    agent.config = cfg  # distill_weight differs at most: read when adapting
+                else:
+                    agent = DTAILGAN(name, self.demos[0], config=cfg, seed=self.seed, verbose=0)
             t0 = time.perf_counter()
             if i == 0:
                 agent.train(
                     int(self.ct["first_timesteps"]), checkpoint_path=path, checkpoint_every=every
                 )
+                if not shared.exists():
+                    src = DTAILGAN.load(path, verbose=0)
+                    src.config = base
+                    src.save(shared)
+                    src.close()
             else:
                 agent.adapt(
                     name,
