@@ -37,6 +37,8 @@
   methods: [TAIL-GAN, "TAIL-GAN (untrained D)"]
 - folder: ../runs/ch4w
   methods: ["TAIL-GAN (literal)", BC]
+- folder: ../runs/ch4bc
+  methods: ["TAIL-GAN [bc20]", "TAIL-GAN (untrained D) [bc20]"]
 - folder: ../runs/nfqi_agg
   methods: ["NFQI + TA-TL"]
 - folder: ../runs/nfqi_ww_agg

@@ -29,5 +29,8 @@ nfqi_tatl:
 # TAIL-GAN on Meta-World: PPO with GAIL's chapter-5 step settings (as dtail_windowopen_
 # windowclose's task_settings). With the preset's TRPO it reached 0 % at 200k and 600k steps
 # (runs/ch4w); with these, 100 % at 300k (seed 0, docs/agents.md). The literal preset keeps
-# the thesis's settings.
-tail_agent: {learner: ppo, n_epochs: 5, target_kl: 0.01, n_steps: 200}
+# the thesis's settings. ppo_bc_weight: the BC anchor on the 15 target demonstrations in every
+# PPO minibatch, as our chapter-5 DTAIL-GAN: 100 % on 3 seeds (runs/ch4bc, session 7) where
+# it was 0 / 7 / 12 % without — but the untrained-D control with the same anchor reaches
+# 100 % too (docs/results.md, Table 4.3).
+tail_agent: {learner: ppo, n_epochs: 5, target_kl: 0.01, n_steps: 200, ppo_bc_weight: 20.0}
