@@ -16,6 +16,7 @@ sys.path.insert(0, str(Path(__file__).parent / "agents"))
 from controllers import collect
 
 from dtail.cli import config_dir, run_job
+from dtail.experiments.continual import partial_summary
 from dtail.data import save_demos
 from dtail.validation import config_problems
 
@@ -99,6 +100,8 @@ def test_continual_runs_tiny_and_resumes(tmp_path) -> None:
     assert "DTAIL-GAN (retention)" in (run / "results.md").read_text()
     stages = json.loads((run / "stages.json").read_text())
     assert "dtail-gan-retention/task2" in stages and "bc-er/task2/eval0" in stages
+    summary = partial_summary(run)
+    assert "- dtail-gan-retention: final" in summary and "- bc-er: final" in summary
     # a rerun of the same command in the same folder resumes: every stage is reused
     again = run_job(_compose(tmp_path), overrides=[])
     for name in rows:

@@ -56,6 +56,7 @@ __all__ = [
     "CONTINUAL_OWNED",
     "METHODS",
     "continual_problems",
+    "partial_summary",
     "row_names",
     "run_continual",
 ]
@@ -585,3 +586,42 @@ def _markdown(
             f"{_pct(comparison['bernoulli_bwt'], True)} pp."
         )
     return "\n".join(lines) + "\n"
+
+
+def partial_summary(folder: str | Path) -> str:
+    """The metrics of every row whose tasks have all finished in a run folder's
+    `stages.json` (e.g. while the run goes on), as Markdown lines."""
+    import json
+
+    from dtail.eval.continual import continual_metrics
+
+    stages = json.loads((Path(folder) / "stages.json").read_text())
+    n = None
+    lines = []
+    slugs = sorted({k.split("/")[0] for k in stages if "/task" in k})
+    for slug in slugs:
+        done = []
+        while f"{slug}/task{len(done)}" in stages:
+            done.append(stages[f"{slug}/task{len(done)}"])
+        n = n or len(done[0]["row"])
+        family = "dtail" if slug.startswith("dtail") else "bc"
+        if len(done) < n:
+            lines.append(f"- {slug}: {len(done)} of {n} tasks finished")
+            continue
+        r = np.array([[np.nan if v is None else v for v in s["row"]] for s in done])
+        m = continual_metrics(r, stages.get(f"init/{family}"), [s.get("curve") or [] for s in done])
+        reviews = [s.get("reviews", []) for s in done]
+        lines.append(
+            f"- {slug}: final {_pct(m['average_final_success'])} %, BWT "
+            f"{_pct(m['bwt'], True)} pp, NBT {_pct(m['nbt_libero'], True)} pp, FWT (GEM) "
+            f"{_pct(m.get('fwt_gem'), True)} pp, FWT (LIBERO) {_pct(m['fwt_libero'])} %, "
+            f"reviews {reviews} = {sum(map(sum, reviews))}, last row {_fmt(done[-1]['row'])}, "
+            f"train wall {sum(s['wall_time_s'] for s in done):.0f} s"
+        )
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":  # python -m dtail.experiments.continual RUN_FOLDER
+    import sys
+
+    print(partial_summary(sys.argv[1]))
