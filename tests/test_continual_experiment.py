@@ -16,8 +16,8 @@ sys.path.insert(0, str(Path(__file__).parent / "agents"))
 from controllers import collect
 
 from dtail.cli import config_dir, run_job
-from dtail.experiments.continual import partial_summary
 from dtail.data import save_demos
+from dtail.experiments.continual import partial_summary
 from dtail.validation import config_problems
 
 TINY = [
