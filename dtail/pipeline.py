@@ -108,7 +108,7 @@ def get_demonstrations(
     """Demonstrations of `task` as `spec` says: a user's file or Minari dataset (`path`), a
     cached collection, or a freshly trained / scripted / MPC expert.
 
-    `spec`: `{"kind": "ppo" | "trpo" | "sac" | "scripted" | "mpc" | "minari" | "file",
+    `spec`: `{"kind": "ppo" | "trpo" | "sac" | "scripted" | "mpc" | "adroit" | "minari" | "file",
     "path": ..., "total_timesteps": ..., "hyperparams": {...}}`.
 
     Collected demonstrations are cached in `cache_dir` under a name that encodes the task,
@@ -163,6 +163,10 @@ def get_demonstrations(
         from dtail.experts.mpc import mpc_expert
 
         expert = mpc_expert(name, seed=seed, **(spec.get("params") or {}))
+    elif kind == "adroit":
+        from dtail.experts.adroit import adroit_expert
+
+        expert = adroit_expert(name, seed=seed, **(spec.get("params") or {}))
     else:
         from dtail.experts import train_expert
 

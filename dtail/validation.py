@@ -50,7 +50,16 @@ __all__ = ["ConfigProblems", "config_problems", "ignored_groups", "validate_conf
 _MISSING: Any = object()
 
 #: Demonstration sources of `demos.source_expert` / `demos.target_expert` (`kind`).
-DEMO_KINDS: tuple[str, ...] = ("ppo", "trpo", "sac", "scripted", "mpc", "minari", "file")
+DEMO_KINDS: tuple[str, ...] = (
+    "ppo",
+    "trpo",
+    "sac",
+    "scripted",
+    "mpc",
+    "adroit",
+    "minari",
+    "file",
+)
 _DEMO_SPEC_KEYS = ("kind", "path", "total_timesteps", "hyperparams", "params")
 _SCHEDULES = ("bernoulli", "forgetting_curve", "never")
 

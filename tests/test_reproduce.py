@@ -13,6 +13,7 @@ from hydra import compose, initialize_config_dir
 
 from dtail.cli import config_dir, experiments
 from dtail.eval.tables import (
+    ADROIT_DOMAIN_EXPERIMENTS,
     DOMAIN_EXPERIMENTS,
     DOMAIN_METHODS,
     METHODS,
@@ -27,8 +28,9 @@ from dtail.validation import config_problems
 NOT_RUN = {
     ("3.3", "GAIL"): "refused: the two domains have different spaces on every pair",
     ("3.3", "BC"): "refused: the two domains have different spaces on every pair",
+    ("3.4", "GAMA-PA"): "no alignment task set for Adroit (dtail.baselines.alignment_tasks)",
 }
-ROWS = {"3.3": DOMAIN_METHODS, "4.3": TASK_METHODS, "5.3-5.6": METHODS}
+ROWS = {"3.3": DOMAIN_METHODS, "3.4": DOMAIN_METHODS, "4.3": TASK_METHODS, "5.3-5.6": METHODS}
 
 
 def compose_cfg(name: str):
@@ -63,12 +65,13 @@ def test_no_table_experiment_is_left_out() -> None:
         column = compose_cfg(name).get("experiment_name")
         in_a_table = (
             column in DOMAIN_EXPERIMENTS
+            or column in ADROIT_DOMAIN_EXPERIMENTS
             or column in TASK_EXPERIMENTS
             or (column is not None and experiment_key(str(column)) is not None)
         )
         assert not in_a_table or name in listed, name
     assert listed <= set(experiments())
-    assert set(reproduce.experiments()) & {"dtail_door_hammer", "tail_door_hammer"} == set()
+    assert not {e for e in reproduce.experiments() if "door" in e or "hammer" in e}
 
 
 def test_the_commands(tmp_path: Path) -> None:
@@ -83,7 +86,9 @@ def test_the_commands(tmp_path: Path) -> None:
     assert report[-2:] == ["--update-docs", "docs/results.md"]
     ray, _ = reproduce.commands(seeds=[0], out="x", launcher="ray", adroit=True)
     assert "hydra/launcher=ray" in ray and not any("n_jobs" in a for a in ray)
-    assert ray[ray.index("-m") + 1].endswith(",tail_door_hammer,dtail_door_hammer")
+    assert ray[ray.index("-m") + 1].endswith(
+        ",dail_door_friction4,dail_hammer_mass1,tail_door_hammer,dtail_door_hammer"
+    )
     with pytest.raises(ValueError, match="launcher must be one of"):
         reproduce.commands(seeds=[0], out="x", launcher="slurm")
     with pytest.raises(ValueError, match="jobs must be an integer >= 1"):

@@ -21,6 +21,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 __all__ = [
+    "ADROIT_DOMAIN_EXPERIMENTS",
     "DOMAIN_EXPERIMENTS",
     "DOMAIN_METHODS",
     "EXPERIMENTS",
@@ -240,6 +241,12 @@ DOMAIN_EXPERIMENTS: dict[str, str] = {
     "dail_pendulum_cartpole": "Pendulum→CartPole",
     "dail_acrobot_cartpole": "Acrobot→CartPole",
 }
+#: Table 3.4's experiments (domain adaptation within an Adroit task: the same task in
+#: changed physics), in column order. `table_3_3` renders their rows as Table 3.4.
+ADROIT_DOMAIN_EXPERIMENTS: dict[str, str] = {
+    "dail_door_friction4": "Door→Door (friction 4)",
+    "dail_hammer_mass1": "Hammer→Hammer (mass 1)",
+}
 #: Table 3.3's rows. GAMA-PA: `dtail.baselines.GAMAPA` (zero-shot through maps learned on a
 #: scripted alignment task set); GAIL and BC
 #: run only where both domains have the same spaces, which none of these three pairs has;
@@ -296,6 +303,14 @@ PROTOCOL_THESIS: dict[str, dict[str, dict[str, Figure]]] = {
             "dail_acrobot_cartpole": (497.13, 28.56),
         },
     },
+    "3.4": {
+        "DAIL-GAN": {"dail_door_friction4": (-33.51, 8.87), "dail_hammer_mass1": (-78.84, 19.28)},
+        "GAMA-PA": {"dail_door_friction4": (-65.19, 0.77), "dail_hammer_mass1": (-252.52, 4.91)},
+        "TRPO": {
+            "dail_door_friction4": (2449.06, 1175.25),
+            "dail_hammer_mass1": (17030.25, 4357.23),
+        },
+    },
     "4.3": {
         "TAIL-GAN": {
             "tail_pendulum_cartpole": 100,
@@ -330,6 +345,7 @@ PROTOCOL_THESIS: dict[str, dict[str, dict[str, Figure]]] = {
 #: The goals of issue 12 (ours must reach them), per table and experiment.
 PROTOCOL_GOALS: dict[str, str] = {
     "3.3": "DAIL-GAN return ≥ −70 / ≥ 450 / ≥ 450",
+    "3.4": "DAIL-GAN success ≥ 50 % on both shifts (issue 14)",
     "4.3": "TAIL-GAN target success 100 / ≥ 95 / ≥ 90 %",
 }
 
@@ -421,7 +437,8 @@ def _protocol_table(
 
 def table_3_3(rows: Iterable[Mapping[str, Any]]) -> str:
     """Markdown for Table 3.3 — the learner-domain return of domain adaptation, ours with
-    the thesis in brackets.
+    the thesis in brackets — and, for the rows of `ADROIT_DOMAIN_EXPERIMENTS`, Table 3.4
+    (the same within an Adroit task in changed physics).
 
     Args:
         rows: dicts ``{"experiment": a key of DOMAIN_EXPERIMENTS (another name is a column
@@ -434,27 +451,39 @@ def table_3_3(rows: Iterable[Mapping[str, Any]]) -> str:
         ValueError: an unknown method, two rows for one (experiment, method), a value that
             is neither a number nor a (mean, std) pair.
     """
-    indexed = _protocol_index(rows, DOMAIN_EXPERIMENTS, DOMAIN_METHODS, "3.3")
-    columns = _columns(indexed, DOMAIN_EXPERIMENTS)
-    out = _protocol_table(
-        indexed,
-        table="3.3",
-        thesis_key="3.3",
-        title="Return in the learner domain (mean ± std over evaluation episodes)",
-        value_key="return",
-        experiments=columns,
-        methods=DOMAIN_METHODS,
-    )
-    if any("success" in r and r["success"] is not None for r in indexed.values()):
+    rows = list(rows)
+    adroit = [r for r in rows if str(r.get("experiment")) in ADROIT_DOMAIN_EXPERIMENTS]
+    others = [r for r in rows if str(r.get("experiment")) not in ADROIT_DOMAIN_EXPERIMENTS]
+    out: list[str] = []
+    goals = []
+    for table, part, experiments in (
+        ("3.3", others, DOMAIN_EXPERIMENTS),
+        ("3.4", adroit, ADROIT_DOMAIN_EXPERIMENTS),
+    ):
+        if not part and (table == "3.4" or adroit):  # an empty Table 3.3 still shows
+            continue
+        indexed = _protocol_index(part, experiments, DOMAIN_METHODS, table)
+        columns = _columns(indexed, experiments)
         out += _protocol_table(
             indexed,
-            table="3.3 (success)",
-            thesis_key="3.3 success",
-            title="Success in the learner domain (%; not in the thesis)",
-            value_key="success",
+            table=table,
+            thesis_key=table,
+            title="Return in the learner domain (mean ± std over evaluation episodes)",
+            value_key="return",
             experiments=columns,
             methods=DOMAIN_METHODS,
         )
+        if any("success" in r and r["success"] is not None for r in indexed.values()):
+            out += _protocol_table(
+                indexed,
+                table=f"{table} (success)",
+                thesis_key=f"{table} success",
+                title="Success in the learner domain (%; not in the thesis)",
+                value_key="success",
+                experiments=columns,
+                methods=DOMAIN_METHODS,
+            )
+        goals.append(f"Goal (Table {table}): {PROTOCOL_GOALS[table]}.")
     out.append(
         "Ours: return mean ± std over every evaluation episode (deterministic, held-out "
         "seeds; pooled over the seeds of an aggregate), success % (mean ± std over seeds); "
@@ -465,10 +494,10 @@ def table_3_3(rows: Iterable[Mapping[str, Any]]) -> str:
         "the expert's episodes end — what that knowledge alone earns. A DAIL-GAN row is "
         "worth what it adds over both. GAIL and BC imitate the expert-domain demonstrations in the "
         "learner domain as they are: they run only where the two domains have the same "
-        "observation and action spaces, which none of these pairs has. GAMA-PA is zero-shot: "
+        "observation and action spaces, which no pair of Table 3.3 has and both of Table "
+        "3.4 have. GAMA-PA is zero-shot: "
         "BC in the expert domain through state and action maps learned by adversarial MDP "
-        "alignment on a scripted alignment task set (docs/baselines.md). "
-        f"Goal (issue 12): {PROTOCOL_GOALS['3.3']}."
+        "alignment on a scripted alignment task set (docs/baselines.md). " + " ".join(goals)
     )
     return "\n".join(out) + "\n"
 

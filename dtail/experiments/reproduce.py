@@ -38,6 +38,7 @@ TABLE_EXPERIMENTS: dict[str, tuple[str, ...]] = {
 }
 #: The Door → Hammer columns (``--adroit``): they need Door / Hammer demonstrations.
 ADROIT_EXPERIMENTS: dict[str, tuple[str, ...]] = {
+    "3.4": ("dail_door_friction4", "dail_hammer_mass1"),
     "4.3": ("tail_door_hammer",),
     "5.3-5.6": ("dtail_door_hammer",),
 }
