@@ -26,7 +26,6 @@ docs/experts.md).
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Mapping
 from typing import Any
 
@@ -255,17 +254,10 @@ def adroit_tasks() -> tuple[str, ...]:
     return _BASE_TASKS
 
 
-@functools.cache
 def _tuned() -> dict[str, Any]:
-    import yaml
+    from dtail.experts.settings import tuned_file
 
-    from dtail.experts.settings import tuned_dir
-
-    path = tuned_dir() / "adroit.yaml"
-    data = yaml.safe_load(path.read_text())
-    if not isinstance(data, dict) or not isinstance(data.get("tasks"), dict):
-        raise ValueError(f"{path}: expected a mapping with a 'tasks' table")
-    return data
+    return tuned_file("adroit", required="tasks")
 
 
 def adroit_settings(name: str, **overrides: float) -> dict[str, float]:

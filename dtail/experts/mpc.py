@@ -495,17 +495,10 @@ def mpc_tasks() -> tuple[str, ...]:
     return _BASE_TASKS
 
 
-@functools.cache
 def _tuned() -> dict[str, Any]:
-    import yaml
+    from dtail.experts.settings import tuned_file
 
-    from dtail.experts.settings import tuned_dir
-
-    path = tuned_dir() / "mpc.yaml"
-    data = yaml.safe_load(path.read_text())
-    if not isinstance(data, dict) or "default" not in data:
-        raise ValueError(f"{path}: expected a mapping with a 'default' entry")
-    return data
+    return tuned_file("mpc")
 
 
 def mpc_settings(name: str, **overrides: Any) -> MPPIConfig:

@@ -70,15 +70,20 @@ class TunedSettings:
 
 
 @functools.cache
-def _load(algo: str) -> dict[str, Any]:
+def tuned_file(algo: str, *, required: str = "default") -> dict[str, Any]:
+    """The tuned-settings file of one expert kind (``tuned/<algo>.yaml``), parsed once.
+
+    Raises:
+        ValueError: no such file, or not a mapping with the `required` entry.
+    """
     import yaml
 
     path = tuned_dir() / f"{algo}.yaml"
     if not path.is_file():
         raise ValueError(f"no tuned settings for algo {algo!r}: {path} does not exist")
     data = yaml.safe_load(path.read_text())
-    if not isinstance(data, dict) or "default" not in data:
-        raise ValueError(f"{path}: expected a mapping with a 'default' entry")
+    if not isinstance(data, dict) or required not in data:
+        raise ValueError(f"{path}: expected a mapping with a {required!r} entry")
     return data
 
 
@@ -134,7 +139,7 @@ def tuned_settings(algo: str, task: str) -> TunedSettings:
     from dtail.envs import get_task
 
     entry = get_task(task)  # unknown task -> ValueError with close matches
-    data = _load(algo)
+    data = tuned_file(algo)
     tasks = data.get("tasks") or {}
     settings = TunedSettings(algo=algo, task=task, source="default", total_timesteps=1)
     _apply(settings, data["default"], f"{algo}.yaml default")
