@@ -123,3 +123,18 @@ def test_continual_config_problems(tmp_path) -> None:
     bad = _compose(tmp_path, "continual.schedule_params.retention.threshold=2.0")
     assert "threshold" in "\n".join(config_problems(bad, overrides=[]))
     assert config_problems(_compose(tmp_path), overrides=[]) == []
+
+
+def test_the_never_row_keeps_distillation_and_fine_tuning_drops_it(tmp_path) -> None:
+    from dtail.experiments.continual import _Run, row_names
+
+    cfg = _compose(tmp_path, "continual.schedules=[never]", "agent.distill_weight=1.0")
+    assert config_problems(cfg, overrides=[]) == []
+    assert row_names(["DTAIL-GAN", "DTAIL-GAN + fine-tuning"], ["never"]) == [
+        "DTAIL-GAN (never)",
+        "DTAIL-GAN + fine-tuning",
+    ]
+    run = _Run.__new__(_Run)
+    run.cfg = cfg
+    assert run._agent_config(finetune=False).distill_weight == 1.0
+    assert run._agent_config(finetune=True).distill_weight == 0.0

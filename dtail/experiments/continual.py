@@ -63,8 +63,10 @@ __all__ = [
 
 METHODS = ("DTAIL-GAN", "DTAIL-GAN + fine-tuning", "BC + ER", "BC + fine-tuning")
 """Methods of `continual.methods` ("DTAIL-GAN" gives one row per selector)."""
-SCHEDULES = ("retention", "bernoulli", "forgetting_curve")
-"""Selectors of `continual.schedules` (`dtail.adaptation.continual.make_selector`)."""
+SCHEDULES = ("retention", "bernoulli", "forgetting_curve", "never")
+"""Selectors of `continual.schedules` (`dtail.adaptation.continual.make_selector`);
+``never`` is the control of what the reviews add: no review, distillation and heads kept
+(``DTAIL-GAN + fine-tuning`` drops the distillation too)."""
 
 #: What the job writes in its run folder (globs): removed by ``resume=false``.
 CONTINUAL_OWNED: tuple[str, ...] = (
@@ -287,11 +289,11 @@ class _Run:
         params = dict((self.ct.get("schedule_params") or {}).get(name) or {})
         return make_selector(name, seed=self.seed, **params)
 
-    def _dtail_row(self, row: str, schedule: str) -> dict[str, Any]:
+    def _dtail_row(self, row: str, schedule: str, *, finetune: bool = False) -> dict[str, Any]:
         from dtail.agents import DTAILGAN
         from dtail.agents.dtail_gan import adapt_phase
 
-        cfg = self._agent_config(finetune=schedule == "never")
+        cfg = self._agent_config(finetune=finetune)
         base = self._agent_config(finetune=False)
         path = self.ckpt / f"{_slug(row)}.pt"
         # task 0 trains the same way in every DTAIL-GAN row (distillation only acts while
@@ -447,7 +449,7 @@ class _Run:
             if family not in init:
                 init[family] = self._initial(family, fresh_dtail if family == "dtail" else fresh_bc)
             if row == "DTAIL-GAN + fine-tuning":
-                entry = self._dtail_row(row, "never")
+                entry = self._dtail_row(row, "never", finetune=True)
             elif family == "dtail":
                 entry = self._dtail_row(row, row[len("DTAIL-GAN (") : -1])
             else:
