@@ -28,6 +28,10 @@
   methods: [GAMA-PA]
 - folder: ../runs/gama_ac_s2
   methods: [GAMA-PA]
+# Table 3.4 (session 7): Door → Door (friction 4), every row
+- folder: ../runs/ch3door
+  methods: [DAIL-GAN, "DAIL-GAN (thesis)", "DAIL-GAN (untrained D)", "DAIL-GAN (ending only)",
+            GAIL, BC, TRPO]
 # Table 4.3: session 6 (absorbing states, NFQI + TA-TL) and session 5 (literal preset, BC)
 - folder: ../runs/ch4b
   methods: [TAIL-GAN, "TAIL-GAN (untrained D)", "TAIL-GAN (ending only)"]
