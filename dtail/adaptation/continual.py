@@ -40,13 +40,49 @@ from dtail._arrays import check_seed
 from dtail.adaptation.schedules import Bernoulli, ForgettingCurve, Never, Schedule
 
 __all__ = [
+    "RETENTION_PROBE_PAIRS",
     "SELECTORS",
     "LowestRetention",
     "ReviewSelector",
     "UniformReview",
+    "adapt_phase",
     "make_selector",
+    "probe_errors",
     "retention_from_errors",
 ]
+
+RETENTION_PROBE_PAIRS = 2048
+"""Demonstration pairs per earlier task on which a `LowestRetention` selector's action error
+is measured (a fixed, seeded subset; all pairs when a task has fewer)."""
+
+
+def adapt_phase(k: int) -> str:
+    """The phase name of the adaptation to task k: "adapt" for the first target (k = 1,
+    the two-task protocol), "adapt<k>" for later ones."""
+    if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+        raise ValueError(f"k must be an int >= 1 (task 0 is trained by train()), got {k!r}")
+    return "adapt" if k == 1 else f"adapt{k}"
+
+
+def probe_errors(agent: Any, n: int) -> np.ndarray:
+    """The policy's action error (`dtail.agents.core.callbacks.demo_action_error`) on each
+    of the agent's first `n` tasks, on a fixed seeded subset of at most
+    `RETENTION_PROBE_PAIRS` demonstration pairs per task. No env step, no reward: what a
+    `LowestRetention` selector estimates retention from."""
+    from dtail.agents.core.callbacks import demo_action_error
+
+    out = np.zeros(n)
+    for j in range(n):
+        buf = agent.tasks[j].buffer
+        assert buf is not None
+        size = len(np.asarray(buf.obs))
+        rows = None
+        if size > RETENTION_PROBE_PAIRS:
+            rng = np.random.default_rng((agent.seed * 1_000_003 + j) % 2**32)
+            rows = np.sort(rng.choice(size, RETENTION_PROBE_PAIRS, replace=False))
+        out[j] = demo_action_error(agent, j, rows)
+    return out
+
 
 SELECTORS = ("bernoulli", "retention", "forgetting_curve", "never")
 """Selector names of `make_selector`."""

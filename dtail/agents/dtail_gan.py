@@ -28,11 +28,10 @@ import torch
 from torch import nn
 
 from dtail import losses
-from dtail.adaptation.continual import ReviewSelector, UniformReview
+from dtail.adaptation.continual import ReviewSelector, UniformReview, adapt_phase, probe_errors
 from dtail.adaptation.schedules import Schedule
 from dtail.agents.core import AdversarialAgent, AdversarialConfig, TaskSlot, as_task_ref
 from dtail.agents.core.base import Phase
-from dtail.agents.core.callbacks import demo_action_error
 from dtail.agents.core.device import tensor
 from dtail.agents.core.learners import adam
 from dtail.agents.core.policy import state_copy
@@ -40,18 +39,6 @@ from dtail.data import Demonstrations
 from dtail.features import mlp_forward
 
 __all__ = ["DTAILGAN", "DTAILGANConfig", "adapt_phase"]
-
-RETENTION_PROBE_PAIRS = 2048
-"""Demonstration pairs per earlier task on which a `LowestRetention` selector's action error
-is measured (a fixed, seeded subset; all pairs when a task has fewer)."""
-
-
-def adapt_phase(k: int) -> str:
-    """The phase name of the adaptation to task k: "adapt" for the first target (k = 1,
-    the two-task protocol), "adapt<k>" for later ones."""
-    if isinstance(k, bool) or not isinstance(k, int) or k < 1:
-        raise ValueError(f"k must be an int >= 1 (task 0 is trained by train()), got {k!r}")
-    return "adapt" if k == 1 else f"adapt{k}"
 
 
 @dataclass
@@ -538,30 +525,8 @@ class DTAILGAN(AdversarialAgent):
         return slot
 
     def demo_errors(self, n: int | None = None) -> np.ndarray:
-        """The policy's action error on each of the first `n` tasks' demonstrations (default:
-        every task): the mean squared error of its clipped deterministic action over the
-        task's real action dimensions, on a fixed seeded subset of at most
-        `RETENTION_PROBE_PAIRS` demonstration pairs per task. No env step, no reward: what a
-        `LowestRetention` selector estimates retention from."""
-        n = len(self.tasks) if n is None else n
-        out = np.zeros(n)
-        for j in range(n):
-            buf = self.tasks[j].buffer
-            assert buf is not None
-            size = len(np.asarray(buf.obs))
-            if size <= RETENTION_PROBE_PAIRS:
-                out[j] = demo_action_error(self, j)
-                continue
-            idx = np.sort(
-                np.random.default_rng((self.seed * 1_000_003 + j) % 2**32).choice(
-                    size, RETENTION_PROBE_PAIRS, replace=False
-                )
-            )
-            x, a = np.asarray(buf.obs)[idx], np.asarray(buf.act)[idx]
-            mask = self.tasks.masks[j]
-            pred = self.policy.deterministic_actions(x, j, mask)
-            out[j] = float(np.mean(((np.clip(pred, -1.0, 1.0) - a) ** 2 * mask.numpy()).sum(1)))
-        return out
+        """`dtail.adaptation.continual.probe_errors` of the first `n` tasks (default: all)."""
+        return probe_errors(self, len(self.tasks) if n is None else n)
 
     # -- checkpoints ----------------------------------------------------------------------
 

@@ -56,15 +56,17 @@ def evaluate_tasks(agent: AdversarialAgent, phase: str) -> None:
         agent.logger.scalar(f"eval/{s.ref.name}/return", res.mean_return, agent.env_steps)
 
 
-def demo_action_error(agent: AdversarialAgent, c: int) -> float:
+def demo_action_error(agent: AdversarialAgent, c: int, rows: np.ndarray | None = None) -> float:
     """How far the policy's deterministic actions are from task c's demonstrations, over
-    every demonstration state (no sampling, no env): mean squared error of the clipped
-    mean action over the real action dimensions (Box), or the fraction of states where the
-    most likely action differs from the expert's (Discrete)."""
+    every demonstration state or the given `rows` of them (no sampling, no env): mean
+    squared error of the clipped mean action over the real action dimensions (Box), or the
+    fraction of states where the most likely action differs from the expert's (Discrete)."""
     buf = agent.tasks[c].buffer
     assert buf is not None
     mask = agent.tasks.masks[c]
     x, a = np.asarray(buf.obs), np.asarray(buf.act)
+    if rows is not None:
+        x, a = x[rows], a[rows]
     out = agent.policy.deterministic_actions(x, c, mask)
     if agent.tasks.discrete:
         return float(np.mean(np.argmax(out, axis=1) != np.argmax(a, axis=1)))
