@@ -88,15 +88,7 @@ class AdroitDoorExpert:
     def __init__(
         self, task: str, *, params: Mapping[str, float] | None = None, seed: int = 0
     ) -> None:
-        from dtail.envs import get_task
-
-        entry = get_task(task)
-        base = entry.variant_of or entry.name
-        if base not in _BASE_TASKS:
-            raise ValueError(
-                f"no scripted Adroit controller for {task!r}; it supports {', '.join(_BASE_TASKS)}"
-                " and its variants (for hammer use the MPC expert: expert=mpc)"
-            )
+        _base_task(task)
         given = dict(params or {})
         unknown = set(given) - set(DOOR_DEFAULTS)
         if unknown:
@@ -260,12 +252,11 @@ def _tuned() -> dict[str, Any]:
     return tuned_file("adroit", required="tasks")
 
 
-def adroit_settings(name: str, **overrides: float) -> dict[str, float]:
-    """The tuned parameters of task ``name`` (its own entry in ``tuned/adroit.yaml``, else
-    its base task's), with ``overrides``.
+def _base_task(name: str) -> str:
+    """The base task of ``name`` (``door`` for ``door-friction4``).
 
     Raises:
-        ValueError: a task without a scripted Adroit controller, or unknown parameters.
+        ValueError: a task without a scripted Adroit controller.
     """
     from dtail.envs import get_task
 
@@ -276,6 +267,17 @@ def adroit_settings(name: str, **overrides: float) -> dict[str, float]:
             f"no scripted Adroit controller for {name!r}; it supports {', '.join(_BASE_TASKS)}"
             " and its variants (for hammer use the MPC expert: expert=mpc)"
         )
+    return base
+
+
+def adroit_settings(name: str, **overrides: float) -> dict[str, float]:
+    """The tuned parameters of task ``name`` (its own entry in ``tuned/adroit.yaml``, else
+    its base task's), with ``overrides``.
+
+    Raises:
+        ValueError: a task without a scripted Adroit controller, or unknown parameters.
+    """
+    base = _base_task(name)
     tasks = _tuned()["tasks"]
     values = dict(tasks.get(name) or tasks.get(base) or {})
     values.update(overrides)
