@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
+import torch
 
 from dtail import rewards
 from dtail.agents.core import AdversarialAgent, AdversarialConfig, as_task_ref
@@ -39,9 +40,10 @@ from dtail.agents.core.alignment import (
     aligned_batch,
 )
 from dtail.agents.core.checkpoint import demos_bytes, demos_from_bytes
+from dtail.agents.core.device import tensor
 from dtail.agents.core.rollout import Rollout
 from dtail.agents.core.tasks import ENV_ONLY, TaskSet, TaskSlot
-from dtail.data import Demonstrations
+from dtail.data import Demonstrations, ReplayBuffer
 
 __all__ = ["DAILGAN", "DAILGANConfig"]
 
@@ -68,9 +70,14 @@ class DAILGANConfig(AlignmentConfig):
 
     def _value_problems(self, skip: set[str]) -> list[str]:
         problems = super()._value_problems(skip)
-        if "ppo_bc_weight" not in skip and self.ppo_bc_weight > 0:
+        if (
+            not skip & {"ppo_bc_weight", "learner"}
+            and self.ppo_bc_weight > 0
+            and self.learner != "ppo"
+        ):
             problems.append(
-                "ppo_bc_weight must be 0: DAIL-GAN has no learner-domain demonstrations to clone"
+                "ppo_bc_weight > 0 is a term of the PPO loss: it needs learner='ppo', got "
+                f"{self.learner!r}"
             )
         if "agent_pairs" not in skip and self.agent_pairs != "rollout":
             problems.append(
@@ -160,6 +167,48 @@ class DAILGAN(AdversarialAgent):
             activation=cfg.activation,
         ).to(self.device)
         self.terminal_counts = TerminalCounts([expert_demos])  # `absorbing`: ℓ_abs
+        self.anchor: ReplayBuffer | None = None  # `ppo_bc_weight`: expert rows, as learner rows
+        if cfg.ppo_bc_weight > 0:
+            self.anchor = self._anchor_buffer()
+
+    def _anchor_buffer(self) -> ReplayBuffer:
+        """The BC anchor (`ppo_bc_weight > 0`): the expert-domain demonstrations cloned in the
+        learner domain as they are — encoded with the learner's state normalization — which
+        needs the two domains to have the same observation and action spaces (Table 3.4's
+        physics shifts; not Table 3.3's embodiments). A named `ValueError` otherwise."""
+        e, le = self.expert, self.learner
+        if (e.obs_dim, e.act_dim, e.discrete) != (le.obs_dim, le.act_dim, le.discrete) or not (
+            np.array_equal(e.act_low, le.act_low) and np.array_equal(e.act_high, le.act_high)
+        ):
+            raise ValueError(
+                f"ppo_bc_weight > 0 clones the expert-domain demonstrations in the learner "
+                f"domain as they are, which needs the same spaces: {e.ref.name!r} has "
+                f"{e.obs_dim} states / {e.act_dim} actions, {le.ref.name!r} {le.obs_dim} / "
+                f"{le.act_dim} (set ppo_bc_weight: 0)"
+            )
+        demos = e.demos
+        assert demos is not None
+        buf = ReplayBuffer(
+            demos.n_transitions, self.tasks.max_obs, self.tasks.max_act, seed=self.seed * 1009 + 91
+        )
+        for i, traj in enumerate(demos):
+            x = self.tasks.encode(traj.obs, 0)
+            a = le.normalize_actions(np.asarray(traj.acts)).astype(np.float32)
+            done = np.zeros(len(traj), np.float32)
+            buf.add(x[:-1], a, 0.0, x[1:], done, episode=i, t=np.arange(len(traj)), task=0)
+        return buf
+
+    def _bc_loss(self, c: int) -> torch.Tensor:
+        """The anchor: BC of π_L on a minibatch of the expert-domain demonstrations
+        (`_anchor_buffer`): mean ‖π_L(s) − a‖² (Box) or the negative log-likelihood (Discrete)."""
+        assert self.anchor is not None
+        d = self.anchor.sample(self.config.batch_size)
+        x = tensor(d.obs, self.device)
+        if self.tasks.discrete:
+            mask = self.tasks.masks[c]
+            dist = self.policy.distribution(x, c, mask)
+            return -self.policy.log_prob(dist, tensor(d.act, self.device), mask).mean()
+        return self._bc_term(self.policy.head(c)(self.policy.embedding(x)), d.act, c)
 
     @property
     def expert(self) -> TaskSlot:
@@ -255,6 +304,7 @@ class DAILGAN(AdversarialAgent):
                 "demos": demos_bytes(self.expert.demos),  # type: ignore[arg-type]
                 "buffer_rng": buf.get_rng_state(),
             },
+            "anchor_rng": None if self.anchor is None else self.anchor.get_rng_state(),
             "alignment": self.alignment.full_state(),
             "terminal_counts": self.terminal_counts.state(),
         }
@@ -265,6 +315,8 @@ class DAILGAN(AdversarialAgent):
         buf = self.expert.buffer
         assert buf is not None
         buf.set_rng_state(state["expert"]["buffer_rng"])
+        if self.anchor is not None and state.get("anchor_rng") is not None:
+            self.anchor.set_rng_state(state["anchor_rng"])
 
     @classmethod
     def _checkpoint_keys(cls) -> dict[str, type | tuple[type, ...]]:

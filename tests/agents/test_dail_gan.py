@@ -269,8 +269,11 @@ def test_bad_input_is_refused_before_work(demos, tmp_path) -> None:
         DAILGANConfig(pairing="nearest")
     with pytest.raises(ValueError, match="selection must be one of"):
         DAILGANConfig(selection="demo_loss")  # no learner-domain demonstrations
-    with pytest.raises(ValueError, match="ppo_bc_weight must be 0"):
-        DAILGANConfig(ppo_bc_weight=1.0, learner="ppo")
+    with pytest.raises(ValueError, match="needs learner='ppo'"):
+        DAILGANConfig(ppo_bc_weight=1.0, learner="trpo")
+    with pytest.raises(ValueError, match="needs the same spaces"):  # Box(3) vs CartPole's
+        anchor = {"ppo_bc_weight": 1.0, "learner": "ppo"}
+        DAILGAN("pendulum", demos["pendulum"], "cartpole", config=anchor)
     gail = GAIL("cartpole", demos["cartpole"], config=TINY, seed=0, verbose=0)
     gail.save(tmp_path / "gail.pt")
     with pytest.raises(ValueError, match=r"GAIL|DAIL-GAN"):
@@ -299,3 +302,37 @@ def test_pendulum_to_cartpole_reaches_the_goal_and_beats_its_control() -> None:
     )
     control.train(100_000)
     assert evaluate(control, "cartpole", n_episodes=20, seed=123456).mean_return < 100
+
+
+def test_bc_anchor_clones_the_expert_domain_demos_in_the_learner_domain(tmp_path) -> None:
+    """`ppo_bc_weight > 0` (same spaces only): the anchor holds the expert demonstrations
+    encoded as learner rows, pulls π_L towards their actions (a larger weight: a smaller
+    action error on them after the same training) and resumes bit-exactly."""
+    from dtail.experts import collect_demos, scripted_expert
+
+    wo = collect_demos(scripted_expert("window-open"), "window-open", n=1, seed=0, progress=False)
+    cfg = {**TINY, "learner": "ppo", "n_steps": 32, "lr": 1e-3}
+    errors = {}
+    for w in (0.0, 50.0):
+        agent = DAILGAN("window-open", wo, "window-close", config={**cfg, "ppo_bc_weight": w})
+        if w:
+            assert agent.anchor is not None and len(agent.anchor) == wo.n_transitions
+            d = agent.anchor.sample(8)
+            assert d.obs.shape == (8, 39) and d.act.shape == (8, 4)
+        else:
+            assert agent.anchor is None
+        agent.train(64 * 6)
+        traj = wo[0]
+        pred = agent.predict(traj.obs[:-1], deterministic=True)[0]
+        errors[w] = float(np.mean((pred - np.clip(traj.acts, -1, 1)) ** 2))
+    assert errors[50.0] < 0.8 * errors[0.0], errors  # measured 0.35 vs 0.55
+    straight = DAILGAN("window-open", wo, "window-close", config={**cfg, "ppo_bc_weight": 5.0})
+    straight.train(64 * 2)
+    resumed = DAILGAN("window-open", wo, "window-close", config={**cfg, "ppo_bc_weight": 5.0})
+    resumed.train(64)
+    resumed.save(tmp_path / "a.pt")
+    resumed = DAILGAN.load(tmp_path / "a.pt")
+    resumed.train(64 * 2)
+    a, b = _state(straight), _state(resumed)
+    for k in a:
+        assert torch.equal(a[k], b[k]), k
