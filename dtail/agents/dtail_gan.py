@@ -11,14 +11,15 @@ On the adversarial core (`dtail.agents.core`), DTAIL-GAN adds:
   iteration whether to review the source task or learn the target task; called again and
   again (tasks 2, 3, …) it adds one task per call and a review selector
   (`dtail.adaptation.continual`) picks which earlier task to review (continual adaptation,
-  docs/continual.md);
-- optional distillation toward the actor frozen when adaptation began (`distill_weight`).
+  docs/continual.md). The bookkeeping (phases, selectors, resuming) is the core's
+  `ContinualAgent`; DTAIL-GAN's own choices in it are the contrastive negatives against
+  the other tasks, the discriminators' learning rate (`adapt_disc_lr`) and
+- optional distillation toward the actor frozen when adaptation began (`distill_weight`,
+  on the core's anchor of the earlier tasks).
 """
 
 from __future__ import annotations
 
-import copy
-import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -28,14 +29,11 @@ import torch
 from torch import nn
 
 from dtail import losses
-from dtail.adaptation.continual import ReviewSelector, UniformReview, adapt_phase, probe_errors
-from dtail.adaptation.schedules import Schedule
-from dtail.agents.core import AdversarialAgent, AdversarialConfig, TaskSlot, as_task_ref
-from dtail.agents.core.base import Phase
+from dtail.adaptation.continual import adapt_phase
+from dtail.agents.core import AdversarialConfig, TaskSlot
+from dtail.agents.core.continual import ContinualAgent
 from dtail.agents.core.device import tensor
 from dtail.agents.core.learners import adam
-from dtail.agents.core.policy import state_copy
-from dtail.data import Demonstrations
 from dtail.features import mlp_forward
 
 __all__ = ["DTAILGAN", "DTAILGANConfig", "adapt_phase"]
@@ -99,19 +97,10 @@ class DTAILGANConfig(AdversarialConfig):
         "distill_weight",
     )
 
-    def _value_problems(self, skip: set[str]) -> list[str]:
-        problems = super()._value_problems(skip)
-        if not skip & {"learner", "ppo_bc_weight", "distill_weight"} and (
-            self.learner == "trpo" and (self.ppo_bc_weight > 0 or self.distill_weight > 0)
-        ):
-            problems.append(
-                "ppo_bc_weight and distill_weight are terms of the PPO loss; "
-                "set them to 0 with learner='trpo'"
-            )
-        return problems
+    _ppo_loss_terms: ClassVar[tuple[str, ...]] = ("ppo_bc_weight", "distill_weight")
 
 
-class DTAILGAN(AdversarialAgent):
+class DTAILGAN(ContinualAgent):
     """DTAIL-GAN agent (see the module docstring; the arguments are the core's).
 
     Args:
@@ -130,54 +119,7 @@ class DTAILGAN(AdversarialAgent):
     allow_discrete = False
     config: DTAILGANConfig
 
-    def __init__(
-        self,
-        source_task: Any,
-        source_demos: Demonstrations,
-        *,
-        config: DTAILGANConfig | Mapping[str, Any] | None = None,
-        seed: int,
-        tensorboard_log: str | os.PathLike[str] | None = None,
-        verbose: int = 1,
-    ) -> None:
-        super().__init__(
-            source_task,
-            source_demos,
-            config=config,
-            seed=seed,
-            tensorboard_log=tensorboard_log,
-            verbose=verbose,
-        )
-        self.schedule_state: dict[str, Any] | None = None
-        # the final schedule state of each finished adaptation phase
-        self.schedule_history: dict[str, dict[str, Any]] = {}
-        # distillation: source states and the actor frozen when adaptation began
-        self.anchor: dict[str, Any] | None = None
-        # built from `anchor` on first use: per earlier task, the frozen actor and the noise
-        # scale
-        self._teacher: list[tuple[nn.Sequential, np.ndarray]] | None = None
-
     # -- the networks, by their DTAIL names ------------------------------------------------
-
-    @property
-    def target(self) -> TaskSlot | None:
-        """The first target task's slot (after `adapt`)."""
-        return self.tasks[1] if len(self.tasks) > 1 else None
-
-    @property
-    def latest(self) -> TaskSlot:
-        """The task added last (the one the current adaptation learns)."""
-        return self.tasks[len(self.tasks) - 1]
-
-    def reviews_per_phase(self) -> dict[str, list[int]]:
-        """Per adaptation phase, the iterations spent reviewing each earlier task (the
-        phase's last task is the one it learned and is left out)."""
-        out = {}
-        for k in range(1, len(self.tasks)):
-            p = self.counters.phases.get(adapt_phase(k))
-            if p is not None:
-                out[adapt_phase(k)] = list(p.task_iterations[:k])
-        return out
 
     @property
     def embedding(self) -> nn.Sequential:
@@ -218,11 +160,6 @@ class DTAILGAN(AdversarialAgent):
             [*self.embedding.parameters(), *self.generators.parameters()], lr=self.config.lr
         )
 
-    @staticmethod
-    def _adapting(phase: str) -> bool:
-        """Whether `phase` is an adaptation phase ("adapt", "adapt2", …)."""
-        return phase.startswith("adapt")
-
     def _optimizers(self, phase: str) -> list[tuple[torch.optim.Optimizer, float]]:
         cfg = self.config
         disc_lr = cfg.adapt_disc_lr if self._adapting(phase) and cfg.adapt_disc_lr else cfg.disc_lr
@@ -262,23 +199,12 @@ class DTAILGAN(AdversarialAgent):
         assert self.anchor is not None
         cfg = self.config
         entries = self._anchor_entries()
-        if self._teacher is None:
-            self._teacher = []
-            for j, _, generator in entries:
-                e0, g0 = copy.deepcopy(self.embedding), copy.deepcopy(self.head(j))
-                e0.load_state_dict(self.anchor["embedding"])
-                g0.load_state_dict(generator)
-                self._teacher.append(
-                    (
-                        nn.Sequential(e0, g0).requires_grad_(False),
-                        self._aug_scale(self.tasks[j])[: self.tasks[j].obs_dim],
-                    )
-                )
         n = len(entries)
         size = cfg.distill_batch_size if n == 1 else max(1, cfg.distill_batch_size // n)
         terms = []
-        for (j, pool, _), (teacher, scale) in zip(entries, self._teacher, strict=True):
+        for (j, pool, _), teacher in zip(entries, self._frozen_actors(), strict=True):
             d = self.tasks[j].obs_dim
+            scale = self._aug_scale(self.tasks[j])[:d]
             x = pool[self._rng.integers(0, len(pool), size)]
             x[:, :d] += self._rng.standard_normal((len(x), d)).astype(np.float32) * scale
             xt = tensor(x, self.device)
@@ -290,50 +216,11 @@ class DTAILGAN(AdversarialAgent):
         term = terms[0] if n == 1 else torch.stack(terms).mean()
         return cfg.distill_weight * term
 
-    def _anchor_entries(self) -> list[tuple[int, np.ndarray, dict[str, torch.Tensor]]]:
-        """(task, states, frozen head) per earlier task of the anchor: the source's under
-        the anchor's "obs" / "generator" keys (the two-task layout), later ones in "more"."""
-        assert self.anchor is not None
-        return [
-            (0, self.anchor["obs"], self.anchor["generator"]),
-            *((int(m["task"]), m["obs"], m["generator"]) for m in self.anchor.get("more", [])),
-        ]
-
-    def _earlier_states(self, k: int) -> list[np.ndarray]:
-        """Per earlier task j < k, the agent's own last rollouts' states (for the anchor),
-        read before task k is added."""
-        out = []
-        for j in range(k):
-            own = self._replays.get(j)
-            out.append(
-                np.array(own.obs, dtype=np.float32)
-                if own is not None
-                else np.zeros((0, self.max_obs), np.float32)
-            )
-        return out
-
-    def _make_anchor(self, own_states: np.ndarray | list[np.ndarray]) -> None:
-        """Freezes the actor and collects the distillation states (demos + own rollouts) of
-        every earlier task (all tasks but the one just added)."""
-        per_task = [own_states] if isinstance(own_states, np.ndarray) else list(own_states)
-        pools = []
-        for j, states in enumerate(per_task):
-            demo = self.tasks[j].buffer
-            assert demo is not None
-            own = np.zeros((len(states), self.max_obs), np.float32)
-            own[:, : states.shape[1]] = states  # inputs grow at the end when padding
-            pools.append(np.concatenate([np.array(demo.obs, dtype=np.float32), own]))
-        self.anchor = {
-            "obs": pools[0],
-            "embedding": state_copy(self.embedding),
-            "generator": state_copy(self.head(0)),
-        }
-        if len(pools) > 1:
-            self.anchor["more"] = [
-                {"task": j, "obs": pools[j], "generator": state_copy(self.head(j))}
-                for j in range(1, len(pools))
-            ]
-        self._teacher = None
+    def _begin_adaptation(self, k: int) -> None:
+        """With distillation, the anchor of tasks 0..k−1 (`ContinualAgent._make_anchor`):
+        their states and the actor as it was when the adaptation to task k began."""
+        if self.config.distill_weight > 0:
+            self._make_anchor()
 
     def _auxiliary_update(self, c: int, phase: str) -> dict[str, float]:
         """Contrastive loss, the generator's adversarial loss, optional BC (and
@@ -401,145 +288,11 @@ class DTAILGAN(AdversarialAgent):
                 p.grad = None
         return totals
 
-    # -- training loops -------------------------------------------------------------------
-
-    def train(
-        self,
-        total_timesteps: int,
-        *,
-        checkpoint_path: str | os.PathLike[str] | None = None,
-        checkpoint_every: int = 10,
-        callback: Callable[[DTAILGAN, dict[str, float]], bool | None] | None = None,
-    ) -> DTAILGAN:
-        """Trains on the source task until its phase has `total_timesteps` env steps (a
-        resumed agent continues where it stopped).
-
-        Args:
-            total_timesteps: env steps of the source phase in total.
-            checkpoint_path: save a checkpoint there every `checkpoint_every` iterations and at
-                the end (atomically).
-            callback: called after every iteration with the agent and its stats; returning
-                False stops training.
-        """
-        self._check_steps(total_timesteps, checkpoint_every)
-        if self.target is not None:
-            raise RuntimeError(
-                "train() is the source phase; this agent is already adapting (use adapt())"
-            )
-        return self._loop(
-            "source", total_timesteps, lambda: 0, checkpoint_path, checkpoint_every, callback
-        )
-
-    def adapt(
-        self,
-        target_task: Any,
-        target_demos: Demonstrations,
-        *,
-        schedule: Schedule | ReviewSelector,
-        total_timesteps: int,
-        checkpoint_path: str | os.PathLike[str] | None = None,
-        checkpoint_every: int = 10,
-        callback: Callable[[DTAILGAN, dict[str, float]], bool | None] | None = None,
-    ) -> DTAILGAN:
-        """Adapts to `target_task` from the agent trained so far: at every iteration the
-        `schedule` decides whether to review an earlier task or learn the target task, until
-        the adaptation phase has `total_timesteps` env steps (reviews included).
-
-        Called again with a new task (tasks 2, 3, …), it adds that task and learns it in a
-        phase of its own (`adapt_phase(k)`: "adapt", "adapt2", …), reviewing the earlier
-        tasks 0..k−1. `schedule` is either a two-task `Schedule` (``step() → bool``: review
-        or not; with several earlier tasks the reviewed one is drawn uniformly, seeded from
-        the agent's seed and k) or a `dtail.adaptation.continual.ReviewSelector`, which
-        names the earlier task to review (e.g. `LowestRetention`, by the estimated
-        retention of each earlier task; no reward, no env step).
-
-        Calling it with the task added last continues that phase (e.g. a resumed agent
-        loaded from an adaptation checkpoint); the schedule given must then be of the kind
-        it was checkpointed with, and its saved state is restored into it. A task learned
-        in an earlier phase, or the source, raises `ValueError`.
-        """
-        self._check_steps(total_timesteps, checkpoint_every)
-        if not isinstance(schedule, Schedule | ReviewSelector):
-            raise TypeError(
-                "schedule must be a dtail schedule or review selector, "
-                f"got {type(schedule).__name__}"
-            )
-        ref = as_task_ref(target_task)
-        known = [s.index for s in self.tasks if s.ref == ref]
-        if known and known[0] == 0:
-            raise ValueError("the target task is the source task")
-        if known and known[0] != len(self.tasks) - 1:
-            raise ValueError(
-                f"task {ref.name!r} was learned in an earlier phase; this agent now adapts to "
-                f"{self.latest.ref.name!r} (adapt() continues the task added last or adds a "
-                "new one)"
-            )
-        if not known:
-            k = len(self.tasks)
-            if k > 1:
-                prev = self.counters.phases.get(adapt_phase(k - 1))
-                if prev is None or prev.env_steps == 0:
-                    raise ValueError(
-                        f"task {self.latest.ref.name!r} has not been learned yet (its phase has "
-                        f"no env steps); finish adapt() on it before adding {ref.name!r}"
-                    )
-            distill = self.config.distill_weight > 0
-            own_states = self._earlier_states(k) if distill else []  # their last rollouts
-            self._add_task(ref, target_demos)
-            if distill:
-                self._make_anchor(own_states)
-        k = len(self.tasks) - 1
-        self.counters.phases.setdefault(adapt_phase(k), Phase(task_iterations=[0] * (k + 1)))
-        selector: Schedule | ReviewSelector = schedule
-        if k > 1 and isinstance(schedule, Schedule):
-            selector = UniformReview(schedule, seed=(self.seed * 7919 + k) % 2**32)
-        if self.schedule_state is not None:
-            selector.load_state_dict(self.schedule_state)
-        elif k > 1:  # a new phase: a selector may start from what the last one learned
-            inherit = getattr(selector, "inherit", None)
-            previous = self.schedule_history.get(adapt_phase(k - 1))
-            if callable(inherit) and previous is not None:
-                inherit(previous)
-
-        def pick() -> int:
-            if isinstance(selector, Schedule):  # the two-task protocol
-                review = selector.step()
-                self.schedule_state = selector.state_dict()
-                return 0 if review else 1
-            j = selector.choose(k, lambda: self.demo_errors(k))
-            self.schedule_state = selector.state_dict()
-            return k if j is None else j
-
-        return self._loop(
-            adapt_phase(k), total_timesteps, pick, checkpoint_path, checkpoint_every, callback
-        )
-
-    def _add_task(self, task: Any, demos: Demonstrations) -> TaskSlot:
-        """The core's `_add_task`; the schedule state belongs to the previous phase, so a
-        new task's phase starts its schedule afresh."""
-        latest = len(self.tasks) - 1
-        if latest >= 1 and self.schedule_state is not None:  # kept for the next selector
-            self.schedule_history[adapt_phase(latest)] = self.schedule_state
-        slot = super()._add_task(task, demos)
-        self.schedule_state = None
-        return slot
-
-    def demo_errors(self, n: int | None = None) -> np.ndarray:
-        """`dtail.adaptation.continual.probe_errors` of the first `n` tasks (default: all)."""
-        return probe_errors(self, len(self.tasks) if n is None else n)
-
     # -- checkpoints ----------------------------------------------------------------------
 
     def _extra_state(self) -> dict[str, Any]:
-        return {
-            "aux_optimizer": self.aux_optimizer.state_dict(),
-            "schedule_state": self.schedule_state,
-            "schedule_history": self.schedule_history,
-            "anchor": self.anchor,
-        }
+        return {"aux_optimizer": self.aux_optimizer.state_dict(), **super()._extra_state()}
 
     def _load_extra_state(self, state: Mapping[str, Any]) -> None:
         self.aux_optimizer.load_state_dict(state["aux_optimizer"])
-        self.schedule_state = state["schedule_state"]
-        self.schedule_history = dict(state.get("schedule_history") or {})
-        self.anchor = state.get("anchor")
+        super()._load_extra_state(state)

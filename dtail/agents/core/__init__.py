@@ -5,6 +5,7 @@ base class whose iteration reads like the algorithm box."""
 
 from dtail.agents.core.base import AdversarialAgent, AdversarialConfig, Counters, Phase
 from dtail.agents.core.callbacks import SELECTIONS, demo_action_error
+from dtail.agents.core.continual import ContinualAgent
 from dtail.agents.core.discriminator import Discriminators, discriminator_step
 from dtail.agents.core.learners import PPOStats, adam, ppo_update, trpo_update
 from dtail.agents.core.networks import build_mlp, grow_linear_out, remap_linear_inputs
@@ -16,6 +17,7 @@ __all__ = [
     "SELECTIONS",
     "AdversarialAgent",
     "AdversarialConfig",
+    "ContinualAgent",
     "Counters",
     "Discriminators",
     "PPOStats",

@@ -204,6 +204,8 @@ class AdversarialConfig(ConfigDict):
         "obs_norm_epsilon",
         "obs_clip",
     )
+    _ppo_loss_terms: ClassVar[tuple[str, ...]] = ()
+    """Weights of terms that only the PPO loss has: > 0 with `learner="trpo"` is refused."""
 
     def _value_problems(self, skip: set[str]) -> list[str]:
         """The range checks (after `ConfigDict`'s type checks); `skip`: fields of the
@@ -239,6 +241,16 @@ class AdversarialConfig(ConfigDict):
             self.selection != "final" and self.eval_every == 0
         ):
             problems.append(f"selection={self.selection!r} needs eval_every > 0")
+        terms = self._ppo_loss_terms
+        if (
+            not skip & {"learner", *terms}
+            and self.learner == "trpo"
+            and any(getattr(self, t) > 0 for t in terms)
+        ):
+            are, them = ("are terms", "them") if len(terms) > 1 else ("is a term", "it")
+            problems.append(
+                f"{' and '.join(terms)} {are} of the PPO loss; set {them} to 0 with learner='trpo'"
+            )
         return problems
 
     @classmethod
