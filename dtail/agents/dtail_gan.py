@@ -96,12 +96,13 @@ class DTAILGANConfig(AdversarialConfig):
         "bc_weight",
         "distill_weight",
     )
-
     _ppo_loss_terms: ClassVar[tuple[str, ...]] = ("ppo_bc_weight", "distill_weight")
 
 
 class DTAILGAN(ContinualAgent):
-    """DTAIL-GAN agent (see the module docstring; the arguments are the core's).
+    """DTAIL-GAN agent (see the module docstring; the arguments are the core's): `train`
+    on the source task, then `adapt` to each new task (`ContinualAgent`'s loops), `predict`,
+    `embed`, `save` / `DTAILGAN.load`.
 
     Args:
         source_task: a dtail env name, ``{"name": ..., "physics": {...}}`` or a Gymnasium env
