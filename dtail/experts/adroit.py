@@ -1,4 +1,6 @@
-"""A scripted phase controller for the Adroit ``door`` task (and its variants).
+"""Adroit experts without planning: a scripted phase controller for ``door`` (and its
+variants), and the reference-replay hammer expert (`dtail.experts.adroit_hammer`) behind
+the same `adroit_expert` / ``expert=adroit``.
 
 The Adroit arm and hand are driven by affine position servos: an action sets actuator
 controls ``ctrl = act_mean + a · act_rng`` and the servo force is ``gain · ctrl + b1 · q``
@@ -34,7 +36,7 @@ from numpy.typing import NDArray
 
 __all__ = ["DOOR_DEFAULTS", "AdroitDoorExpert", "adroit_expert", "adroit_settings", "adroit_tasks"]
 
-_BASE_TASKS = ("door",)
+_BASE_TASKS = ("door", "hammer")
 
 #: The controller's parameters with hand-picked starting values (metres, radians, steps);
 #: the tuned values per task are in ``tuned/adroit.yaml``.
@@ -88,7 +90,11 @@ class AdroitDoorExpert:
     def __init__(
         self, task: str, *, params: Mapping[str, float] | None = None, seed: int = 0
     ) -> None:
-        _base_task(task)
+        if _base_task(task) != "door":
+            raise ValueError(
+                f"AdroitDoorExpert is for door and its variants, not {task!r} "
+                "(adroit_expert picks the hammer expert for hammer)"
+            )
         given = dict(params or {})
         unknown = set(given) - set(DOOR_DEFAULTS)
         if unknown:
@@ -265,14 +271,23 @@ def _base_task(name: str) -> str:
     if base not in _BASE_TASKS:
         raise ValueError(
             f"no scripted Adroit controller for {name!r}; it supports {', '.join(_BASE_TASKS)}"
-            " and its variants (for hammer use the MPC expert: expert=mpc)"
+            " and their variants"
         )
     return base
 
 
+def _defaults(base: str) -> Mapping[str, float]:
+    if base == "hammer":
+        from dtail.experts.adroit_hammer import HAMMER_DEFAULTS
+
+        return HAMMER_DEFAULTS
+    return DOOR_DEFAULTS
+
+
 def adroit_settings(name: str, **overrides: float) -> dict[str, float]:
     """The tuned parameters of task ``name`` (its own entry in ``tuned/adroit.yaml``, else
-    its base task's), with ``overrides``.
+    its base task's), with ``overrides`` (names: `DOOR_DEFAULTS` for door,
+    `dtail.experts.adroit_hammer.HAMMER_DEFAULTS` for hammer).
 
     Raises:
         ValueError: a task without a scripted Adroit controller, or unknown parameters.
@@ -281,21 +296,30 @@ def adroit_settings(name: str, **overrides: float) -> dict[str, float]:
     tasks = _tuned()["tasks"]
     values = dict(tasks.get(name) or tasks.get(base) or {})
     values.update(overrides)
-    unknown = set(values) - set(DOOR_DEFAULTS)
+    known = _defaults(base)
+    unknown = set(values) - set(known)
     if unknown:
         raise ValueError(
-            f"unknown Adroit controller parameter(s) {sorted(unknown)}; "
-            f"expected {sorted(DOOR_DEFAULTS)}"
+            f"unknown Adroit controller parameter(s) {sorted(unknown)} for {base}; "
+            f"expected {sorted(known)}"
         )
     return {k: float(v) for k, v in values.items()}
 
 
-def adroit_expert(name: str, *, seed: int = 0, **overrides: float) -> AdroitDoorExpert:
-    """An `AdroitDoorExpert` for ``name`` with its tuned parameters (``tuned/adroit.yaml``).
+def adroit_expert(name: str, *, seed: int = 0, **overrides: float) -> Any:
+    """The Adroit expert for ``name`` with its tuned parameters (``tuned/adroit.yaml``): an
+    `AdroitDoorExpert` for door and its variants, an
+    `dtail.experts.adroit_hammer.AdroitHammerExpert` for hammer and its variants.
 
     Args:
-        name: ``door`` or a variant.
-        seed: recorded only (the controller is deterministic).
-        **overrides: parameters of `DOOR_DEFAULTS`, e.g. ``pull_ahead=0.4``.
+        name: ``door``, ``hammer`` or a variant.
+        seed: recorded only for the door (deterministic); seeds the hammer expert's
+            fallback search.
+        **overrides: parameters, e.g. ``pull_ahead=0.4`` (door) or ``verify=0`` (hammer).
     """
-    return AdroitDoorExpert(name, params=adroit_settings(name, **overrides), seed=seed)
+    params = adroit_settings(name, **overrides)
+    if _base_task(name) == "hammer":
+        from dtail.experts.adroit_hammer import AdroitHammerExpert
+
+        return AdroitHammerExpert(name, params=params, seed=seed)
+    return AdroitDoorExpert(name, params=params, seed=seed)

@@ -19,3 +19,12 @@ tasks:
     pull_out: 0.1659
     pull_dz: -0.0014
     regrasp_dist: 0.2229
+  # hammer-mass1 has no entry: it uses these, with its own references (the library,
+  # dtail/experts/data/hammer_references.npz, has references made in each task's model).
+  # Names and defaults: dtail.experts.adroit_hammer.HAMMER_DEFAULTS (not tuned).
+  hammer:
+    verify: 1
+    min_success_steps: 30
+    search_tries: 30
+    search_std: 0.1
+    search_from: 10
