@@ -4,6 +4,8 @@
     python benchmarks/experts_report.py --only ppo            # the four PPO experts
     python benchmarks/experts_report.py --only scripted,mpc --mpc-episodes 3
     python benchmarks/experts_report.py --only adroit --adroit-episodes 100 --cross
+    python benchmarks/experts_report.py --only adroit --adroit-tasks hammer,hammer-mass1 \
+        --adroit-episodes 100 --cross --replay   # the hammer's reference replay, ~1 min
     python benchmarks/experts_report.py --only mpc --mpc-tasks hammer,hammer-mass1 \
         --mpc-episodes 100 --mpc-seed 10000 --cross       # hammer: ~1 min per episode
     python benchmarks/experts_report.py --json experts.json   # also write the rows
@@ -22,9 +24,12 @@ Single process, torch on one thread, one training or collection at a time.
   time per episode. With ``--cross``, also each variant acted in while planning in its base
   task's physics and the reverse (``MPPIConfig.plan_task``: is the domain shift real?).
 - ``adroit``: the scripted door controller (``tuned/adroit.yaml``) on door and
-  door-friction4, ``--adroit-episodes`` (100) episodes seeded 10000..; with ``--cross``,
-  also the door-tuned parameters acting in door-friction4 and the reverse, when the two have
-  their own entries.
+  door-friction4 and the hammer's reference replay (`dtail.experts.AdroitHammerExpert`) on
+  hammer and hammer-mass1 (``--adroit-tasks`` picks them; default door, door-friction4),
+  ``--adroit-episodes`` (100) episodes seeded 10000..; with ``--cross``, also the expert
+  built for one task of a pair acting in the other (the door's parameters; the hammer's
+  references, checked in the acting env's model). ``--replay`` adds the hammer rows with
+  ``verify=0`` (the best-covering reference replayed without the simulated check).
 """
 
 from __future__ import annotations
@@ -115,20 +120,33 @@ def _mpc(
     return rows
 
 
-def _adroit(episodes: int, cross: bool) -> list[dict[str, Any]]:
+ADROIT_PAIRS = {"door": "door-friction4", "hammer": "hammer-mass1"}
+
+
+def _adroit(
+    episodes: int, cross: bool, tasks: list[str], replay: bool = False
+) -> list[dict[str, Any]]:
     from dtail.experts import adroit_expert, evaluate_expert
 
-    runs = [("door", "door"), ("door-friction4", "door-friction4")]
-    if cross:  # the parameters tuned for one acting in the other
-        runs += [("door", "door-friction4"), ("door-friction4", "door")]
+    runs = [(task, task) for task in tasks]
+    if cross:  # the expert built for one task of a pair acting in the other
+        pairs = {**ADROIT_PAIRS, **{v: k for k, v in ADROIT_PAIRS.items()}}
+        runs += [(task, pairs[task]) for task in tasks if task in pairs]
     rows = []
-    for params_of, task in runs:
-        result = evaluate_expert(
-            adroit_expert(params_of), task, n_episodes=episodes, seed=EVAL_SEED
-        )
-        budget = f"parameters of {params_of}"
-        rows.append({"expert": "adroit", "task": task, "budget": budget, "train_s": 0.0, **result})
-        _print_row(rows[-1])
+    for built_for, task in runs:
+        variants = [{}]
+        if replay and built_for.startswith("hammer"):
+            variants.append({"verify": 0})
+        for params in variants:
+            result = evaluate_expert(
+                adroit_expert(built_for, **params), task, n_episodes=episodes, seed=EVAL_SEED
+            )
+            what = "references" if built_for.startswith("hammer") else "parameters"
+            budget = f"{what} of {built_for}" + (", replay only" if params else "")
+            rows.append(
+                {"expert": "adroit", "task": task, "budget": budget, "train_s": 0.0, **result}
+            )
+            _print_row(rows[-1])
     return rows
 
 
@@ -171,6 +189,10 @@ def main() -> int:
     parser.add_argument("--mpc-seed", type=int, default=100, help="first MPC episode seed")
     parser.add_argument("--mpc-tasks", default=None, help="comma-separated (default: door, hammer)")
     parser.add_argument("--adroit-episodes", type=int, default=100)
+    parser.add_argument(
+        "--adroit-tasks", default="door,door-friction4", help="comma-separated (adroit group)"
+    )
+    parser.add_argument("--replay", action="store_true", help="hammer rows with verify=0 too")
     parser.add_argument("--variants", action="store_true", help="also door-friction4 etc.")
     parser.add_argument("--cross", action="store_true", help="shift checks (mpc, adroit)")
     parser.add_argument("--json", type=Path, default=None, help="write the rows as JSON here")
@@ -197,7 +219,8 @@ def main() -> int:
             tasks = tuple(t.strip() for t in args.mpc_tasks.split(",") if t.strip())
         rows += _mpc(args.seed, args.mpc_episodes, tasks, args.mpc_seed, args.cross)
     if "adroit" in groups:
-        rows += _adroit(args.adroit_episodes, args.cross)
+        tasks = [t for t in args.adroit_tasks.split(",") if t]
+        rows += _adroit(args.adroit_episodes, args.cross, tasks, args.replay)
     print()
     print(markdown(rows))
     print(f"\ntotal wall time {time.perf_counter() - start:.0f} s")

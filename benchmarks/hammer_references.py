@@ -2,6 +2,8 @@
 
     python benchmarks/hammer_references.py --task hammer --refs 0.2252:100,0.124:102 \
         --out refs_hammer.npz                    # MPPI at those board heights, then bands
+    python benchmarks/hammer_references.py --task hammer-mass1 --search 0.18 \
+        --search-base refs_mass1.npz:0 --out cem_mass1.npz  # CEM from a reference
     python benchmarks/hammer_references.py --merge refs_hammer.npz refs_mass1.npz \
         --out dtail/experts/data/hammer_references.npz
     python benchmarks/hammer_references.py --bands dtail/experts/data/hammer_references.npz
@@ -12,7 +14,10 @@ run the MPPI planner (`dtail.experts.mpc_expert`, the tuned settings of ``tuned/
 steps (a failure after 200 steps is reported and dropped), and keep its actions. Then
 replay each kept sequence open loop over a grid of board heights (``--step``, 0.0025 m, in
 [0.10, 0.25]) in the same task's model and record the contiguous band around z where it
-keeps the nail at its goal for at least 30 steps. Single process, one thread.
+keeps the nail at its goal for at least 30 steps. ``--search z,...`` instead looks for a
+sequence at each z with a cross-entropy search over arm / wrist offsets of the reference
+``--search-base FILE:INDEX`` (`search_reference`, seed round(1000 z)) and measures its band
+the same way. Single process, one thread.
 """
 
 from __future__ import annotations
@@ -183,6 +188,8 @@ def main() -> None:
     parser.add_argument("--task", default="hammer")
     parser.add_argument("--refs", default="", help="comma-separated z:seed")
     parser.add_argument("--step", type=float, default=0.0025)
+    parser.add_argument("--search", default="", help="comma-separated board heights")
+    parser.add_argument("--search-base", default=None, help="FILE:INDEX of the base reference")
     parser.add_argument("--merge", nargs="*", default=[])
     parser.add_argument("--bands", default=None, help="print the bands of a library")
     parser.add_argument("--out", default=None)
@@ -205,6 +212,20 @@ def main() -> None:
         low, high = band(args.task, actions, z, args.step)
         refs.append(HammerReference(task=args.task, board_z=z, low=low, high=high, actions=actions))
         print(f"{refs[-1]} (MPPI {took:.0f} s)", flush=True)
+    for z in (float(x) for x in filter(None, args.search.split(","))):
+        if not args.search_base:
+            parser.error("--search needs --search-base FILE:INDEX")
+        file, index = args.search_base.rsplit(":", 1)
+        base = hammer_references(path=file)[int(index)].actions
+        start = time.perf_counter()
+        actions, _ = search_reference(args.task, base, z, seed=round(1000 * z))
+        took = time.perf_counter() - start
+        if actions is None:
+            print(f"{args.task} z={z:.4f}: the search failed ({took:.0f} s)", flush=True)
+            continue
+        low, high = band(args.task, actions, z, args.step)
+        refs.append(HammerReference(task=args.task, board_z=z, low=low, high=high, actions=actions))
+        print(f"{refs[-1]} (search {took:.0f} s)", flush=True)
     if args.out and refs:
         save(refs, Path(args.out))
         print(f"wrote {len(refs)} references to {args.out}")

@@ -746,7 +746,10 @@ def _check_collect(c: _Checks) -> None:
 
         entry = get_task(name)
         if (entry.variant_of or entry.name) not in adroit_tasks():
-            c.add(f"expert=adroit: env {name!r} has no scripted Adroit controller (door only)")
+            c.add(
+                f"expert=adroit: env {name!r} has no scripted Adroit expert (door, hammer and "
+                "their variants only)"
+            )
     n = c.integer("n_demos", what=" (demonstrations to collect)")
     c.boolean("only_successful", default=True)
     attempts = c.integer("max_attempts", minimum=n or 1, optional=True, what=" (>= n_demos)")

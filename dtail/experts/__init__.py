@@ -5,7 +5,8 @@
 - `scripted_expert`: Meta-World's shipped scripted policies;
 - `mpc_expert` / `MPPIExpert`: sampling-based MPC over copies of the MuJoCo state (door,
   hammer);
-- `adroit_expert` / `AdroitDoorExpert`: a scripted phase controller for the Adroit door;
+- `adroit_expert` / `AdroitDoorExpert` / `AdroitHammerExpert`: a scripted phase controller
+  for the Adroit door, a reference-replay expert for the hammer;
 - `collect_demos` → `dtail.data.Demonstrations`; `evaluate_expert` (DESIGN §3 protocol).
 
 Heavy dependencies (SB3, torch, Meta-World, MuJoCo) load when these functions run.
@@ -13,6 +14,7 @@ See docs/experts.md.
 """
 
 from dtail.experts.adroit import AdroitDoorExpert, adroit_expert, adroit_settings, adroit_tasks
+from dtail.experts.adroit_hammer import AdroitHammerExpert, hammer_references
 from dtail.experts.collect import (
     CollectStats,
     EnvAttached,
@@ -45,6 +47,7 @@ from dtail.experts.training import (
 __all__ = [
     "RL_ALGOS",
     "AdroitDoorExpert",
+    "AdroitHammerExpert",
     "CollectStats",
     "DoorReward",
     "EnvAttached",
@@ -62,6 +65,7 @@ __all__ = [
     "collect_with_stats",
     "evaluate_expert",
     "expert_kind",
+    "hammer_references",
     "load_expert",
     "mpc_expert",
     "mpc_settings",

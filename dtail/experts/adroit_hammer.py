@@ -42,6 +42,7 @@ __all__ = [
     "AdroitHammerExpert",
     "HammerReference",
     "hammer_references",
+    "save_hammer_references",
 ]
 
 #: The shipped reference library (``benchmarks/hammer_references.py`` makes it).

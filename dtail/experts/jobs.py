@@ -13,8 +13,8 @@ Experts by ``expert.algo``:
 - ``scripted``: Meta-World's shipped policy for the task (`dtail.experts.scripted_expert`);
 - ``mpc``: the MPPI planner (`dtail.experts.mpc_expert`, ``expert.params`` override the tuned
   settings), seeded with ``seed``;
-- ``adroit``: the scripted door controller (`dtail.experts.adroit_expert`, ``expert.params``
-  override the tuned parameters).
+- ``adroit``: the scripted door controller or the hammer's reference replay
+  (`dtail.experts.adroit_expert`, ``expert.params`` override the tuned parameters).
 
 Demonstration episodes are seeded ``collect_seed + i`` with ``collect_seed = seed + 10000``
 unless ``+collect_seed=`` is given, so they never start from a training env's first seed

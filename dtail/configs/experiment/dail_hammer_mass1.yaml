@@ -2,9 +2,9 @@
 # Chapter 3, domain adaptation Hammer → Hammer (mass 1) (Adroit): Table 3.4, second column.
 # The same task and spaces, the hammer 4× heavier (dtail.envs variant hammer-mass1).
 #   dtail experiment=dail_hammer_mass1 seed=0
-# Demonstrations: no hammer expert reaches the issue-14 bar yet; the MPPI planner (expert=mpc,
-# 50 % on hammer, 24–177 s per episode; docs/experts.md) collects them on the first run
-# (hours for 20), or point to a collection: demos.expert.kind=file +demos.expert.path=<npz>.
+# Demonstrations: the reference-replay hammer expert (expert=adroit, 100 % on hammer, < 1 s
+# per episode; docs/experts.md) collects them on the first run, or point to a collection:
+# demos.expert.kind=file +demos.expert.path=<npz> (demos.expert.kind=mpc: the MPPI planner).
 defaults:
   - dail_pendulum_acrobot
   - _self_
@@ -13,7 +13,7 @@ experiment_name: dail_hammer_mass1
 expert_domain: {name: hammer, physics: null}
 learner_domain: {name: hammer-mass1, physics: null}
 demos:
-  expert: {kind: mpc}
+  expert: {kind: adroit}
 budget:
   dail_timesteps: 200000
   gail_timesteps: 200000
