@@ -190,9 +190,10 @@ class LowestRetention:
         epsilon: the error floor ε of R_j (normalized action units², > 0).
         min_interval: iterations from one review to the next at the least (≥ 1).
         carry_over: take the best errors e_j* of the previous phase's selector (`inherit`,
-            called by `DTAILGAN.adapt` when a new task's phase begins), so drift is measured
-            from the lowest error since task j was learned; False: from the lowest error of
-            this selector's own phase (its error when the phase began, at the most).
+            called by `ContinualAgent.adapt`, e.g. `DTAILGAN.adapt`, when a new task's phase
+            begins), so drift is measured from the lowest error since task j was learned;
+            False: from the lowest error of this selector's own phase (its error when the
+            phase began, at the most).
     """
 
     def __init__(
