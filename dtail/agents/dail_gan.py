@@ -61,24 +61,32 @@ class DAILGANConfig(AlignmentConfig):
 
     disc_grad_penalty: float = 0.0
     """R1 penalty weight on D's expert features (0: none, the thesis)."""
+    anchor_pretrain_epochs: int = 0
+    """With the BC anchor (`ppo_bc_weight > 0`): epochs of BC on the anchor's rows before the
+    first iteration (0: none; π_L then starts at its initialization)."""
+    anchor_pretrain_lr: float = 1e-3
+    """Adam learning rate of that pre-training (its own optimizer, dropped afterwards)."""
 
     _label: ClassVar[str] = "DAIL-GAN"
+    _ppo_loss_terms: ClassVar[tuple[str, ...]] = ("ppo_bc_weight",)
     _nonnegative: ClassVar[tuple[str, ...]] = (
         *AlignmentConfig._nonnegative,
         "disc_grad_penalty",
+        "anchor_pretrain_epochs",
     )
 
     def _value_problems(self, skip: set[str]) -> list[str]:
         problems = super()._value_problems(skip)
         if (
-            not skip & {"ppo_bc_weight", "learner"}
-            and self.ppo_bc_weight > 0
-            and self.learner != "ppo"
+            not skip & {"anchor_pretrain_epochs", "ppo_bc_weight"}
+            and self.anchor_pretrain_epochs > 0
+            and self.ppo_bc_weight == 0
         ):
             problems.append(
-                "ppo_bc_weight > 0 is a term of the PPO loss: it needs learner='ppo', got "
-                f"{self.learner!r}"
+                "anchor_pretrain_epochs > 0 pre-trains the BC anchor: set ppo_bc_weight > 0"
             )
+        if "anchor_pretrain_lr" not in skip and not self.anchor_pretrain_lr > 0:
+            problems.append(f"anchor_pretrain_lr must be > 0, got {self.anchor_pretrain_lr!r}")
         if "agent_pairs" not in skip and self.agent_pairs != "rollout":
             problems.append(
                 f"agent_pairs must be 'rollout' for DAIL-GAN (D's negatives are the learner's "
@@ -168,6 +176,7 @@ class DAILGAN(AdversarialAgent):
         ).to(self.device)
         self.terminal_counts = TerminalCounts([expert_demos])  # `absorbing`: ℓ_abs
         self.anchor: ReplayBuffer | None = None  # `ppo_bc_weight`: expert rows, as learner rows
+        self.anchor_pretrained = False
         if cfg.ppo_bc_weight > 0:
             self.anchor = self._anchor_buffer()
 
@@ -209,6 +218,22 @@ class DAILGAN(AdversarialAgent):
             dist = self.policy.distribution(x, c, mask)
             return -self.policy.log_prob(dist, tensor(d.act, self.device), mask).mean()
         return self._bc_term(self.policy.head(c)(self.policy.embedding(x)), d.act, c)
+
+    def _pretrain_anchor(self) -> None:
+        """`anchor_pretrain_epochs` of BC on the anchor's rows (π_L's mean only; its own Adam),
+        once, before the first iteration."""
+        cfg = self.config
+        if self.anchor is None or self.anchor_pretrained or cfg.anchor_pretrain_epochs == 0:
+            return
+        params = [*self.policy.embedding.parameters(), *self.policy.head(0).parameters()]
+        opt = torch.optim.Adam(params, lr=cfg.anchor_pretrain_lr)
+        steps = max(1, len(self.anchor) // cfg.batch_size) * cfg.anchor_pretrain_epochs
+        for _ in range(steps):
+            loss = self._bc_loss(0)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+        self.anchor_pretrained = True
 
     @property
     def expert(self) -> TaskSlot:
@@ -289,6 +314,7 @@ class DAILGAN(AdversarialAgent):
         `checkpoint_every` iterations and at the end when `checkpoint_path` is given;
         `callback(agent, stats)` returning False stops."""
         self._check_steps(total_timesteps, checkpoint_every)
+        self._pretrain_anchor()
         return self._loop(
             "train", total_timesteps, lambda: 0, checkpoint_path, checkpoint_every, callback
         )
@@ -305,6 +331,7 @@ class DAILGAN(AdversarialAgent):
                 "buffer_rng": buf.get_rng_state(),
             },
             "anchor_rng": None if self.anchor is None else self.anchor.get_rng_state(),
+            "anchor_pretrained": self.anchor_pretrained,
             "alignment": self.alignment.full_state(),
             "terminal_counts": self.terminal_counts.state(),
         }
@@ -317,6 +344,7 @@ class DAILGAN(AdversarialAgent):
         buf.set_rng_state(state["expert"]["buffer_rng"])
         if self.anchor is not None and state.get("anchor_rng") is not None:
             self.anchor.set_rng_state(state["anchor_rng"])
+        self.anchor_pretrained = bool(state.get("anchor_pretrained", False))
 
     @classmethod
     def _checkpoint_keys(cls) -> dict[str, type | tuple[type, ...]]:

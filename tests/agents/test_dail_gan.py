@@ -269,7 +269,7 @@ def test_bad_input_is_refused_before_work(demos, tmp_path) -> None:
         DAILGANConfig(pairing="nearest")
     with pytest.raises(ValueError, match="selection must be one of"):
         DAILGANConfig(selection="demo_loss")  # no learner-domain demonstrations
-    with pytest.raises(ValueError, match="needs learner='ppo'"):
+    with pytest.raises(ValueError, match="ppo_bc_weight is a term of the PPO loss"):
         DAILGANConfig(ppo_bc_weight=1.0, learner="trpo")
     with pytest.raises(ValueError, match="needs the same spaces"):  # Box(3) vs CartPole's
         anchor = {"ppo_bc_weight": 1.0, "learner": "ppo"}
@@ -326,6 +326,22 @@ def test_bc_anchor_clones_the_expert_domain_demos_in_the_learner_domain(tmp_path
         pred = agent.predict(traj.obs[:-1], deterministic=True)[0]
         errors[w] = float(np.mean((pred - np.clip(traj.acts, -1, 1)) ** 2))
     assert errors[50.0] < 0.8 * errors[0.0], errors  # measured 0.35 vs 0.55
+    pre = DAILGAN(
+        "window-open",
+        wo,
+        "window-close",
+        config={**cfg, "ppo_bc_weight": 5.0, "anchor_pretrain_epochs": 30},
+    )
+    before = pre.predict(wo[0].obs[:-1], deterministic=True)[0]
+    pre.train(64)  # pre-trains once, then one iteration
+    assert pre.anchor_pretrained
+    pred = pre.predict(wo[0].obs[:-1], deterministic=True)[0]
+    after = float(np.mean((pred - np.clip(wo[0].acts, -1, 1)) ** 2))
+    assert after < 0.5 * float(np.mean((before - np.clip(wo[0].acts, -1, 1)) ** 2)), after
+    pre.save(tmp_path / "p.pt")
+    assert DAILGAN.load(tmp_path / "p.pt").anchor_pretrained  # not pre-trained twice
+    with pytest.raises(ValueError, match="set ppo_bc_weight > 0"):
+        DAILGANConfig(anchor_pretrain_epochs=5)
     straight = DAILGAN("window-open", wo, "window-close", config={**cfg, "ppo_bc_weight": 5.0})
     straight.train(64 * 2)
     resumed = DAILGAN("window-open", wo, "window-close", config={**cfg, "ppo_bc_weight": 5.0})
