@@ -4,13 +4,14 @@ The hammer's initial state is fixed; only the nail board's height (``body_pos`` 
 ``nail_board``, uniform in [0.10, 0.25] m) changes between episodes. And the Adroit
 actuators are position servos, so an action sequence is a sequence of joint targets, which
 the servos follow the same way whatever the board's height. A successful open-loop action
-sequence therefore keeps working over a band of board heights (2–7 cm wide, measured), and
+sequence therefore keeps working over a band of board heights (3–9 cm wide, measured), and
 a few of them cover the whole range.
 
 `AdroitHammerExpert` carries a small library of such *reference* action sequences per task
-(``dtail/experts/data/hammer_references.npz``: made once offline by the MPPI planner,
-`dtail.experts.MPPIExpert`, at chosen board heights, in each task's own model —
-``benchmarks/hammer_references.py`` rebuilds it, docs/experts.md says how it was made). At
+(``dtail/experts/data/hammer_references.npz``: made once offline, in each task's own model,
+by the MPPI planner `dtail.experts.MPPIExpert` at chosen board heights or by a
+cross-entropy search from one of its sequences — ``benchmarks/hammer_references.py``
+rebuilds it, docs/experts.md says how it was made). At
 `attach` (after each reset) it reads the board height from the env's own model and orders
 the references by how well their measured band covers it; with ``verify`` (default) it
 simulates each candidate in a copy of the env's own simulator state (``mj_copyData``, the
@@ -184,6 +185,16 @@ class AdroitHammerExpert:
             )
         self.task = task
         self.params = {**HAMMER_DEFAULTS, **{k: float(v) for k, v in given.items()}}
+        p = self.params
+        if p["verify"] not in (0.0, 1.0):
+            raise ValueError(f"AdroitHammerExpert: verify must be 0 or 1, got {p['verify']}")
+        for name, low in (("min_success_steps", 1.0), ("search_tries", 0.0), ("search_from", 0.0)):
+            if p[name] < low or p[name] != int(p[name]):
+                raise ValueError(
+                    f"AdroitHammerExpert: {name} must be an integer >= {low:.0f}, got {p[name]}"
+                )
+        if not p["search_std"] > 0:
+            raise ValueError(f"AdroitHammerExpert: search_std must be > 0, got {p['search_std']}")
         if references is None:
             references = hammer_references(task) or hammer_references(base)
         if not references:
@@ -274,26 +285,28 @@ class AdroitHammerExpert:
         if not p["verify"]:
             return self.references[order[0]].actions, (order[0], -1, -1)
         need = int(p["min_success_steps"])
-        best = (-1, order[0], -1)  # (success steps, reference, try)
+        best_steps, best_ref = -1, order[0]
         for i in order:
             steps = self.simulate(self.references[i].actions, stop_at=need)
             if steps >= need:
                 return self.references[i].actions, (i, -1, steps)
-            best = max(best, (steps, i, -1))
-        base_actions = self.references[best[1]].actions
-        plans = {-1: base_actions}
+            if steps > best_steps:
+                best_steps, best_ref = steps, i
+        # No reference succeeds here: constant arm / wrist offsets on the best one.
+        base_actions = self.references[best_ref].actions
+        best_plan, best_try = base_actions, -1
         start = int(p["search_from"])
         for k in range(int(p["search_tries"])):
-            offset = self.rng.normal(0.0, p["search_std"], size=self._offset_mask.sum())
+            offset = self.rng.normal(0.0, p["search_std"], size=int(self._offset_mask.sum()))
             plan = base_actions.copy()
             plan[start:, self._offset_mask] += offset.astype(np.float32)
             plan = np.clip(plan, -1.0, 1.0)
             steps = self.simulate(plan, stop_at=need)
-            plans[k] = plan
-            best = max(best, (steps, best[1], k))
+            if steps > best_steps:  # ties keep the earlier (unperturbed first) plan
+                best_steps, best_plan, best_try = steps, plan, k
             if steps >= need:
                 break
-        return plans[best[2]], (best[1], best[2], best[0])
+        return best_plan, (best_ref, best_try, best_steps)
 
     def predict(
         self,

@@ -164,6 +164,10 @@ def test_hammer_settings_and_errors() -> None:
         adroit_settings("hammer", pull_ahead=0.3)  # a door parameter
     with pytest.raises(ValueError, match="unknown parameter"):
         AdroitHammerExpert("hammer", params={"nope": 1.0})
+    with pytest.raises(ValueError, match="verify must be 0 or 1"):
+        adroit_expert("hammer", verify=0.5)
+    with pytest.raises(ValueError, match="search_tries must be an integer >= 0"):
+        adroit_expert("hammer", search_tries=-1)
     with pytest.raises(ValueError, match="hammer and its variants"):
         AdroitHammerExpert("door")
     with pytest.raises(TypeError, match="MuJoCo Adroit hammer env"):

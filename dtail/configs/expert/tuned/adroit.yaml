@@ -1,7 +1,8 @@
-# Parameters of the scripted Adroit door controller (dtail.experts.AdroitDoorExpert) per
-# task; a variant without an entry (or any physics= override) uses its base task's.
-# Names and starting values: dtail.experts.adroit.DOOR_DEFAULTS. Found by random search
-# on training seeds (docs/experts.md, "Scripted door controller"); measured there.
+# Parameters of the Adroit experts per task (door: dtail.experts.AdroitDoorExpert; hammer:
+# dtail.experts.AdroitHammerExpert); a variant without an entry (or any physics= override)
+# uses its base task's. Door: names and starting values dtail.experts.adroit.DOOR_DEFAULTS,
+# found by random search on training seeds (docs/experts.md, "Scripted door controller");
+# measured there.
 tasks:
   # door-friction4 has no entry: it uses these (tuned on door and door-friction4 together)
   door:
