@@ -315,8 +315,5 @@ def test_every_shipped_experiment_passes_validation() -> None:
     names = sorted(p.stem for p in (config_dir() / "experiment").glob("*.yaml"))
     for name in names:
         problems = config_problems(compose_cfg(f"experiment={name}"), overrides=[])
-        if name == "dtail_door_hammer":  # needs the user's demonstrations
-            assert len(problems) == 2 and all(".path must name" in p for p in problems)
-        else:
-            assert problems == [], (name, problems)
+        assert problems == [], (name, problems)
     assert config_problems(compose_cfg(), overrides=[]) == []  # the info job

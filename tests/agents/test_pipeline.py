@@ -187,10 +187,16 @@ def test_pipeline_refuses_a_run_folder_of_another_configuration(tmp_path) -> Non
 
 
 def test_door_hammer_without_demonstrations_says_how_to_get_them(tmp_path) -> None:
+    # a Minari source named without a path (the default collects with the scripted experts)
     with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
         cfg = compose(
             config_name="config",
-            overrides=["experiment=dtail_door_hammer", f"output_dir={tmp_path}"],
+            overrides=[
+                "experiment=dtail_door_hammer",
+                f"output_dir={tmp_path}",
+                "demos.source_expert.kind=minari",
+                "+demos.source_expert.path=null",
+            ],
         )
     with pytest.raises(SystemExit, match="Minari"):
         run_dtail_experiment(cfg)

@@ -1,15 +1,15 @@
 # @package _global_
 # Chapter 4, task adaptation Door → Hammer (Adroit): Table 4.3, third column.
 #   dtail experiment=tail_door_hammer seed=0
-# Demonstrations: by default experts collect them on the first run and they are cached
-# (door: the MPC expert, about 1 minute per episode on 2 cores, ~30 minutes for 30; hammer:
-# the reference-replay expert, expert=adroit, < 1 s per episode; docs/experts.md). With
+# Demonstrations: by default the scripted experts (expert=adroit) collect them on the first
+# run and they are cached (door: the phase controller, 95 %, ~0.3 s per episode; hammer: the
+# reference replay, 100 %, < 1 s per episode; docs/experts.md). With
 # demonstrations at hand instead:
 #   a local Minari / D4RL human dataset:
 #     demos.source_expert.kind=minari +demos.source_expert.path=D4RL/door/human-v2
 #     demos.target_expert.kind=minari +demos.target_expert.path=D4RL/hammer/human-v2
 #   (under $MINARI_DATASETS_PATH), or collections made beforehand:
-#     dtail experiment=collect env=door expert=mpc n_demos=30
+#     dtail experiment=collect env=door expert=adroit n_demos=30
 #     dtail experiment=collect env=hammer expert=adroit n_demos=15
 #     demos.source_expert.kind=file +demos.source_expert.path=<door demos.npz> (same for target)
 defaults:
@@ -20,7 +20,7 @@ experiment_name: tail_door_hammer
 source: {name: door, physics: null}
 target: {name: hammer, physics: null}
 demos:
-  source_expert: {kind: mpc}
+  source_expert: {kind: adroit}   # AdroitDoorExpert (95 % on door)
   target_expert: {kind: adroit}   # AdroitHammerExpert (100 % on hammer, docs/experts.md)
 budget:
   tail_timesteps: 1000000
