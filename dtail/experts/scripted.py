@@ -95,7 +95,10 @@ def scripted_expert(name: str) -> ScriptedExpert:
         from dtail.experts.mpc import mpc_tasks
 
         if name in mpc_tasks() or name in ("door-friction4", "hammer-mass1"):
-            hint = f" ({name!r} is an Adroit task: use dtail.experts.mpc_expert)" + hint
+            hint = (
+                f" ({name!r} is an Adroit task: use dtail.experts.adroit_expert, or mpc_expert)"
+                + hint
+            )
         raise ValueError(
             f"no scripted expert for {name!r}{hint} Scripted experts exist for the Meta-World "
             f"v3 tasks: {', '.join(known)}"
