@@ -62,6 +62,30 @@ DOOR_DEFAULTS: Mapping[str, float] = {
 }
 
 
+def merge_params(
+    who: str, defaults: Mapping[str, float], given: Mapping[str, Any] | None
+) -> dict[str, float]:
+    """`defaults` with `given` over them, as floats; an unknown name is a `ValueError` naming
+    `who` and the known ones (the Adroit experts' parameter check)."""
+    given = dict(given or {})
+    unknown = set(given) - set(defaults)
+    if unknown:
+        raise ValueError(
+            f"{who}: unknown parameter(s) {sorted(unknown)}; expected {sorted(defaults)}"
+        )
+    return {**defaults, **{k: float(v) for k, v in given.items()}}
+
+
+def adroit_base(env: Any, who: str, attrs: tuple[str, ...], what: str = "Adroit env") -> Any:
+    """``env.unwrapped`` if it has every attribute in `attrs` (a MuJoCo Adroit env), else a
+    `TypeError` naming `who` and the missing attribute."""
+    base = env.unwrapped
+    for attr in attrs:
+        if not hasattr(base, attr):
+            raise TypeError(f"{who} needs a MuJoCo {what} (with {attr!r}), got {type(base)!r}")
+    return base
+
+
 def _resolve(model: Any, kind: Any, name: str) -> int:
     import mujoco
 
@@ -95,15 +119,8 @@ class AdroitDoorExpert:
                 f"AdroitDoorExpert is for door and its variants, not {task!r} "
                 "(adroit_expert picks the hammer expert for hammer)"
             )
-        given = dict(params or {})
-        unknown = set(given) - set(DOOR_DEFAULTS)
-        if unknown:
-            raise ValueError(
-                f"AdroitDoorExpert: unknown parameter(s) {sorted(unknown)}; "
-                f"expected {sorted(DOOR_DEFAULTS)}"
-            )
         self.task = task
-        self.params = {**DOOR_DEFAULTS, **{k: float(v) for k, v in given.items()}}
+        self.params = merge_params("AdroitDoorExpert", DOOR_DEFAULTS, params)
         self.seed = int(seed)
         self._env: Any = None
         self.phase = "unattached"
@@ -115,13 +132,7 @@ class AdroitDoorExpert:
         """Act on ``env``'s simulator state from now on (call after each reset)."""
         import mujoco
 
-        base = env.unwrapped
-        for attr in ("model", "data", "act_mean", "act_rng"):
-            if not hasattr(base, attr):
-                raise TypeError(
-                    f"AdroitDoorExpert needs a MuJoCo Adroit env (with {attr!r}), "
-                    f"got {type(base)!r}"
-                )
+        base = adroit_base(env, "AdroitDoorExpert", ("model", "data", "act_mean", "act_rng"))
         m = base.model
         self._env = base
         self.model, self.data = m, base.data

@@ -37,6 +37,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from dtail.experts.adroit import adroit_base, merge_params
+
 __all__ = [
     "HAMMER_DEFAULTS",
     "REFERENCES_PATH",
@@ -176,15 +178,8 @@ class AdroitHammerExpert:
         base = entry.variant_of or entry.name
         if base != "hammer":
             raise ValueError(f"AdroitHammerExpert is for hammer and its variants, not {task!r}")
-        given = dict(params or {})
-        unknown = set(given) - set(HAMMER_DEFAULTS)
-        if unknown:
-            raise ValueError(
-                f"AdroitHammerExpert: unknown parameter(s) {sorted(unknown)}; "
-                f"expected {sorted(HAMMER_DEFAULTS)}"
-            )
         self.task = task
-        self.params = {**HAMMER_DEFAULTS, **{k: float(v) for k, v in given.items()}}
+        self.params = merge_params("AdroitHammerExpert", HAMMER_DEFAULTS, params)
         p = self.params
         if p["verify"] not in (0.0, 1.0):
             raise ValueError(f"AdroitHammerExpert: verify must be 0 or 1, got {p['verify']}")
@@ -217,13 +212,12 @@ class AdroitHammerExpert:
         """Choose the sequence for ``env``'s current episode (call after each reset)."""
         import mujoco
 
-        base = env.unwrapped
-        for attr in ("model", "data", "act_mean", "act_rng", "frame_skip"):
-            if not hasattr(base, attr):
-                raise TypeError(
-                    f"AdroitHammerExpert needs a MuJoCo Adroit hammer env (with {attr!r}), "
-                    f"got {type(base)!r}"
-                )
+        base = adroit_base(
+            env,
+            "AdroitHammerExpert",
+            ("model", "data", "act_mean", "act_rng", "frame_skip"),
+            "Adroit hammer env",
+        )
         m = base.model
         ids = {}
         for kind, name in (

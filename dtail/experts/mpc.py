@@ -33,6 +33,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from dtail.experts.adroit import adroit_base
+
 __all__ = [
     "DoorReward",
     "HammerReward",
@@ -344,12 +346,9 @@ class MPPIExpert:
         """Plan from ``env``'s simulator state from now on (call after each reset)."""
         import mujoco
 
-        base = env.unwrapped
-        for attr in ("model", "data", "frame_skip", "act_mean", "act_rng"):
-            if not hasattr(base, attr):
-                raise TypeError(
-                    f"MPPIExpert needs a MuJoCo Adroit env (with {attr!r}), got {type(base)!r}"
-                )
+        base = adroit_base(
+            env, "MPPIExpert", ("model", "data", "frame_skip", "act_mean", "act_rng")
+        )
         self._env = base
         self.model, self.data = base.model, base.data
         # The planning model: a copy of the env's model (so physics overrides and the
