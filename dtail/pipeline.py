@@ -191,7 +191,8 @@ def get_demonstrations(
     cache.parent.mkdir(parents=True, exist_ok=True)
     save_demos(demos, cache)
     info["cache"] = str(cache)
-    info["expert"] = expert
+    if trained:  # the PPO row: a trained expert, never a scripted or planning one
+        info["expert"] = expert
     return demos, info
 
 
@@ -601,7 +602,7 @@ def _ppo_source(run: _Run) -> dict[str, Any] | None:
     from dtail.eval import source_summary
 
     if "expert" not in run.info_s and not run.stages.done("ppo/source"):
-        return None  # cached demonstrations without their expert: nothing to evaluate
+        return None  # no trained expert (cached demonstrations, a scripted one): no PPO row
     res = run.stage_eval("ppo/source", lambda: run.evaluate(run.info_s["expert"], run.source, None))
     return source_summary(res)
 

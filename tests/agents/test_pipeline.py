@@ -200,3 +200,25 @@ def test_door_hammer_without_demonstrations_says_how_to_get_them(tmp_path) -> No
         )
     with pytest.raises(SystemExit, match="Minari"):
         run_dtail_experiment(cfg)
+
+
+def test_scripted_experts_give_no_ppo_row(tmp_path) -> None:
+    """The PPO row evaluates a *trained* source expert; demonstrations collected from scripted
+    experts (WindowOpen's policy, the Adroit controllers) have none, so the row is left out
+    instead of reporting the scripted policy as "PPO"."""
+    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+        cfg = compose(
+            config_name="config",
+            overrides=[
+                "experiment=dtail_windowopen_windowclose",
+                f"output_dir={tmp_path / 'run'}",
+                f"demos.cache_dir={tmp_path / 'cache'}",
+                "demos.n_source=1",
+                "demos.n_target=1",
+                "eval.episodes=1",
+                'methods=["PPO","BC"]',
+                "bc.epochs=1",
+            ],
+        )
+    result = run_dtail_experiment(cfg)
+    assert list(result["methods"]) == ["BC"]
