@@ -43,7 +43,7 @@ from dtail.agents.core.checkpoint import demos_bytes, demos_from_bytes
 from dtail.agents.core.device import tensor
 from dtail.agents.core.rollout import Rollout
 from dtail.agents.core.tasks import ENV_ONLY, TaskSet, TaskSlot
-from dtail.data import Demonstrations, ReplayBuffer
+from dtail.data import Demonstrations, ReplayBuffer, RunningMeanStd
 
 __all__ = ["DAILGAN", "DAILGANConfig"]
 
@@ -61,6 +61,10 @@ class DAILGANConfig(AlignmentConfig):
 
     disc_grad_penalty: float = 0.0
     """R1 penalty weight on D's expert features (0: none, the thesis)."""
+    learner_obs_norm: str = "bounds"
+    """How π_L's states are normalized: by the learner's observation space's finite bounds
+    (`bounds`), or by the expert demonstrations' statistics (`expert`: only where the two
+    domains have the same spaces — the BC anchor's states then read like BC's)."""
     anchor_pretrain_epochs: int = 0
     """With the BC anchor (`ppo_bc_weight > 0`): epochs of BC on the anchor's rows before the
     first iteration (0: none; π_L then starts at its initialization)."""
@@ -69,6 +73,10 @@ class DAILGANConfig(AlignmentConfig):
 
     _label: ClassVar[str] = "DAIL-GAN"
     _ppo_loss_terms: ClassVar[tuple[str, ...]] = ("ppo_bc_weight",)
+    _choices: ClassVar[dict[str, tuple[str, ...]]] = {
+        **AlignmentConfig._choices,
+        "learner_obs_norm": ("bounds", "expert"),
+    }
     _nonnegative: ClassVar[tuple[str, ...]] = (
         *AlignmentConfig._nonnegative,
         "disc_grad_penalty",
@@ -177,24 +185,33 @@ class DAILGAN(AdversarialAgent):
         self.terminal_counts = TerminalCounts([expert_demos])  # `absorbing`: ℓ_abs
         self.anchor: ReplayBuffer | None = None  # `ppo_bc_weight`: expert rows, as learner rows
         self.anchor_pretrained = False
+        if cfg.learner_obs_norm == "expert":
+            self._check_same_spaces("learner_obs_norm: expert")
+            rms = self.expert.obs_rms
+            assert rms is not None
+            self.learner.obs_rms = RunningMeanStd(rms.shape)
+            self.learner.obs_rms.load_state_dict(rms.state_dict())
         if cfg.ppo_bc_weight > 0:
+            self._check_same_spaces("ppo_bc_weight > 0")
             self.anchor = self._anchor_buffer()
 
-    def _anchor_buffer(self) -> ReplayBuffer:
-        """The BC anchor (`ppo_bc_weight > 0`): the expert-domain demonstrations cloned in the
-        learner domain as they are — encoded with the learner's state normalization — which
-        needs the two domains to have the same observation and action spaces (Table 3.4's
-        physics shifts; not Table 3.3's embodiments). A named `ValueError` otherwise."""
+    def _check_same_spaces(self, what: str) -> None:
+        """A named `ValueError` unless the two domains have the same observation and action
+        spaces (Table 3.4's physics shifts; not Table 3.3's embodiments)."""
         e, le = self.expert, self.learner
         if (e.obs_dim, e.act_dim, e.discrete) != (le.obs_dim, le.act_dim, le.discrete) or not (
             np.array_equal(e.act_low, le.act_low) and np.array_equal(e.act_high, le.act_high)
         ):
             raise ValueError(
-                f"ppo_bc_weight > 0 clones the expert-domain demonstrations in the learner "
-                f"domain as they are, which needs the same spaces: {e.ref.name!r} has "
-                f"{e.obs_dim} states / {e.act_dim} actions, {le.ref.name!r} {le.obs_dim} / "
-                f"{le.act_dim} (set ppo_bc_weight: 0)"
+                f"{what} uses the expert-domain demonstrations in the learner domain as they "
+                f"are, which needs the same spaces: {e.ref.name!r} has {e.obs_dim} states / "
+                f"{e.act_dim} actions, {le.ref.name!r} {le.obs_dim} / {le.act_dim}"
             )
+
+    def _anchor_buffer(self) -> ReplayBuffer:
+        """The BC anchor (`ppo_bc_weight > 0`): the expert-domain demonstrations cloned in the
+        learner domain as they are, encoded with the learner's state normalization."""
+        e, le = self.expert, self.learner
         demos = e.demos
         assert demos is not None
         buf = ReplayBuffer(

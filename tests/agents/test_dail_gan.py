@@ -352,3 +352,28 @@ def test_bc_anchor_clones_the_expert_domain_demos_in_the_learner_domain(tmp_path
     a, b = _state(straight), _state(resumed)
     for k in a:
         assert torch.equal(a[k], b[k]), k
+
+
+def test_learner_obs_norm_expert_reads_learner_states_like_the_demonstrations(
+    demos, tmp_path
+) -> None:
+    """`learner_obs_norm: expert` (same spaces only): π_L's states are normalized by the
+    expert demonstrations' statistics — the same raw state encodes the same in both domains —
+    where the default normalizes them by the learner space's bounds; kept through save/load."""
+    from dtail.experts import collect_demos, scripted_expert
+
+    wo = collect_demos(scripted_expert("window-open"), "window-open", n=1, seed=0, progress=False)
+    raw = wo[0].obs[:5]
+    cfg = {**TINY, "learner": "ppo", "n_steps": 32}
+    bounds = DAILGAN("window-open", wo, "window-close", config=cfg)
+    agent = DAILGAN("window-open", wo, "window-close", config={**cfg, "learner_obs_norm": "expert"})
+    np.testing.assert_array_equal(agent.tasks.encode(raw, 0), agent.expert_tasks.encode(raw, 0))
+    assert not np.allclose(bounds.tasks.encode(raw, 0), bounds.expert_tasks.encode(raw, 0))
+    agent.train(32)
+    agent.save(tmp_path / "n.pt")
+    loaded = DAILGAN.load(tmp_path / "n.pt")
+    np.testing.assert_array_equal(loaded.tasks.encode(raw, 0), agent.tasks.encode(raw, 0))
+    with pytest.raises(ValueError, match="learner_obs_norm must be one of"):
+        DAILGANConfig(learner_obs_norm="demos")
+    with pytest.raises(ValueError, match=r"learner_obs_norm: expert .*needs the same spaces"):
+        DAILGAN("pendulum", demos["pendulum"], "cartpole", config={"learner_obs_norm": "expert"})
