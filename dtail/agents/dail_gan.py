@@ -72,7 +72,6 @@ class DAILGANConfig(AlignmentConfig):
     """Adam learning rate of that pre-training (its own optimizer, dropped afterwards)."""
 
     _label: ClassVar[str] = "DAIL-GAN"
-    _ppo_loss_terms: ClassVar[tuple[str, ...]] = ("ppo_bc_weight",)
     _choices: ClassVar[dict[str, tuple[str, ...]]] = {
         **AlignmentConfig._choices,
         "learner_obs_norm": ("bounds", "expert"),

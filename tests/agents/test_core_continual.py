@@ -4,16 +4,13 @@ the anchor of the earlier tasks; and the PPO-only weights check of the core's co
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import ClassVar
-
 import numpy as np
 import pytest
 import torch
 from controllers import collect
 
 from dtail.adaptation import Bernoulli, Never
-from dtail.agents import DTAILGANConfig
+from dtail.agents import DAILGANConfig, DTAILGANConfig, GAILConfig, TAILGANConfig
 from dtail.agents.core import AdversarialConfig, ContinualAgent
 from dtail.experts import collect_demos, scripted_expert
 
@@ -129,9 +126,8 @@ def test_ppo_loss_terms_refuse_trpo() -> None:
     DTAILGANConfig(learner="trpo")  # zero weights: nothing to refuse
     DTAILGANConfig(learner="ppo", distill_weight=1.0, ppo_bc_weight=1.0)
 
-    @dataclass
-    class OneTerm(AdversarialConfig):
-        _ppo_loss_terms: ClassVar[tuple[str, ...]] = ("ppo_bc_weight",)
-
-    with pytest.raises(ValueError, match="ppo_bc_weight is a term of the PPO loss; set it to 0"):
-        OneTerm(learner="trpo", ppo_bc_weight=0.5)
+    # every agent's config: TRPO's step reads no extra loss term, so the BC anchor is refused
+    for cls in (AdversarialConfig, GAILConfig, TAILGANConfig, DAILGANConfig):
+        with pytest.raises(ValueError, match="ppo_bc_weight is a term of the PPO loss; set it"):
+            cls(learner="trpo", ppo_bc_weight=0.5)
+        cls(learner="ppo", ppo_bc_weight=0.5)

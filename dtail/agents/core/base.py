@@ -204,8 +204,9 @@ class AdversarialConfig(ConfigDict):
         "obs_norm_epsilon",
         "obs_clip",
     )
-    _ppo_loss_terms: ClassVar[tuple[str, ...]] = ()
-    """Weights of terms that only the PPO loss has: > 0 with `learner="trpo"` is refused."""
+    _ppo_loss_terms: ClassVar[tuple[str, ...]] = ("ppo_bc_weight",)
+    """Weights of terms that only the PPO loss has (TRPO's step reads none of them): > 0 with
+    `learner="trpo"` is refused."""
 
     def _value_problems(self, skip: set[str]) -> list[str]:
         """The range checks (after `ConfigDict`'s type checks); `skip`: fields of the
