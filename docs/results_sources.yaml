@@ -5,6 +5,8 @@
 # A fresh reproduction has every row in one folder and needs no manifest (docs/experiments.md,
 # "Every table in one command"). Folders are relative to this file; the commands that made
 # each one are in docs/results.md.
+# The ../runs/ folders below were lost with session 8's machine: until they are rerun, only
+# the entries under docs/result_files (result files kept in the repository) can be pooled.
 # Table 3.3: session 6 (absorbing states) and session 5 (thesis preset, TRPO)
 - folder: ../runs/ch3b
   methods: [DAIL-GAN, "DAIL-GAN (untrained D)", "DAIL-GAN (ending only)"]
@@ -32,6 +34,10 @@
 - folder: ../runs/ch3door
   methods: [DAIL-GAN, "DAIL-GAN (thesis)", "DAIL-GAN (untrained D)", "DAIL-GAN (ending only)",
             GAIL, BC, TRPO]
+# Table 3.4 (session 9): Hammer → Hammer (mass 1), seed 0, every row
+- folder: result_files/ch3hammer_s0
+  methods: [DAIL-GAN, "DAIL-GAN (thesis)", "DAIL-GAN (untrained D)", "DAIL-GAN (ending only)",
+            GAIL, BC, TRPO]
 # Table 4.3: session 6 (absorbing states, NFQI + TA-TL) and session 5 (literal preset, BC)
 - folder: ../runs/ch4b
   methods: [TAIL-GAN, "TAIL-GAN (untrained D)", "TAIL-GAN (ending only)"]
@@ -56,3 +62,7 @@
             "PPO + fine-tuning"]
 - folder: ../runs/wo_bc
   methods: [BC, "BC + fine-tuning", "BC (joint)"]
+# Tables 5.3–5.6 (session 9): Door → Hammer, seed 0, every row but PPO (scripted experts)
+- folder: result_files/ch5dh_s0
+  methods: [DTAIL-GAN, "DTAIL-GAN (thesis)", "DTAIL-GAN + fine-tuning", "GAIL + fine-tuning",
+            BC, "BC + fine-tuning", "BC (joint)", "PPO + fine-tuning"]
