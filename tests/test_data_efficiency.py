@@ -82,6 +82,12 @@ def test_data_efficiency_runs_tiny(tmp_path) -> None:
     assert saved["metrics"]["summary"]
     merged = merge(tmp_path, out=tmp_path / "merged")
     assert merged == md and (tmp_path / "merged" / "data_efficiency.png").exists()
+    # a later run of the same cells (another folder, other numbers) does not count again
+    for r in saved["metrics"]["records"]:
+        r["success"] = 1.0 - r["success"]
+    (tmp_path / "zz_again").mkdir()
+    (tmp_path / "zz_again" / "result.json").write_text(json.dumps(saved))
+    assert merge(tmp_path, out=tmp_path / "merged2") == md
 
 
 def test_adversarial_methods_skip_where_bc_is_good(tmp_path) -> None:

@@ -28,6 +28,7 @@ starts it over.
 
 from __future__ import annotations
 
+import sys
 import time
 from collections.abc import Mapping
 from dataclasses import replace
@@ -410,11 +411,16 @@ def _plot(summary: list[dict[str, Any]], path: Path, *, labels: tuple[str, str])
 
 def merge(folder: str | Path, *, out: str | Path | None = None) -> str:
     """Merges the records of every data-efficiency result.json under `folder` (e.g. a
-    multirun with one seed per job) into one table and figure; returns the Markdown."""
+    multirun with one seed per job) into one table and figure; returns the Markdown.
+
+    A cell measured by more than one run (the same seed, demonstrations, subsampling, method
+    and task — e.g. BC, which every run of a setting trains first) counts once: the first
+    file's, in sorted path order; the others are named on stderr."""
     import json
 
     folder = Path(folder)
     records, meta = [], {}
+    seen: dict[tuple[Any, ...], Path] = {}
     for path in sorted(folder.rglob("result.json")):
         data = json.loads(path.read_text())
         metrics = data.get("metrics", {})
@@ -422,7 +428,13 @@ def merge(folder: str | Path, *, out: str | Path | None = None) -> str:
             continue
         cfg = data.get("config", {})
         n_eval = cfg.get("eval", {}).get("episodes")  # for records that do not say it
-        records += [{"eval_episodes": n_eval, **r} for r in metrics["records"]]
+        for r in metrics["records"]:
+            key = tuple(r.get(k) for k in ("seed", "n_demos", "subsample", "method", "task"))
+            if key in seen:
+                print(f"merge: {path} repeats {key} of {seen[key]}: kept once", file=sys.stderr)
+                continue
+            seen[key] = path
+            records.append({"eval_episodes": n_eval, **r})
         meta = {
             "source": cfg.get("source", {}).get("name", "source"),
             "target": cfg.get("target", {}).get("name", "target"),
