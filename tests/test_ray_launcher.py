@@ -44,9 +44,11 @@ def _free_port() -> int:
 
 
 def _env(**extra: str) -> dict[str, str]:
-    """The environment of a subprocess: no PYTHONPATH (the installed package is used)."""
+    """The environment of a subprocess: no PYTHONPATH (the installed package is used); Ray's
+    token authentication (on by default from Ray 2.61) off for this loopback-only head and its
+    clients (docs/cluster.md)."""
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "RAY_ADDRESS")}
-    env.update(RAY_USAGE_STATS_ENABLED="0", **extra)
+    env.update(RAY_USAGE_STATS_ENABLED="0", RAY_AUTH_MODE="disabled", **extra)
     return env
 
 

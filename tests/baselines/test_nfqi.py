@@ -123,8 +123,11 @@ def test_q_learning_moves_the_greedy_return_above_random() -> None:
 
 
 def test_nfqi_learns_discrete_cartpole() -> None:
-    # the known NFQ result: CartPole balanced (return ≥ 195) on a small budget (~15k steps)
-    m = NFQI("cartpole", seed=0).train(70)
+    # the known NFQ result: CartPole balanced (return ≥ 195) on a small budget (~20k steps),
+    # by the Q that `selection: best_return` keeps (what the NFQI + TA-TL row uses; NFQI
+    # learns from the true reward). The last Q oscillates: in a fresh install of 2026-12-17
+    # (numpy 2.4.6, torch 2.15.0) it scored 121, a few iterations after training returns of 500.
+    m = NFQI("cartpole", config={"selection": "best_return"}, seed=0).train(70)
     assert m.env_steps < 30_000
     assert _cartpole_return(m) >= 195
 
