@@ -57,10 +57,14 @@ TINY_ROWS = [
 ]
 
 
-def compose_tiny(tmp_path, *extra: str):
-    overrides = [*tiny_overrides(tmp_path, *extra), f"output_dir={tmp_path / 'run'}"]
+def compose_config(*overrides: str):
+    """The shipped config with these overrides."""
     with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
-        return compose(config_name="config", overrides=overrides)
+        return compose(config_name="config", overrides=list(overrides))
+
+
+def compose_tiny(tmp_path, *extra: str):
+    return compose_config(*tiny_overrides(tmp_path, *extra), f"output_dir={tmp_path / 'run'}")
 
 
 def test_pipeline_runs_writes_tables_and_resumes(tmp_path) -> None:
@@ -188,16 +192,12 @@ def test_pipeline_refuses_a_run_folder_of_another_configuration(tmp_path) -> Non
 
 def test_door_hammer_without_demonstrations_says_how_to_get_them(tmp_path) -> None:
     # a Minari source named without a path (the default collects with the scripted experts)
-    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
-        cfg = compose(
-            config_name="config",
-            overrides=[
-                "experiment=dtail_door_hammer",
-                f"output_dir={tmp_path}",
-                "demos.source_expert.kind=minari",
-                "+demos.source_expert.path=null",
-            ],
-        )
+    cfg = compose_config(
+        "experiment=dtail_door_hammer",
+        f"output_dir={tmp_path}",
+        "demos.source_expert.kind=minari",
+        "+demos.source_expert.path=null",
+    )
     with pytest.raises(SystemExit, match="Minari"):
         run_dtail_experiment(cfg)
 
@@ -206,19 +206,15 @@ def test_scripted_experts_give_no_ppo_row(tmp_path) -> None:
     """The PPO row evaluates a *trained* source expert; demonstrations collected from scripted
     experts (WindowOpen's policy, the Adroit controllers) have none, so the row is left out
     instead of reporting the scripted policy as "PPO"."""
-    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
-        cfg = compose(
-            config_name="config",
-            overrides=[
-                "experiment=dtail_windowopen_windowclose",
-                f"output_dir={tmp_path / 'run'}",
-                f"demos.cache_dir={tmp_path / 'cache'}",
-                "demos.n_source=1",
-                "demos.n_target=1",
-                "eval.episodes=1",
-                'methods=["PPO","BC"]',
-                "bc.epochs=1",
-            ],
-        )
+    cfg = compose_config(
+        "experiment=dtail_windowopen_windowclose",
+        f"output_dir={tmp_path / 'run'}",
+        f"demos.cache_dir={tmp_path / 'cache'}",
+        "demos.n_source=1",
+        "demos.n_target=1",
+        "eval.episodes=1",
+        'methods=["PPO","BC"]',
+        "bc.epochs=1",
+    )
     result = run_dtail_experiment(cfg)
     assert list(result["methods"]) == ["BC"]
