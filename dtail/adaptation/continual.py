@@ -75,7 +75,7 @@ def probe_errors(agent: Any, n: int) -> np.ndarray:
     for j in range(n):
         buf = agent.tasks[j].buffer
         assert buf is not None
-        size = len(np.asarray(buf.obs))
+        size = len(buf)
         rows = None
         if size > RETENTION_PROBE_PAIRS:
             rng = np.random.default_rng((agent.seed * 1_000_003 + j) % 2**32)

@@ -40,7 +40,6 @@ from dtail.agents.core.alignment import (
     aligned_batch,
 )
 from dtail.agents.core.checkpoint import demos_bytes, demos_from_bytes
-from dtail.agents.core.device import tensor
 from dtail.agents.core.rollout import Rollout
 from dtail.agents.core.tasks import ENV_ONLY, TaskSet, TaskSlot
 from dtail.data import Demonstrations, ReplayBuffer, RunningMeanStd
@@ -192,7 +191,8 @@ class DAILGAN(AdversarialAgent):
             self.learner.obs_rms.load_state_dict(rms.state_dict())
         if cfg.ppo_bc_weight > 0:
             self._check_same_spaces("ppo_bc_weight > 0")
-            self.anchor = self._anchor_buffer()
+            demos = self.expert.demos
+            self.anchor = self.tasks.demo_buffer(self.learner, demos, seed=self.seed * 1009 + 91)
 
     def _check_same_spaces(self, what: str) -> None:
         """A named `ValueError` unless the two domains have the same observation and action
@@ -207,33 +207,10 @@ class DAILGAN(AdversarialAgent):
                 f"{e.act_dim} actions, {le.ref.name!r} {le.obs_dim} / {le.act_dim}"
             )
 
-    def _anchor_buffer(self) -> ReplayBuffer:
-        """The BC anchor (`ppo_bc_weight > 0`): the expert-domain demonstrations cloned in the
-        learner domain as they are, encoded with the learner's state normalization."""
-        e, le = self.expert, self.learner
-        demos = e.demos
-        assert demos is not None
-        buf = ReplayBuffer(
-            demos.n_transitions, self.tasks.max_obs, self.tasks.max_act, seed=self.seed * 1009 + 91
-        )
-        for i, traj in enumerate(demos):
-            x = self.tasks.encode(traj.obs, 0)
-            a = le.normalize_actions(np.asarray(traj.acts)).astype(np.float32)
-            done = np.zeros(len(traj), np.float32)
-            buf.add(x[:-1], a, 0.0, x[1:], done, episode=i, t=np.arange(len(traj)), task=0)
-        return buf
-
-    def _bc_loss(self, c: int) -> torch.Tensor:
-        """The anchor: BC of π_L on a minibatch of the expert-domain demonstrations
-        (`_anchor_buffer`): mean ‖π_L(s) − a‖² (Box) or the negative log-likelihood (Discrete)."""
-        assert self.anchor is not None
-        d = self.anchor.sample(self.config.batch_size)
-        x = tensor(d.obs, self.device)
-        if self.tasks.discrete:
-            mask = self.tasks.masks[c]
-            dist = self.policy.distribution(x, c, mask)
-            return -self.policy.log_prob(dist, tensor(d.act, self.device), mask).mean()
-        return self._bc_term(self.policy.head(c)(self.policy.embedding(x)), d.act, c)
+    def _bc_buffer(self, c: int) -> ReplayBuffer | None:
+        """The anchor's rows (`ppo_bc_weight > 0`): the expert-domain demonstrations cloned in
+        the learner domain as they are, encoded with the learner's state normalization."""
+        return self.anchor
 
     def _pretrain_anchor(self) -> None:
         """`anchor_pretrain_epochs` of BC on the anchor's rows (π_L's mean only; its own Adam),

@@ -674,7 +674,7 @@ class AdversarialAgent(PolicyPredictor):
     def _bc_loss(self, c: int) -> torch.Tensor:
         """BC on a minibatch of task c's demonstrations: mean ‖G(E(s)) − a‖² over the real
         action dimensions (Box), or the demonstrations' negative log-likelihood (Discrete)."""
-        demos = self.tasks[c].buffer
+        demos = self._bc_buffer(c)
         assert demos is not None
         d = demos.sample(self.config.batch_size)
         x = tensor(d.obs, self.device)
@@ -683,6 +683,10 @@ class AdversarialAgent(PolicyPredictor):
             act = tensor(d.act, self.device)
             return -self.policy.log_prob(dist, act, self.tasks.masks[c]).mean()
         return self._bc_term(self.policy.head(c)(self.policy.embedding(x)), d.act, c)
+
+    def _bc_buffer(self, c: int) -> ReplayBuffer | None:
+        """The rows `_bc_loss` clones for task c: its demonstrations (an agent may say others)."""
+        return self.tasks[c].buffer
 
     def _bc_term(self, actions: torch.Tensor, demo_actions: np.ndarray, c: int) -> torch.Tensor:
         """mean ‖a − a_demo‖² over task c's real action dimensions."""

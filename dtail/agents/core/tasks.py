@@ -308,7 +308,7 @@ class TaskSet:
             s.obs_rms = RunningMeanStd((self.max_obs,))
             s.obs_rms.update(padded)
             rng_state = s.buffer.get_rng_state() if s.buffer is not None else None
-            s.buffer = self._demo_buffer(s)
+            s.buffer = self.demo_buffer(s)
             if rng_state is not None:
                 s.buffer.set_rng_state(rng_state)
         self.masks = [torch.zeros(self.max_act) for _ in self.slots]
@@ -330,12 +330,17 @@ class TaskSet:
         rms.load_state_dict(state)
         return rms
 
-    def _demo_buffer(self, s: TaskSlot) -> ReplayBuffer:
-        """The task's demonstrations, encoded once: network-ready states and actions."""
-        assert s.demos is not None
-        n = s.demos.n_transitions
-        buf = ReplayBuffer(n, self.max_obs, self.max_act, seed=self.seed * 1009 + 17 + s.index)
-        for i, traj in enumerate(s.demos):
+    def demo_buffer(
+        self, s: TaskSlot, demos: Demonstrations | None = None, *, seed: int | None = None
+    ) -> ReplayBuffer:
+        """Demonstrations (default: task s's own) encoded once as task s's network-ready
+        states and actions; `seed`: the buffer's sampling seed (default: the task's)."""
+        demos = s.demos if demos is None else demos
+        assert demos is not None
+        if seed is None:
+            seed = self.seed * 1009 + 17 + s.index
+        buf = ReplayBuffer(demos.n_transitions, self.max_obs, self.max_act, seed=seed)
+        for i, traj in enumerate(demos):
             x = self.encode(traj.obs, s.index)
             a = np.zeros((len(traj), self.max_act), np.float32)
             a[:, : s.act_dim] = s.normalize_actions(np.asarray(traj.acts))
