@@ -287,8 +287,10 @@ class DAILGAN(AdversarialAgent):
         logits = self.alignment.logits(ro.flat("inputs"), ro.flat("actions"), 1)
         kind: Any = self.config.reward_kind  # "gail" | "airl" | "logd", checked by the config
         rew = rewards.from_logits(logits, kind).reshape(ro.inputs.shape[:2])
-        r_abs = None
-        if self.config.absorbing:
+        r_abs: float | np.ndarray | None = None
+        if self.config.absorbing and self.config.absorbing_value == "hold":
+            r_abs = rew  # each ending held forever: its own transition's reward
+        elif self.config.absorbing:
             r_abs = float(rewards.from_logits(np.float32([self.terminal_counts.logit()]), kind)[0])
         return self._shaped(c, rew, ro, absorbing_reward=r_abs)
 

@@ -252,8 +252,10 @@ class TAILGAN(AdversarialAgent):
         r_align, r_target = self._rewards(ro)
         rew = r_align if r_target is None else (1.0 - beta) * r_align + beta * r_target
         rew = rew.astype(np.float32).reshape(ro.inputs.shape[:2])
-        r_abs = None
-        if cfg.absorbing:
+        r_abs: float | np.ndarray | None = None
+        if cfg.absorbing and cfg.absorbing_value == "hold":
+            r_abs = rew  # each ending held forever: its own transition's reward
+        elif cfg.absorbing:
             kind: Any = cfg.reward_kind
             counts = self.terminal_counts
             ells = np.float32([counts.logit(SOURCE), counts.logit(TARGET)])

@@ -107,6 +107,29 @@ def test_dail_absorbing_reward_punishes_ending_when_the_expert_never_ends(demos)
     assert control.terminal_counts.logit() == 0.0
 
 
+@pytest.mark.parametrize("normalize", [False, True])
+def test_hold_pays_each_ending_its_own_reward_forever(demos, normalize) -> None:
+    """`absorbing_value: hold`: a terminal step is worth its own transition's reward held
+    forever, r/(1 − γ) in all; no count enters, and every other step is unchanged."""
+    cfg = {**TINY, "absorbing": True, "absorbing_value": "hold", "normalize_reward": normalize}
+    agent = DAILGAN("pendulum", demos["pendulum"], "cartpole", config=cfg, seed=0)
+    ro = agent._roll_out(0)
+    agent._update_discriminator(0, ro)
+    assert agent.terminal_counts.logit() < -2 and ro.terminated.sum() > 2
+    twin = DAILGAN(
+        "pendulum", demos["pendulum"], "cartpole", config={**cfg, "absorbing": False}, seed=0
+    )
+    twin.alignment.load_state_dict(agent.alignment.state_dict())
+    plain = twin._learned_reward(0, ro) - twin._gamma(0) * ro.truncated_value
+    rew = agent._learned_reward(0, ro) - agent._gamma(0) * ro.truncated_value
+    g = agent._gamma(0)
+    end = ro.terminated > 0
+    np.testing.assert_allclose(rew[~end], plain[~end], rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(rew[end], plain[end] / (1 - g), rtol=1e-4, atol=1e-5)
+    with pytest.raises(ValueError, match="absorbing_value"):
+        DAILGAN("pendulum", demos["pendulum"], "cartpole", config={**cfg, "absorbing_value": "x"})
+
+
 def test_tail_absorbing_mixes_both_discriminators(demos) -> None:
     cfg = {**TINY, "absorbing": True, "reward_kind": "airl", "normalize_reward": False}
     agent = TAILGAN(

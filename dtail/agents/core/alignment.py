@@ -68,6 +68,7 @@ SIZES: dict[str, dict[str, tuple[int, ...]]] = {
 """Thesis Table 3.2: F's hidden layers and feature size, G's and D's hidden layers."""
 INPUTS = ("pad", "per_domain")
 PAIRINGS = ("normalized", "cut")
+ABSORBING_VALUES = ("counts", "hold")
 
 
 @dataclass(frozen=True)
@@ -119,6 +120,15 @@ class AlignmentConfig(AdversarialConfig):
     `absorbing_logit`). Without it (the thesis), ending an episode is worth 0 whatever D
     says, which a reward of one sign turns into a bias: softplus(ℓ) > 0 pays for surviving,
     log D < 0 for ending early."""
+    absorbing_value: str = "counts"
+    """What the absorbing state is worth per step (`absorbing: true`): "counts" (DAC, the
+    logit ℓ_abs of the termination counts above) or "hold" — the episode's end is read as
+    its last state held forever, so the terminal step earns γ/(1 − γ)·r of its own
+    transition: ending in a state D finds expert-like pays as much as staying there, ending
+    in an un-expert-like one as little. For learner domains whose episodes end at the goal
+    (Acrobot) while the expert's never end (Pendulum holds the top): with "counts" such an
+    ending looks un-expert-like whatever state it is reached in. Under a constant reward
+    (an untrained D) an ending is worth exactly what going on is, so it stays neutral."""
     train_networks: bool = True
     """False: F, G and D (and TAIL-GAN's D_T) keep their initial weights while the absorbing
     state's counts still accrue — the control that shows what knowing only *whether* the
@@ -128,6 +138,7 @@ class AlignmentConfig(AdversarialConfig):
         **AdversarialConfig._choices,
         "pairing": PAIRINGS,
         "inputs": INPUTS,
+        "absorbing_value": ABSORBING_VALUES,
         "size": tuple(SIZES),
         "selection": ("final", "oracle"),
     }

@@ -564,7 +564,12 @@ class AdversarialAgent(PolicyPredictor):
         return self._shaped(c, rew.reshape(ro.inputs.shape[:2]), ro)
 
     def _shaped(
-        self, c: int, rew: np.ndarray, ro: Rollout, *, absorbing_reward: float | None = None
+        self,
+        c: int,
+        rew: np.ndarray,
+        ro: Rollout,
+        *,
+        absorbing_reward: float | np.ndarray | None = None,
     ) -> np.ndarray:
         """The end of step 3 for task c's learned rewards `(n_steps, n_envs)`: normalized
         (`normalize_reward`), each terminal step given the absorbing state's value when

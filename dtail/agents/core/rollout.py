@@ -130,9 +130,11 @@ def collect_rollout(
 
 
 def with_absorbing(
-    rew: np.ndarray, ro: Rollout, r_abs: float, *, gamma: float, scale: float = 1.0
+    rew: np.ndarray, ro: Rollout, r_abs: float | np.ndarray, *, gamma: float, scale: float = 1.0
 ) -> np.ndarray:
     """`rew` `(n_steps, n_envs)` with each terminal step's absorbing-state value added:
     γ/(1 − γ)·r_abs, times `scale` (the reward normalization's factor, so that the
-    absorbing state is paid in the same units as the steps)."""
-    return rew + ro.terminated * np.float32(scale * r_abs * gamma / (1.0 - gamma))
+    absorbing state is paid in the same units as the steps). `r_abs`: one value for every
+    terminal step, or one per step `(n_steps, n_envs)` (`absorbing_value: hold`)."""
+    k = np.float32(scale * gamma / (1.0 - gamma))
+    return (rew + ro.terminated * (k * np.asarray(r_abs, dtype=np.float32))).astype(np.float32)
