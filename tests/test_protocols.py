@@ -477,6 +477,18 @@ def test_the_other_domain_configs_run_tiny(name, demo_files, tmp_path) -> None:
     assert column[name] in md and f"{learner['mean_return']:.1f}" in md
 
 
+def test_only_acrobot_holds_its_endings() -> None:
+    """Acrobot's episodes end at the goal: its experiment values an ending as held
+    (`absorbing_value: hold`, λ 0.1); the CartPole pairs (episodes end by failing) and
+    Table 3.4's, which inherit its config, keep the preset's DAC counts; the thesis preset is the thesis's everywhere."""
+    for name in (*DOMAIN_CONFIGS, "dail_door_friction4", "dail_hammer_mass1"):
+        cfg = compose_cfg(f"experiment={name}")
+        ours, thesis = cfg.dail_agent, cfg.dail_thesis_agent
+        acrobot = name == "dail_pendulum_acrobot"
+        assert (ours.absorbing_value, ours.lam) == (("hold", 0.1) if acrobot else ("counts", 1.0))
+        assert ours.absorbing and not thesis.absorbing and thesis.lam == 1.0
+
+
 def test_tail_windowopen_windowclose_runs_tiny(tmp_path) -> None:
     # Meta-World's scripted experts collect one demonstration of each task (cached in
     # tmp_path); BC on the target one, evaluated on one episode

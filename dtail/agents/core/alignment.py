@@ -127,8 +127,10 @@ class AlignmentConfig(AdversarialConfig):
     transition: ending in a state D finds expert-like pays as much as staying there, ending
     in an un-expert-like one as little. For learner domains whose episodes end at the goal
     (Acrobot) while the expert's never end (Pendulum holds the top): with "counts" such an
-    ending looks un-expert-like whatever state it is reached in. Under a constant reward
-    (an untrained D) an ending is worth exactly what going on is, so it stays neutral."""
+    ending looks un-expert-like whatever state it is reached in. Only an exactly constant
+    reward leaves an ending neutral: with "hold" any terminal state whose reward is a little
+    above the rest is worth ending in, so where episodes end by failing (CartPole) the
+    learner learns to fall at once, even with an untrained D (docs/agents.md)."""
     train_networks: bool = True
     """False: F, G and D (and TAIL-GAN's D_T) keep their initial weights while the absorbing
     state's counts still accrue — the control that shows what knowing only *whether* the

@@ -10,3 +10,6 @@ expert_domain: {name: acrobot, physics: null}
 learner_domain: {name: cartpole, physics: null}
 demos:
   expert: {kind: trpo, total_timesteps: null}  # the thesis's TRPO expert: 100 % on acrobot here
+# CartPole's episodes end by falling: the preset's DAC counts and λ = 1 (the parent,
+# dail_pendulum_acrobot, holds Acrobot's endings with λ 0.1)
+dail_agent: {absorbing_value: counts, lam: 1.0}

@@ -24,7 +24,8 @@ budget:
 methods: ["DAIL-GAN", "DAIL-GAN (thesis)", "DAIL-GAN (untrained D)", "DAIL-GAN (ending only)",
           "GAIL", "BC", "TRPO"]
 # Thesis Table 3.2's high-dimensional sizes (F 128-128 → 64, G and D 128-64)
-dail_agent: {size: high}
+# the preset's DAC counts and λ = 1 (dail_pendulum_acrobot holds Acrobot's endings, λ 0.1)
+dail_agent: {size: high, absorbing_value: counts, lam: 1.0}
 dail_thesis_agent: {size: high}
 gail_agent:
   learner: ppo

@@ -45,8 +45,15 @@ methods: ["DAIL-GAN", "DAIL-GAN (thesis)", "DAIL-GAN (untrained D)", "DAIL-GAN (
 eval:
   episodes: 100
 # DAIL-GAN, ours and the thesis's settings (dtail.agents.DAILGANConfig): the presets
-# agent=dail_gan / agent=dail_gan_thesis, with what this experiment changes
-dail_agent: {}
+# agent=dail_gan / agent=dail_gan_thesis, with what this experiment changes. Ours here:
+# Acrobot's episodes end only at the goal (the tip above the line) while Pendulum's never
+# end, so an ending is valued as its last state held forever (absorbing_value: hold; the
+# DAC counts would read every ending as un-expert-like), and λ = 0.1 (λ = 1 collapses F:
+# D at chance, −500). Measured, 3 seeds (docs/results.md, "Table 3.3, session 10"): hold +
+# λ 0.1 −93.6, 98–100 % success; the preset (counts, λ 1) −500; the controls −500.
+dail_agent:
+  absorbing_value: hold
+  lam: 0.1
 dail_thesis_agent: {}
 # GAIL in the learner domain (dtail.agents.GAILConfig; read only when GAIL is in methods)
 gail_agent:
