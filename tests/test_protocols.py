@@ -480,7 +480,8 @@ def test_the_other_domain_configs_run_tiny(name, demo_files, tmp_path) -> None:
 def test_only_acrobot_holds_its_endings() -> None:
     """Acrobot's episodes end at the goal: its experiment values an ending as held
     (`absorbing_value: hold`, λ 0.1); the CartPole pairs (episodes end by failing) and
-    Table 3.4's, which inherit its config, keep the preset's DAC counts; the thesis preset is the thesis's everywhere."""
+    Table 3.4's, which inherit its config, keep the preset's DAC counts; the thesis preset
+    is the thesis's everywhere."""
     for name in (*DOMAIN_CONFIGS, "dail_door_friction4", "dail_hammer_mass1"):
         cfg = compose_cfg(f"experiment={name}")
         ours, thesis = cfg.dail_agent, cfg.dail_thesis_agent

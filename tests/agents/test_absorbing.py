@@ -153,6 +153,27 @@ def test_tail_absorbing_mixes_both_discriminators(demos) -> None:
     np.testing.assert_allclose(agent._learned_reward(1, ro), want, rtol=1e-5, atol=1e-4)
 
 
+def test_tail_hold_pays_each_ending_its_mixed_reward_forever(demos) -> None:
+    cfg = {**TINY, "absorbing": True, "absorbing_value": "hold", "normalize_reward": False}
+    agent = TAILGAN(
+        "pendulum",
+        demos["pendulum"],
+        "cartpole-continuous",
+        demos["cartpole-continuous"],
+        config=cfg,
+        seed=0,
+    )
+    ro = agent._roll_out(1)
+    agent._update_discriminator(1, ro)
+    assert ro.terminated.sum() > 2
+    beta, g = agent.config.target_weight, agent._gamma(1)
+    r_align, r_target = agent._rewards(ro)
+    assert r_target is not None
+    step = ((1 - beta) * r_align + beta * r_target).reshape(ro.inputs.shape[:2])
+    want = step + ro.terminated * step * g / (1 - g) + g * ro.truncated_value
+    np.testing.assert_allclose(agent._learned_reward(1, ro), want, rtol=1e-5, atol=1e-4)
+
+
 def _params(agent) -> list[torch.Tensor]:
     return [p.detach().clone() for p in [*agent.policy.parameters(), *agent.alignment.parameters()]]
 
