@@ -30,6 +30,11 @@
   methods: [GAMA-PA]
 - folder: ../runs/gama_ac_s2
   methods: [GAMA-PA]
+# Table 3.3 (session 10): Pendulum → Acrobot with ours holding its endings, every row, 3 seeds;
+# Pendulum → CartPole seed 0, every row (the same code; runs/t33, made at 457f5d5)
+- folder: result_files/ch3pa_s10
+  methods: [DAIL-GAN, "DAIL-GAN (thesis)", "DAIL-GAN (untrained D)", "DAIL-GAN (ending only)",
+            GAMA-PA, TRPO]
 # Table 3.4 (session 7): Door → Door (friction 4), every row
 - folder: ../runs/ch3door
   methods: [DAIL-GAN, "DAIL-GAN (thesis)", "DAIL-GAN (untrained D)", "DAIL-GAN (ending only)",
