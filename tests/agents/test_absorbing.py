@@ -130,47 +130,30 @@ def test_hold_pays_each_ending_its_own_reward_forever(demos, normalize) -> None:
         DAILGAN("pendulum", demos["pendulum"], "cartpole", config={**cfg, "absorbing_value": "x"})
 
 
-def test_tail_absorbing_mixes_both_discriminators(demos) -> None:
+@pytest.mark.parametrize("value", ["counts", "hold"])
+def test_tail_absorbing_mixes_both_discriminators(demos, value) -> None:
+    """counts: a terminal step earns γ/(1 − γ)·r_abs with r_abs mixed from both absorbing
+    logits; hold: γ/(1 − γ)·its own mixed reward."""
     cfg = {**TINY, "absorbing": True, "reward_kind": "airl", "normalize_reward": False}
     agent = TAILGAN(
         "pendulum",
         demos["pendulum"],
         "cartpole-continuous",
         demos["cartpole-continuous"],
-        config=cfg,
+        config={**cfg, "absorbing_value": value},
         seed=0,
     )
     ro = agent._roll_out(1)
     agent._update_discriminator(1, ro)
     counts = agent.terminal_counts
     assert len(counts.experts) == 2 and counts.logit(0) < -2 and counts.logit(1) < -2
-    beta, g = agent.config.target_weight, agent._gamma(1)
-    r_align, r_target = agent._rewards(ro)
-    assert r_target is not None
-    step = ((1 - beta) * r_align + beta * r_target).reshape(ro.inputs.shape[:2])
-    r_abs = (1 - beta) * counts.logit(0) + beta * counts.logit(1)
-    want = step + ro.terminated * r_abs * g / (1 - g) + g * ro.truncated_value
-    np.testing.assert_allclose(agent._learned_reward(1, ro), want, rtol=1e-5, atol=1e-4)
-
-
-def test_tail_hold_pays_each_ending_its_mixed_reward_forever(demos) -> None:
-    cfg = {**TINY, "absorbing": True, "absorbing_value": "hold", "normalize_reward": False}
-    agent = TAILGAN(
-        "pendulum",
-        demos["pendulum"],
-        "cartpole-continuous",
-        demos["cartpole-continuous"],
-        config=cfg,
-        seed=0,
-    )
-    ro = agent._roll_out(1)
-    agent._update_discriminator(1, ro)
     assert ro.terminated.sum() > 2
     beta, g = agent.config.target_weight, agent._gamma(1)
     r_align, r_target = agent._rewards(ro)
     assert r_target is not None
     step = ((1 - beta) * r_align + beta * r_target).reshape(ro.inputs.shape[:2])
-    want = step + ro.terminated * step * g / (1 - g) + g * ro.truncated_value
+    r_abs = (1 - beta) * counts.logit(0) + beta * counts.logit(1) if value == "counts" else step
+    want = step + ro.terminated * r_abs * g / (1 - g) + g * ro.truncated_value
     np.testing.assert_allclose(agent._learned_reward(1, ro), want, rtol=1e-5, atol=1e-4)
 
 
