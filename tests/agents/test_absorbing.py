@@ -117,7 +117,11 @@ def test_hold_pays_each_ending_its_own_reward_forever(demos, normalize) -> None:
     agent._update_discriminator(0, ro)
     assert agent.terminal_counts.logit() < -2 and ro.terminated.sum() > 2
     twin = DAILGAN(
-        "pendulum", demos["pendulum"], "cartpole", config={**cfg, "absorbing": False}, seed=0
+        "pendulum",
+        demos["pendulum"],
+        "cartpole",
+        config={**cfg, "absorbing": False, "absorbing_value": "counts"},
+        seed=0,
     )
     twin.alignment.load_state_dict(agent.alignment.state_dict())
     plain = twin._learned_reward(0, ro) - twin._gamma(0) * ro.truncated_value
@@ -128,6 +132,8 @@ def test_hold_pays_each_ending_its_own_reward_forever(demos, normalize) -> None:
     np.testing.assert_allclose(rew[end], plain[end] / (1 - g), rtol=1e-4, atol=1e-5)
     with pytest.raises(ValueError, match="absorbing_value"):
         DAILGAN("pendulum", demos["pendulum"], "cartpole", config={**cfg, "absorbing_value": "x"})
+    with pytest.raises(ValueError, match="set absorbing: true"):
+        DAILGAN("pendulum", demos["pendulum"], "cartpole", config={**cfg, "absorbing": False})
 
 
 @pytest.mark.parametrize("value", ["counts", "hold"])

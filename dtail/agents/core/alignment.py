@@ -147,6 +147,15 @@ class AlignmentConfig(AdversarialConfig):
     _positive: ClassVar[tuple[str, ...]] = (*AdversarialConfig._positive, "gumbel_tau")
     _nonnegative: ClassVar[tuple[str, ...]] = (*AdversarialConfig._nonnegative, "lam")
 
+    def _value_problems(self, skip: set[str]) -> list[str]:
+        problems = super()._value_problems(skip)
+        held = not skip & {"absorbing", "absorbing_value"} and self.absorbing_value == "hold"
+        if held and not self.absorbing:
+            problems.append(
+                "absorbing_value 'hold' values the absorbing state: set absorbing: true"
+            )
+        return problems
+
 
 def absorbing_logit(
     expert_terminal: float, expert_steps: float, learner_terminal: float, learner_steps: float
