@@ -607,7 +607,9 @@ def test_the_agent_presets_are_composed_where_the_installation_has_them(tmp_path
         (folder / "agent" / f"{name}.yaml").unlink(missing_ok=True)
     with initialize_config_dir(config_dir=str(folder), version_base="1.3"):
         bare = compose(config_name="config", overrides=["experiment=dail_pendulum_cartpole"])
-    assert bare.dail_agent == {} and bare.dail_thesis_agent == {}
+    # only what the experiment itself sets (the CartPole pairs undo Acrobot's hold and λ)
+    assert bare.dail_agent == {"absorbing_value": "counts", "lam": 1.0}
+    assert bare.dail_thesis_agent == {}
     (folder / "agent" / "dail_gan_thesis.yaml").write_text("lam: 0.5\nlr: 1.0e-4\n")
     (folder / "agent" / "tail_gan_literal.yaml").write_text("lam: 2.0\n")
     with initialize_config_dir(config_dir=str(folder), version_base="1.3"):
