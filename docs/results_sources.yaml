@@ -58,6 +58,9 @@
   methods: ["NFQI + TA-TL"]
 - folder: ../runs/nfqi_ww_agg
   methods: ["NFQI + TA-TL"]
+# Table 4.3 (session 10): Door → Hammer, TAIL-GAN and BC, seed 0
+- folder: result_files/ch4dh_s0
+  methods: [TAIL-GAN, BC]
 # Tables 5.3-5.6: sessions 4-6
 - folder: ../runs/pc_final
   methods: [PPO, DTAIL-GAN, "DTAIL-GAN (thesis)", "DTAIL-GAN + fine-tuning", "GAIL + fine-tuning",
