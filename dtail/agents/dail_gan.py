@@ -37,6 +37,7 @@ from dtail.agents.core.alignment import (
     AlignmentNetworks,
     DomainSpec,
     TerminalCounts,
+    absorbing_reward,
     aligned_batch,
 )
 from dtail.agents.core.checkpoint import demos_bytes, demos_from_bytes
@@ -287,11 +288,10 @@ class DAILGAN(AdversarialAgent):
         logits = self.alignment.logits(ro.flat("inputs"), ro.flat("actions"), 1)
         kind: Any = self.config.reward_kind  # "gail" | "airl" | "logd", checked by the config
         rew = rewards.from_logits(logits, kind).reshape(ro.inputs.shape[:2])
-        r_abs: float | np.ndarray | None = None
-        if self.config.absorbing and self.config.absorbing_value == "hold":
-            r_abs = rew  # each ending held forever: its own transition's reward
-        elif self.config.absorbing:
-            r_abs = float(rewards.from_logits(np.float32([self.terminal_counts.logit()]), kind)[0])
+        ell = self.terminal_counts.logit
+        r_abs = absorbing_reward(
+            self.config, rew, lambda: float(rewards.from_logits(np.float32([ell()]), kind)[0])
+        )
         return self._shaped(c, rew, ro, absorbing_reward=r_abs)
 
     # -- training ---------------------------------------------------------------------------

@@ -35,6 +35,7 @@ from dtail.agents.core.alignment import (
     AlignmentNetworks,
     DomainSpec,
     TerminalCounts,
+    absorbing_reward,
     aligned_batch,
 )
 from dtail.agents.core.rollout import Rollout
@@ -252,15 +253,15 @@ class TAILGAN(AdversarialAgent):
         r_align, r_target = self._rewards(ro)
         rew = r_align if r_target is None else (1.0 - beta) * r_align + beta * r_target
         rew = rew.astype(np.float32).reshape(ro.inputs.shape[:2])
-        r_abs: float | np.ndarray | None = None
-        if cfg.absorbing and cfg.absorbing_value == "hold":
-            r_abs = rew  # each ending held forever: its own transition's reward
-        elif cfg.absorbing:
+
+        def from_counts() -> float:
             kind: Any = cfg.reward_kind
             counts = self.terminal_counts
             ells = np.float32([counts.logit(SOURCE), counts.logit(TARGET)])
             r_src, r_tgt = (float(r) for r in rewards.from_logits(ells, kind))
-            r_abs = r_src if beta == 0 else (1.0 - beta) * r_src + beta * r_tgt
+            return r_src if beta == 0 else (1.0 - beta) * r_src + beta * r_tgt
+
+        r_abs = absorbing_reward(cfg, rew, from_counts)
         return self._shaped(c, rew, ro, absorbing_reward=r_abs)
 
     # -- training ---------------------------------------------------------------------------

@@ -25,7 +25,7 @@ reads like the one-hot rollout actions, so L_F's gradient reaches G.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -155,6 +155,17 @@ class AlignmentConfig(AdversarialConfig):
                 "absorbing_value 'hold' values the absorbing state: set absorbing: true"
             )
         return problems
+
+
+def absorbing_reward(
+    config: AlignmentConfig, rew: np.ndarray, from_counts: Callable[[], float]
+) -> float | np.ndarray | None:
+    """The absorbing state's per-step reward for `AdversarialAgent._shaped`: None without
+    absorbing states; `absorbing_value` "hold": each step's own learned reward `rew`;
+    "counts": `from_counts()`, the reward of the counts' logit ℓ_abs."""
+    if not config.absorbing:
+        return None
+    return rew if config.absorbing_value == "hold" else from_counts()
 
 
 def absorbing_logit(

@@ -137,4 +137,4 @@ def with_absorbing(
     absorbing state is paid in the same units as the steps). `r_abs`: one value for every
     terminal step, or one per step `(n_steps, n_envs)` (`absorbing_value: hold`)."""
     k = np.float32(scale * gamma / (1.0 - gamma))
-    return (rew + ro.terminated * (k * np.asarray(r_abs, dtype=np.float32))).astype(np.float32)
+    return rew + ro.terminated * (k * np.asarray(r_abs, dtype=np.float32))
