@@ -119,8 +119,9 @@ def test_existing_dataset_and_overwrite(root: Path) -> None:
     to_minari(make_demos(seed=0), "dup-v0")
     with pytest.raises(ValueError, match="already exists"):
         to_minari(make_demos(seed=1), "dup-v0")
-    to_minari(make_demos(seed=1), "dup-v0", overwrite=True)
-    assert_same(make_demos(seed=1), from_minari("dup-v0"))
+    second = make_demos(seed=1)
+    to_minari(second, "dup-v0", overwrite=True)
+    assert_same(second, from_minari("dup-v0"))
     assert sorted(p.name for p in root.iterdir()) == ["dup-v0"]
 
 
