@@ -480,8 +480,8 @@ def test_the_other_domain_configs_run_tiny(name, demo_files, tmp_path) -> None:
 def test_only_acrobot_holds_its_endings() -> None:
     """Acrobot's episodes end at the goal: its experiment values an ending as held
     (`absorbing_value: hold`, λ 0.1); the CartPole pairs (episodes end by failing) and
-    Table 3.4's, which inherit its config, keep the preset's DAC counts; the thesis preset
-    is the thesis's everywhere."""
+    Table 3.4's keep the preset's DAC counts and λ 1 from the shared protocol config; the
+    thesis preset is the thesis's everywhere."""
     for name in (*DOMAIN_CONFIGS, "dail_door_friction4", "dail_hammer_mass1"):
         cfg = compose_cfg(f"experiment={name}")
         ours, thesis = cfg.dail_agent, cfg.dail_thesis_agent
@@ -607,9 +607,10 @@ def test_the_agent_presets_are_composed_where_the_installation_has_them(tmp_path
         (folder / "agent" / f"{name}.yaml").unlink(missing_ok=True)
     with initialize_config_dir(config_dir=str(folder), version_base="1.3"):
         bare = compose(config_name="config", overrides=["experiment=dail_pendulum_cartpole"])
-    # only what the experiment itself sets (the CartPole pairs undo Acrobot's hold and λ)
-    assert bare.dail_agent == {"absorbing_value": "counts", "lam": 1.0}
-    assert bare.dail_thesis_agent == {}
+        acrobot = compose(config_name="config", overrides=["experiment=dail_pendulum_acrobot"])
+    # only what the experiment itself sets: nothing on CartPole, hold and λ on Acrobot
+    assert bare.dail_agent == {} and bare.dail_thesis_agent == {}
+    assert acrobot.dail_agent == {"absorbing_value": "hold", "lam": 0.1}
     (folder / "agent" / "dail_gan_thesis.yaml").write_text("lam: 0.5\nlr: 1.0e-4\n")
     (folder / "agent" / "tail_gan_literal.yaml").write_text("lam: 2.0\n")
     with initialize_config_dir(config_dir=str(folder), version_base="1.3"):

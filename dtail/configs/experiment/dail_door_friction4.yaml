@@ -5,7 +5,7 @@
 # Demonstrations: the scripted door controller (expert=adroit, 95 % on door, ~0.3 s per
 # episode; docs/experts.md), collected on the first run and cached.
 defaults:
-  - dail_pendulum_acrobot
+  - /protocol/domain_adaptation
   - _self_
 
 experiment_name: dail_door_friction4
@@ -23,8 +23,8 @@ budget:
 methods: ["DAIL-GAN", "DAIL-GAN (thesis)", "DAIL-GAN (untrained D)", "DAIL-GAN (ending only)",
           "GAIL", "BC", "TRPO"]
 # Thesis Table 3.2's high-dimensional sizes (F 128-128 → 64, G and D 128-64)
-# the preset's DAC counts and λ = 1 (dail_pendulum_acrobot holds Acrobot's endings, λ 0.1)
-dail_agent: {size: high, absorbing_value: counts, lam: 1.0}
+# with the preset's DAC counts and λ 1
+dail_agent: {size: high}
 dail_thesis_agent: {size: high}
 gail_agent:
   learner: ppo

@@ -6,7 +6,7 @@
 # per episode; docs/experts.md) collects them on the first run, or point to a collection:
 # demos.expert.kind=file +demos.expert.path=<npz> (demos.expert.kind=mpc: the MPPI planner).
 defaults:
-  - dail_pendulum_acrobot
+  - /protocol/domain_adaptation
   - _self_
 
 experiment_name: dail_hammer_mass1
@@ -24,8 +24,8 @@ budget:
 methods: ["DAIL-GAN", "DAIL-GAN (thesis)", "DAIL-GAN (untrained D)", "DAIL-GAN (ending only)",
           "GAIL", "BC", "TRPO"]
 # Thesis Table 3.2's high-dimensional sizes (F 128-128 → 64, G and D 128-64)
-# the preset's DAC counts and λ = 1 (dail_pendulum_acrobot holds Acrobot's endings, λ 0.1)
-dail_agent: {size: high, absorbing_value: counts, lam: 1.0}
+# with the preset's DAC counts and λ 1
+dail_agent: {size: high}
 dail_thesis_agent: {size: high}
 gail_agent:
   learner: ppo

@@ -3,67 +3,26 @@
 #   dtail experiment=dail_pendulum_acrobot seed=0
 #   dtail -m experiment=dail_pendulum_acrobot seed=0,1,2 hydra/launcher=joblib_local
 #   python -m dtail.eval.aggregate multirun/<date>/<time>      # Table 3.3 over the seeds
-# The other two columns (dail_pendulum_cartpole, dail_acrobot_cartpole) change only the
-# domains and the expert below.
+# What every chapter-3 pair shares: configs/protocol/domain_adaptation.yaml.
 defaults:
-  # the agent presets (dtail/configs/agent/), composed where this installation has them
-  - optional /agent@dail_agent: dail_gan
-  - optional /agent@dail_thesis_agent: dail_gan_thesis
+  - /protocol/domain_adaptation
   - _self_
 
-job: domain_adaptation
 experiment_name: dail_pendulum_acrobot
-# A sweep point's label (null: none). Its rows are "<method> [<variant>]" in result.json,
-# results.md and the aggregate, e.g. the λ sweep (docs/experiments.md):
-#   dtail -m experiment=<this> 'methods=["DAIL-GAN"]' dail_agent.lam=0.1,1,10 seed=0,1,2 \
-#       'variant=lam=${dail_agent.lam}'
-variant: null
-expert_domain: {name: pendulum, physics: null}   # where the demonstrations come from
-learner_domain: {name: acrobot, physics: null}   # where the learner acts (no demonstrations)
+expert_domain: {name: pendulum, physics: null}
+learner_domain: {name: acrobot, physics: null}
 demos:
-  n: 20                    # successful expert-domain demonstrations (thesis: 20)
   # The thesis's experts are TRPO. sb3-contrib TRPO with the tuned settings reached 96 %
   # success on pendulum here (seed 0, 100 episodes), PPO 100 %: pendulum uses PPO,
   # acrobot TRPO (100 %) — docs/experiments.md.
   expert: {kind: ppo, total_timesteps: null}
-  cache_dir: null          # default: $DTAIL_CACHE/demos or ~/.cache/dtail/demos
-budget:
-  dail_timesteps: 200000   # DAIL-GAN (both presets): what Table 3.3 was measured with
-  gail_timesteps: 500000   # GAIL (only where both domains have the same spaces)
-  trpo_timesteps: null     # TRPO upper bound; null: the tuned budget (expert/tuned/trpo.yaml)
-  gama_iterations: 5000    # GAMA-PA: alignment iterations (no env steps: demonstrations only)
-  gama_bc_epochs: 300      # GAMA-PA: BC epochs of the expert-domain policy
-# The rows of Table 3.3 (dtail.experiments.protocols.methods("domain_adaptation")). GAIL and
-# BC imitate the expert-domain demonstrations in the learner domain as they are, which needs
-# the same spaces (pendulum Box(3)/Box(1) vs acrobot Box(6)/Discrete(3)): refused here.
-# "DAIL-GAN (untrained D)" is the control: dail_agent with disc_updates 0 (a near-constant
-# reward, the absorbing logit 0); "DAIL-GAN (ending only)" the second: F, G, D at init while
-# the absorbing counts accrue (D knows only that the expert's episodes never end).
-# "GAMA-PA": the chapter-3 baseline (dtail.baselines.GAMAPA), zero-shot through learned maps.
-methods: ["DAIL-GAN", "DAIL-GAN (thesis)", "DAIL-GAN (untrained D)", "DAIL-GAN (ending only)",
-          "GAMA-PA", "TRPO"]
-eval:
-  episodes: 100
-# DAIL-GAN, ours and the thesis's settings (dtail.agents.DAILGANConfig): the presets
-# agent=dail_gan / agent=dail_gan_thesis, with what this experiment changes. Ours here:
-# Acrobot's episodes end only at the goal (the tip above the line) while Pendulum's never
-# end, so an ending is valued as its last state held forever (absorbing_value: hold; the
-# DAC counts would read every ending as un-expert-like), and λ = 0.1 (λ = 1 collapses F:
-# D at chance, −500). Measured, 3 seeds (docs/results.md, "Table 3.3, session 10"): hold +
-# λ 0.1 −93.6, 98–100 % success; the preset (counts, λ 1) −500; the controls −500.
+# Ours here: Acrobot's episodes end only at the goal (the tip above the line) while
+# Pendulum's never end, so an ending is valued as its last state held forever
+# (absorbing_value: hold; the DAC counts would read every ending as un-expert-like), and
+# λ = 0.1 (λ = 1 collapses F: D at chance, −500). Measured, 3 seeds (docs/results.md,
+# "Table 3.3: Acrobot learnt by holding its endings"): hold + λ 0.1 −93.6, 98–100 %
+# success; the preset (counts, λ 1) −500; the controls −500. Pendulum (Box(3)/Box(1)) and
+# acrobot (Box(6)/Discrete(3)) differ in spaces: no GAIL or BC row.
 dail_agent:
   absorbing_value: hold
   lam: 0.1
-dail_thesis_agent: {}
-# GAIL in the learner domain (dtail.agents.GAILConfig; read only when GAIL is in methods)
-gail_agent:
-  learner: trpo
-  gamma: 0.99
-# GAMA-PA: overrides of configs/baseline/gama_pa.yaml (null: its settings)
-gama_agent: null
-# BC in the learner domain (read only when BC is in methods)
-bc:
-  epochs: 200
-  config: {}
-checkpoint_every: 10
-torch_threads: 1
