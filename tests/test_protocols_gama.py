@@ -60,11 +60,17 @@ def one_thread():
     torch.set_num_threads(threads)
 
 
-def test_gama_pa_is_a_row_of_table_3_3_in_every_domain_config() -> None:
+def test_gama_pa_is_a_row_of_tables_3_3_and_3_4_in_every_domain_config() -> None:
     assert "GAMA-PA" in methods(DOMAIN_ADAPTATION)
     names = list(methods(DOMAIN_ADAPTATION))
     assert names.index("DAIL-GAN (untrained D)") < names.index("GAMA-PA") < names.index("TRPO")
-    for name in ("dail_pendulum_acrobot", "dail_pendulum_cartpole", "dail_acrobot_cartpole"):
+    for name in (
+        "dail_pendulum_acrobot",
+        "dail_pendulum_cartpole",
+        "dail_acrobot_cartpole",
+        "dail_door_friction4",
+        "dail_hammer_mass1",
+    ):
         cfg = compose_cfg(f"experiment={name}")
         assert "GAMA-PA" in cfg.methods and cfg.gama_agent is None
         assert int(cfg.budget.gama_iterations) > 0 and int(cfg.budget.gama_bc_epochs) > 0

@@ -17,7 +17,17 @@ lean ±0.1 rad near the top (the balancing regime the zero-shot CartPole policy 
 Pendulum ↔ Acrobot swing 0.5 / 1.0 rad around the bottom (the swing-up regime); Acrobot ↔
 CartPole swing with a small / a large amplitude (Acrobot 0.5 / 1.0 rad, CartPole 0.05 /
 0.1 rad). None is the target task (swing up and balance; balance from the start; reach the
-line). See docs/baselines.md, "GAMA-PA".
+line).
+
+The Adroit pairs of Table 3.4 (Door → Door (friction 4), Hammer → Hammer (mass 1)) have the
+same spaces in both domains; their tasks are the first part of the target task, done by each
+domain's own scripted expert (`dtail.experts.adroit_expert`, built in its own model) and then
+held: ``grasp`` (reach the door handle and close the hand on it) and ``open:<θ>`` (also turn
+the latch and pull the door to a hinge angle of θ rad; it coasts on to ≈ 0.8 rad, well short
+of the 1.35 rad of success), the arm then kept where it is, on the door; ``lift:<h>`` (grasp
+the hammer and raise it h m, 3 or 5 cm: the expert gets there by step 12–19, before any
+strike, ≥ step 23), its last action then held, on the hammer. See
+docs/baselines.md, "GAMA-PA".
 """
 
 from __future__ import annotations
@@ -165,16 +175,95 @@ def _start_pendulum(env: Any, rng: np.random.Generator, *, top: bool) -> np.ndar
     return np.asarray(u._get_obs(), np.float32)
 
 
+def _adroit_until(
+    domain: str, stop: Callable[[Any, int], bool], *, freeze: bool
+) -> Callable[[Any], Controller]:
+    """Per episode: `domain`'s own Adroit expert, attached to the env after its reset, until
+    ``stop(expert, step)`` holds after an action; then the pose is held: with `freeze`, the
+    door expert's `hold_action` (the arm kept where it is), else that last action (the
+    hammer expert's actions are joint targets already)."""
+    from dtail.experts import adroit_expert
+
+    expert = adroit_expert(domain)
+
+    def start(env: Any) -> Controller:
+        expert.attach(env)
+        held: list[Any] = []
+
+        def act(obs: np.ndarray, t: int) -> Any:
+            if held:
+                return expert.hold_action() if freeze else held[0]
+            action, _ = expert.predict(obs)
+            if stop(expert, t):
+                held.append(action)
+            return action
+
+        return act
+
+    return start
+
+
 @dataclass(frozen=True)
 class _Spec:
     domain: str
-    controller: Controller
+    controller: Controller | None
     steps: int
     start: Callable[[Any, np.random.Generator], np.ndarray] | None = None
+    per_episode: Callable[[Any], Controller] | None = None
+    """A controller made after each reset from the env (the Adroit experts read its model)."""
+
+
+def _adroit_spec(domain: str, kind: str, value: str) -> _Spec | None:
+    from dtail.envs import get_task
+
+    entry = get_task(domain)
+    base = entry.variant_of or entry.name
+    if base == "door" and kind == "grasp" and not value:
+        return _Spec(domain, None, 120, per_episode=_adroit_until(domain, _grasped, freeze=True))
+    if base == "door" and kind == "open":
+        angle = float(value)
+        return _Spec(
+            domain, None, 160, per_episode=_adroit_until(domain, _door_at(angle), freeze=True)
+        )
+    if base == "hammer" and kind == "lift":
+        height = float(value)
+        return _Spec(
+            domain, None, 80, per_episode=_adroit_until(domain, _hammer_up(height), freeze=False)
+        )
+    return None
+
+
+def _grasped(expert: Any, t: int) -> bool:
+    return bool(expert.phase == "turn")
+
+
+def _door_at(angle: float) -> Callable[[Any, int], bool]:
+    return lambda expert, t: bool(expert.data.qpos[expert.hinge] >= angle)
+
+
+def _hammer_up(height: float) -> Callable[[Any, int], bool]:
+    """True once the hammer is `height` m above where it lay at the episode's start."""
+    start: dict[int, float] = {}
+
+    def up(expert: Any, t: int) -> bool:
+        import mujoco
+
+        m, d = expert.model, expert.data
+        body = int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "Object"))
+        if t == 0:
+            start[id(d)] = float(d.xpos[body, 2])
+        return bool(float(d.xpos[body, 2]) - start[id(d)] >= height)
+
+    return up
 
 
 def _specs(domain: str, task: str) -> _Spec:
     kind, _, value = task.partition(":")
+    adroit = _adroit_spec(domain, kind, value) if domain not in _CLASSIC else None
+    if adroit is not None:
+        return adroit
+    if domain not in _CLASSIC or not _is_number(value):
+        raise ValueError(f"no scripted alignment controller for task {task!r} in domain {domain!r}")
     v = float(value)
     if domain == "pendulum":
         if kind == "lean":
@@ -206,13 +295,31 @@ ALIGNMENT_PAIRS: dict[tuple[str, str], tuple[tuple[str, str, str], ...]] = {
         ("swing-low", "swing:0.5", "swing:0.05"),
         ("swing-high", "swing:1.0", "swing:0.1"),
     ),
+    ("door", "door-friction4"): (
+        ("grasp", "grasp", "grasp"),
+        ("open-partway", "open:0.5", "open:0.5"),
+    ),
+    ("hammer", "hammer-mass1"): (
+        ("lift-low", "lift:0.03", "lift:0.03"),
+        ("lift-high", "lift:0.05", "lift:0.05"),
+    ),
 }
+
+_CLASSIC = ("pendulum", "cartpole", "cartpole-continuous", "acrobot")
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def scripted_demos(domain: str, task: str, *, n: int, seed: int) -> Demonstrations:
-    """`n` demonstrations of alignment task `task` (``"lean:<θ₀>"`` / ``"swing:<A>"``) in
-    `domain` by its scripted controller, each up to the task's step count (or the env's
-    own termination)."""
+    """`n` demonstrations of alignment task `task` (``"lean:<θ₀>"`` / ``"swing:<A>"``;
+    Adroit: ``"grasp"`` / ``"open:<θ>"`` / ``"lift:<k>"``) in `domain` by its scripted
+    controller, each up to the task's step count (or the env's own termination)."""
     from dtail.envs import make_env
 
     spec = _specs(domain, task)
@@ -225,10 +332,12 @@ def scripted_demos(domain: str, task: str, *, n: int, seed: int) -> Demonstratio
             obs, _ = env.reset(seed=seed + i)
             if spec.start is not None:
                 obs = spec.start(env, rng)
+            controller = spec.per_episode(env) if spec.per_episode else spec.controller
+            assert controller is not None
             obs_list, acts, rews = [np.asarray(obs, np.float32)], [], []
             term = False
             for t in range(spec.steps):
-                a = spec.controller(obs, t)
+                a = controller(obs, t)
                 obs, r, term, trunc, _ = env.step(a)
                 obs_list.append(np.asarray(obs, np.float32))
                 acts.append(a)

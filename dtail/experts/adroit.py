@@ -235,6 +235,23 @@ class AdroitDoorExpert:
             self.integ[:] = 0.0
         return self._action(closed)
 
+    def hold_action(self) -> NDArray[np.float32]:
+        """An action that keeps the arm where it is now (its servo targets at the current
+        joint positions, gravity fed forward) with the hand as the phase has it (open while
+        reaching, closed after): what GAMA-PA's door alignment tasks hold once done.
+
+        Raises:
+            RuntimeError: no env attached (`attach`).
+        """
+        if self._env is None:
+            raise RuntimeError("AdroitDoorExpert.hold_action: call attach(env) first")
+        p = self.params
+        self.cmd = self.data.qpos[self.qadr[self.arm]].copy()
+        self.integ[:] = 0.0
+        if self.phase == "reach":
+            return self._action(self._fingers(-1.0, -1.0))
+        return self._action(self._fingers(p["finger_close"], p["thumb_close"]))
+
     def predict(
         self,
         observation: Any,

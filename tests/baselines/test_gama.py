@@ -84,6 +84,24 @@ def test_alignment_sets_are_cheap_and_fit_their_domains() -> None:
         assert sign * pend[:, 1].mean() > 0.05 and sign * cart[:, 2].mean() > 0.05
 
 
+def test_the_adroit_alignment_tasks_stop_short_of_the_target_task() -> None:
+    # Table 3.4's pairs: each domain's own scripted expert, stopped and held; never the
+    # target task (door open past 1.35 rad, the nail driven)
+    grasp, partway = alignment_set("door", "door-friction4", n=2, seed=0).tasks
+    for demos in (grasp.expert_demos, grasp.learner_demos):
+        assert all(abs(tr.obs[-1][28]) < 0.1 for tr in demos)  # obs[28]: the door's hinge
+    for demos in (partway.expert_demos, partway.learner_demos):
+        assert all(0.4 < tr.obs[-1][28] < 1.0 for tr in demos)
+    low, high = alignment_set("hammer", "hammer-mass1", n=2, seed=0).tasks
+    for task in (low, high):
+        for demos in (task.expert_demos, task.learner_demos):
+            assert demos.obs_dim == 46 and demos.act_dim == 26
+            # hammer's dense reward adds 25 (75) with the nail within 2 (1) cm of its goal
+            assert all(float(tr.rews.max()) < 20 for tr in demos)
+    with pytest.raises(ValueError, match="no scripted alignment controller for task 'lift:x'"):
+        scripted_demos("door", "lift:x", n=1, seed=0)
+
+
 def test_shapes_and_discrete_actions(pc_set, pendulum_demos) -> None:
     model = GAMAPA("pendulum", "cartpole", pc_set, config=TINY, seed=0)
     with pytest.raises(RuntimeError, match="call fit_policy first"):

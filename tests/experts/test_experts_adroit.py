@@ -105,6 +105,25 @@ def test_opens_the_door() -> None:
     assert env.unwrapped.data.qpos[hinge] >= 1.35 and successes >= 25 and info["is_success"]
 
 
+def test_hold_action_keeps_the_arm_where_it_is() -> None:
+    with pytest.raises(RuntimeError, match="call attach"):
+        adroit_expert("door").hold_action()
+    moved = {}
+    for hold in (False, True):
+        env, expert = make_env("door", seed=0), adroit_expert("door")
+        obs, _ = env.reset(seed=10_000)
+        expert.attach(env)
+        for _ in range(60):  # reach the handle and close the hand on it
+            obs, *_ = env.step(expert.predict(obs)[0])
+        arm = expert.qadr[expert.arm]
+        before = env.unwrapped.data.qpos[arm].copy()
+        for _ in range(60):
+            obs, *_ = env.step(expert.hold_action() if hold else expert.predict(obs)[0])
+        moved[hold] = float(np.abs(env.unwrapped.data.qpos[arm] - before).max())
+    # held: still within 2 cm / 0.02 rad; the controller's own actions turn and pull
+    assert moved[True] < 0.02 < moved[False], moved
+
+
 def test_shift_variants_change_the_mujoco_model() -> None:
     def door_friction(name: str) -> np.ndarray:
         model = make_env(name, seed=0).unwrapped.model

@@ -20,9 +20,10 @@ budget:
   trpo_timesteps: 200000   # TRPO on hammer's true reward: far below the thesis's budget
 # The same spaces in both domains, so GAIL and BC (the expert-domain demonstrations imitated
 # in the learner domain as they are) run here — what a domain adaptation method must beat.
-# GAMA-PA has no alignment task set for Adroit (dtail.baselines.alignment_tasks): not run.
+# GAMA-PA: its alignment tasks are the first part of the task, done by each domain's own
+# scripted expert and held (dtail.baselines.alignment_tasks; docs/baselines.md).
 methods: ["DAIL-GAN", "DAIL-GAN (thesis)", "DAIL-GAN (untrained D)", "DAIL-GAN (ending only)",
-          "GAIL", "BC", "TRPO"]
+          "GAMA-PA", "GAIL", "BC", "TRPO"]
 # Thesis Table 3.2's high-dimensional sizes (F 128-128 → 64, G and D 128-64)
 # with the preset's DAC counts and λ 1
 dail_agent: {size: high}
