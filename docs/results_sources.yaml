@@ -43,6 +43,9 @@
 - folder: result_files/ch3hammer_s0
   methods: [DAIL-GAN, "DAIL-GAN (thesis)", "DAIL-GAN (untrained D)", "DAIL-GAN (ending only)",
             GAIL, BC, TRPO]
+# Table 3.4 (session 11): GAMA-PA on both Adroit shifts, 3 seeds (its Adroit alignment tasks)
+- folder: result_files/ch3gama34
+  methods: [GAMA-PA]
 # Table 4.3: session 6 (absorbing states, NFQI + TA-TL) and session 5 (literal preset, BC)
 - folder: ../runs/ch4b
   methods: [TAIL-GAN, "TAIL-GAN (untrained D)", "TAIL-GAN (ending only)"]
