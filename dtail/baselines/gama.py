@@ -104,6 +104,10 @@ class GAMAConfig(ConfigDict):
     """Weight of the dynamics-consistency term."""
     disc_updates: int = 1
     """Discriminator steps per alignment iteration (0: the maps fit BC and dynamics only)."""
+    residual_maps: bool = False
+    """Only for two domains with the same spaces: f and g are the identity (in raw units)
+    plus an MLP whose last layer starts at zero, so the maps start at "the domains are the
+    same" and learn the difference (not in the paper: its maps are free MLPs)."""
     n_align_demos: int = 10
     """Demonstrations per alignment task and domain when the set is built by name."""
     obs_norm_epsilon: float = 1e-4
@@ -185,6 +189,44 @@ class _Policy(nn.Module):
         if self.discrete:
             return F.cross_entropy(out, a.argmax(-1))
         return (torch.tanh(out) - a).pow(2).sum(-1).mean()
+
+
+def _zero_last(net: nn.Module) -> nn.Module:
+    last = [m for m in net.modules() if isinstance(m, nn.Linear)][-1]
+    nn.init.zeros_(last.weight)
+    nn.init.zeros_(last.bias)
+    return net
+
+
+class _ResidualState(nn.Module):
+    """f for two domains of one state space: y's normalized state mapped to x's normalization
+    unchanged in raw units (``s · σ_y / σ_x + (μ_y − μ_x) / σ_x``), plus an MLP (0 at init)."""
+
+    def __init__(
+        self,
+        hidden: Sequence[int],
+        x_stats: tuple[torch.Tensor, torch.Tensor],
+        y_stats: tuple[torch.Tensor, torch.Tensor],
+    ) -> None:
+        super().__init__()
+        self.register_buffer("scale", y_stats[1] / x_stats[1])
+        self.register_buffer("shift", (y_stats[0] - x_stats[0]) / x_stats[1])
+        self.net = _zero_last(build_mlp(len(x_stats[0]), hidden, len(x_stats[0])))
+
+    def forward(self, s: torch.Tensor) -> torch.Tensor:
+        return s * self.scale + self.shift + self.net(s)
+
+
+class _ResidualAction(nn.Module):
+    """g for two domains of one Box action space: the pre-tanh output that reproduces the
+    normalized action (atanh, inputs kept inside ±0.995), plus an MLP (0 at init)."""
+
+    def __init__(self, hidden: Sequence[int], n_act: int) -> None:
+        super().__init__()
+        self.net = _zero_last(build_mlp(n_act, hidden, n_act))
+
+    def forward(self, a: torch.Tensor) -> torch.Tensor:
+        return torch.atanh(a.clamp(-0.995, 0.995)) + self.net(a)
 
 
 @dataclass
@@ -271,8 +313,20 @@ class GAMAPA:
         ax, ay = self.x_slot.act_dim, self.y_slot.act_dim
         torch.manual_seed(seed)
         self._rng = np.random.default_rng(seed)
-        self.f = build_mlp(ny, c.state_map_hidden, nx)
-        self.g = build_mlp(ax, c.action_map_hidden, ay)
+        if c.residual_maps:
+            same = (nx, ax, self.x_slot.discrete) == (ny, ay, self.y_slot.discrete)
+            if not same or self.y_slot.discrete:
+                raise ValueError(
+                    f"GAMA-PA: residual_maps needs two domains with the same spaces and Box "
+                    f"actions; {x_name} has {nx} observations / {ax} "
+                    f"{'discrete' if self.x_slot.discrete else 'Box'} actions, {y_name} {ny} / "
+                    f"{ay} {'discrete' if self.y_slot.discrete else 'Box'}"
+                )
+            self.f: nn.Module = _ResidualState(c.state_map_hidden, self._x_stats, self._y_stats)
+            self.g: nn.Module = _ResidualAction(c.action_map_hidden, ay)
+        else:
+            self.f = build_mlp(ny, c.state_map_hidden, nx)
+            self.g = build_mlp(ax, c.action_map_hidden, ay)
         self.pi_align = _Policy(nx + self.K, c.hidden, ax, self.x_slot.discrete)
         self.p_x = build_mlp(nx + ax, c.hidden, nx)
         self.p_y = build_mlp(ny + ay, c.hidden, ny)

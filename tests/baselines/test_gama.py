@@ -102,6 +102,21 @@ def test_the_adroit_alignment_tasks_stop_short_of_the_target_task() -> None:
         scripted_demos("door", "lift:x", n=1, seed=0)
 
 
+def test_residual_maps_start_at_the_identity_and_need_the_same_spaces(tmp_path) -> None:
+    config = {**TINY, "residual_maps": True, "n_align_demos": 1}
+    model = GAMAPA("door", "door-friction4", "door->door-friction4", config=config, seed=0)
+    obs = np.concatenate([tr.obs for tr in model.alignment.tasks[1].learner_demos])
+    act = np.random.default_rng(0).uniform(-0.9, 0.9, size=(5, 28)).astype(np.float32)
+    np.testing.assert_allclose(model.map_state(obs), obs, atol=1e-4)
+    np.testing.assert_allclose(model.map_action(act), act, atol=1e-5)
+    model.fit_alignment(3)
+    assert np.abs(model.map_state(obs) - obs).max() > 1e-4  # the residual learns
+    back = GAMAPA.load(model.save(tmp_path / "residual.pt"))
+    np.testing.assert_array_equal(back.map_state(obs), model.map_state(obs))
+    with pytest.raises(ValueError, match="residual_maps needs two domains with the same spaces"):
+        GAMAPA("pendulum", "cartpole", "pendulum->cartpole", config=config, seed=0)
+
+
 def test_shapes_and_discrete_actions(pc_set, pendulum_demos) -> None:
     model = GAMAPA("pendulum", "cartpole", pc_set, config=TINY, seed=0)
     with pytest.raises(RuntimeError, match="call fit_policy first"):

@@ -15,6 +15,7 @@ bc_weight: 1.0               # BC through the maps in y
 adv_weight: 0.1              # adversarial MDP alignment (one discriminator per task)
 dyn_weight: 1.0              # dynamics consistency P_x(f(s), pi_x(f(s))) = f(P_y(s, g(.)))
 disc_updates: 1
+residual_maps: false         # same-space pairs only: f, g = identity + an MLP starting at 0
 n_align_demos: 10            # scripted demonstrations per alignment task and domain
 obs_norm_epsilon: 1.0e-4
 obs_clip: 10.0
