@@ -28,7 +28,6 @@ from dtail.validation import config_problems
 NOT_RUN = {
     ("3.3", "GAIL"): "refused: the two domains have different spaces on every pair",
     ("3.3", "BC"): "refused: the two domains have different spaces on every pair",
-    ("3.4", "GAMA-PA"): "no alignment task set for Adroit (dtail.baselines.alignment_tasks)",
 }
 ROWS = {"3.3": DOMAIN_METHODS, "3.4": DOMAIN_METHODS, "4.3": TASK_METHODS, "5.3-5.6": METHODS}
 

@@ -13,7 +13,7 @@
 #     dtail experiment=collect env=hammer expert=adroit n_demos=15
 #     demos.source_expert.kind=file +demos.source_expert.path=<door demos.npz> (same for target)
 defaults:
-  - tail_pendulum_cartpole
+  - /protocol/task_adaptation
   - _self_
 
 experiment_name: tail_door_hammer

@@ -3,7 +3,7 @@
 # Table 4.3, second column.
 #   dtail experiment=tail_windowopen_windowclose seed=0
 defaults:
-  - tail_pendulum_cartpole
+  - /protocol/task_adaptation
   - _self_
 
 experiment_name: tail_windowopen_windowclose
