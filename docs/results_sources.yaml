@@ -64,6 +64,9 @@
 # Table 4.3 (session 10): Door → Hammer, TAIL-GAN and BC, seed 0
 - folder: result_files/ch4dh_s0
   methods: [TAIL-GAN, BC]
+# Table 4.3 (session 11): Door → Hammer, NFQI + TA-TL, seed 0
+- folder: result_files/ch4dh_nfqi_s0
+  methods: ["NFQI + TA-TL"]
 # Tables 5.3-5.6: sessions 4-6
 - folder: ../runs/pc_final
   methods: [PPO, DTAIL-GAN, "DTAIL-GAN (thesis)", "DTAIL-GAN + fine-tuning", "GAIL + fine-tuning",
