@@ -67,6 +67,8 @@
 # Table 4.3 (session 11): Door → Hammer, NFQI + TA-TL, seed 0
 - folder: result_files/ch4dh_nfqi_s0
   methods: ["NFQI + TA-TL"]
+- folder: result_files/ch4dh_more_s0
+  methods: ["TAIL-GAN (literal)", "TAIL-GAN (untrained D)"]
 # Tables 5.3-5.6: sessions 4-6
 - folder: ../runs/pc_final
   methods: [PPO, DTAIL-GAN, "DTAIL-GAN (thesis)", "DTAIL-GAN + fine-tuning", "GAIL + fine-tuning",
