@@ -175,27 +175,31 @@ def _start_pendulum(env: Any, rng: np.random.Generator, *, top: bool) -> np.ndar
     return np.asarray(u._get_obs(), np.float32)
 
 
-def _adroit_until(
-    domain: str, stop: Callable[[Any, int], bool], *, freeze: bool
-) -> Callable[[Any], Controller]:
+Done = Callable[[Any], Callable[[], bool]]
+"""(the attached Adroit expert) → "is the task done?", read after each of its actions."""
+
+
+def _adroit_until(domain: str, done: Done, *, freeze: bool) -> Callable[[Any], Controller]:
     """Per episode: `domain`'s own Adroit expert, attached to the env after its reset, until
-    ``stop(expert, step)`` holds after an action; then the pose is held: with `freeze`, the
-    door expert's `hold_action` (the arm kept where it is), else that last action (the
-    hammer expert's actions are joint targets already)."""
+    `done` holds after an action; then the pose is held: with `freeze`, the door expert's
+    `hold_action` (the arm kept where it is), else that last action (the hammer expert's
+    actions are joint targets already)."""
     from dtail.experts import adroit_expert
 
     expert = adroit_expert(domain)
 
     def start(env: Any) -> Controller:
         expert.attach(env)
-        held: list[Any] = []
+        finished = done(expert)
+        held: Any = None
 
         def act(obs: np.ndarray, t: int) -> Any:
-            if held:
-                return expert.hold_action() if freeze else held[0]
+            nonlocal held
+            if held is not None:
+                return expert.hold_action() if freeze else held
             action, _ = expert.predict(obs)
-            if stop(expert, t):
-                held.append(action)
+            if finished():
+                held = action
             return action
 
         return act
@@ -203,14 +207,18 @@ def _adroit_until(
     return start
 
 
+def _fixed(controller: Controller) -> Callable[[Any], Controller]:
+    return lambda env: controller
+
+
 @dataclass(frozen=True)
 class _Spec:
     domain: str
-    controller: Controller | None
+    controller: Callable[[Any], Controller]
+    """The episode's controller, made from the env after its reset (the Adroit experts read
+    its model; the classic controllers are `_fixed`)."""
     steps: int
     start: Callable[[Any, np.random.Generator], np.ndarray] | None = None
-    per_episode: Callable[[Any], Controller] | None = None
-    """A controller made after each reset from the env (the Adroit experts read its model)."""
 
 
 def _adroit_spec(domain: str, kind: str, value: str) -> _Spec | None:
@@ -219,42 +227,34 @@ def _adroit_spec(domain: str, kind: str, value: str) -> _Spec | None:
     entry = get_task(domain)
     base = entry.variant_of or entry.name
     if base == "door" and kind == "grasp" and not value:
-        return _Spec(domain, None, 120, per_episode=_adroit_until(domain, _grasped, freeze=True))
+        return _Spec(domain, _adroit_until(domain, _grasped, freeze=True), 120)
     if base == "door" and kind == "open":
-        angle = float(value)
-        return _Spec(
-            domain, None, 160, per_episode=_adroit_until(domain, _door_at(angle), freeze=True)
-        )
+        return _Spec(domain, _adroit_until(domain, _door_at(float(value)), freeze=True), 160)
     if base == "hammer" and kind == "lift":
-        height = float(value)
-        return _Spec(
-            domain, None, 80, per_episode=_adroit_until(domain, _hammer_up(height), freeze=False)
-        )
+        return _Spec(domain, _adroit_until(domain, _hammer_up(float(value)), freeze=False), 80)
     return None
 
 
-def _grasped(expert: Any, t: int) -> bool:
-    return bool(expert.phase == "turn")
+def _grasped(expert: Any) -> Callable[[], bool]:
+    return lambda: bool(expert.phase == "turn")
 
 
-def _door_at(angle: float) -> Callable[[Any, int], bool]:
-    return lambda expert, t: bool(expert.data.qpos[expert.hinge] >= angle)
+def _door_at(angle: float) -> Done:
+    return lambda expert: lambda: bool(expert.data.qpos[expert.hinge] >= angle)
 
 
-def _hammer_up(height: float) -> Callable[[Any, int], bool]:
-    """True once the hammer is `height` m above where it lay at the episode's start."""
-    start: dict[int, float] = {}
+def _hammer_up(height: float) -> Done:
+    """Done once the hammer is `height` m above where it lay at the episode's start."""
 
-    def up(expert: Any, t: int) -> bool:
+    def done(expert: Any) -> Callable[[], bool]:
         import mujoco
 
-        m, d = expert.model, expert.data
-        body = int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "Object"))
-        if t == 0:
-            start[id(d)] = float(d.xpos[body, 2])
-        return bool(float(d.xpos[body, 2]) - start[id(d)] >= height)
+        body = int(mujoco.mj_name2id(expert.model, mujoco.mjtObj.mjOBJ_BODY, "Object"))
+        z = expert.data.xpos[body]  # a view: read after each action
+        start = float(z[2])
+        return lambda: bool(float(z[2]) - start >= height)
 
-    return up
+    return done
 
 
 def _specs(domain: str, task: str) -> _Spec:
@@ -268,16 +268,18 @@ def _specs(domain: str, task: str) -> _Spec:
     if domain == "pendulum":
         if kind == "lean":
             return _Spec(
-                domain, _pendulum_lean(v), 60, lambda e, r: _start_pendulum(e, r, top=True)
+                domain, _fixed(_pendulum_lean(v)), 60, lambda e, r: _start_pendulum(e, r, top=True)
             )
-        return _Spec(domain, _pendulum_swing(v), 100, lambda e, r: _start_pendulum(e, r, top=False))
+        return _Spec(
+            domain, _fixed(_pendulum_swing(v)), 100, lambda e, r: _start_pendulum(e, r, top=False)
+        )
     if domain in ("cartpole", "cartpole-continuous"):
         discrete = domain == "cartpole"
         if kind == "lean":
-            return _Spec(domain, _cartpole_lean(v, discrete), 60)
-        return _Spec(domain, _cartpole_swing(v, discrete), 100)
+            return _Spec(domain, _fixed(_cartpole_lean(v, discrete)), 60)
+        return _Spec(domain, _fixed(_cartpole_swing(v, discrete)), 100)
     if domain == "acrobot" and kind == "swing":
-        return _Spec(domain, _acrobot_swing(v), 100)
+        return _Spec(domain, _fixed(_acrobot_swing(v)), 100)
     raise ValueError(f"no scripted alignment controller for task {task!r} in domain {domain!r}")
 
 
@@ -318,7 +320,7 @@ def _is_number(text: str) -> bool:
 
 def scripted_demos(domain: str, task: str, *, n: int, seed: int) -> Demonstrations:
     """`n` demonstrations of alignment task `task` (``"lean:<θ₀>"`` / ``"swing:<A>"``;
-    Adroit: ``"grasp"`` / ``"open:<θ>"`` / ``"lift:<k>"``) in `domain` by its scripted
+    Adroit: ``"grasp"`` / ``"open:<θ>"`` / ``"lift:<h>"``) in `domain` by its scripted
     controller, each up to the task's step count (or the env's own termination)."""
     from dtail.envs import make_env
 
@@ -332,8 +334,7 @@ def scripted_demos(domain: str, task: str, *, n: int, seed: int) -> Demonstratio
             obs, _ = env.reset(seed=seed + i)
             if spec.start is not None:
                 obs = spec.start(env, rng)
-            controller = spec.per_episode(env) if spec.per_episode else spec.controller
-            assert controller is not None
+            controller = spec.controller(env)
             obs_list, acts, rews = [np.asarray(obs, np.float32)], [], []
             term = False
             for t in range(spec.steps):
