@@ -61,6 +61,9 @@ class BCConfig(ConfigDict):
     """One G per task on the shared E (as DTAIL-GAN's `task_heads`)."""
     lr: float = 1e-3
     """Adam learning rate."""
+    lr_schedule: str = "constant"
+    """"constant", or "linear": the rate decays from `lr` to 0 over each `train` call, so the
+    fit ends at a minimum rather than wherever Adam's last steps left it."""
     batch_size: int = 256
     """Demonstration pairs per minibatch (per task)."""
     weight_decay: float = 0.0
@@ -79,6 +82,8 @@ class BCConfig(ConfigDict):
             setattr(self, name, tuple(int(v) for v in getattr(self, name)))
         if self.activation not in ("tanh", "relu"):
             raise ValueError(f"activation must be tanh or relu, got {self.activation!r}")
+        if self.lr_schedule not in ("constant", "linear"):
+            raise ValueError(f"lr_schedule must be constant or linear, got {self.lr_schedule!r}")
         for name in ("embedding_dim", "batch_size"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v <= 0:
@@ -184,12 +189,17 @@ class BC(PolicyPredictor):
                 (c, tensor(np.array(buf.obs), self.device), tensor(np.array(buf.act), self.device))
             )
         bs = self.config.batch_size
+        n_batches = max(int(np.ceil(len(x) / bs)) for _, x, _ in data)
+        total_steps, step = epochs * n_batches, 0
         t0 = time.perf_counter()
         for _ in range(epochs):
             perms = [self._rng.permutation(len(x)) for _, x, _ in data]
-            n_batches = max(int(np.ceil(len(x) / bs)) for _, x, _ in data)
             sums = {c: 0.0 for c in idx}
             for b in range(n_batches):
+                if self.config.lr_schedule == "linear":
+                    for group in self.optimizer.param_groups:
+                        group["lr"] = self.config.lr * (1.0 - step / total_steps)
+                step += 1
                 loss = torch.zeros(())
                 for (c, x, a), perm in zip(data, perms, strict=True):
                     j = tensor(perm[(b * bs) % len(perm) :][:bs], self.device)

@@ -3,6 +3,7 @@ controller demonstrations, sequential and joint use, Discrete actions, save / lo
 
 from __future__ import annotations
 
+import itertools
 import sys
 from pathlib import Path
 
@@ -53,6 +54,29 @@ def test_sequential_finetuning_and_joint_training(demos) -> None:
     assert a.shape == (1,)
 
 
+def test_linear_lr_schedule_decays_to_zero_within_each_call(demos) -> None:
+    lin = BC("pendulum", demos["pendulum"], seed=0, config={"lr_schedule": "linear"})
+    seen: list[float] = []
+    step = lin.optimizer.step
+
+    def record(*args, **kwargs):
+        seen.append(lin.optimizer.param_groups[0]["lr"])
+        return step(*args, **kwargs)
+
+    lin.optimizer.step = record
+    lin.train(4)
+    n = len(seen)
+    assert seen[0] == pytest.approx(1e-3) and 0 < seen[-1] < 1e-3 / (n - 1) * 1.01
+    assert all(a > b for a, b in itertools.pairwise(seen))  # strictly decaying
+    lin.train(2)  # a second call starts again from `lr`
+    assert seen[n] == pytest.approx(1e-3)
+    const = BC("pendulum", demos["pendulum"], seed=0).train(4)
+    assert const.optimizer.param_groups[0]["lr"] == pytest.approx(1e-3)
+    # the schedule changes the fit, not just a setting
+    lin4 = BC("pendulum", demos["pendulum"], seed=0, config={"lr_schedule": "linear"}).train(4)
+    assert lin4.loss() != const.loss()
+
+
 def test_discrete_bc(demos) -> None:
     bc = BC("cartpole", demos["cartpole"], seed=0)
     before = bc.loss()
@@ -84,6 +108,8 @@ def test_bad_input(demos, tmp_path) -> None:
         bc.finetune("pendulum", demos["pendulum"], epochs=1)
     with pytest.raises(ValueError, match="epochs"):
         bc.train(0)
+    with pytest.raises(ValueError, match="lr_schedule must be constant or linear"):
+        BCConfig(lr_schedule="cosine")
     with pytest.raises(ValueError, match="unknown BC config keys"):
         BCConfig.from_dict({"epochs": 3})
     with pytest.raises(ValueError, match="already known"):
