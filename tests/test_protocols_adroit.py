@@ -55,3 +55,21 @@ def test_the_door_experiment_validates_and_collects_with_the_scripted_expert(
         task, {"kind": "adroit"}, n=1, seed=3, cache_dir=tmp_path, out_dir=tmp_path
     )
     np.testing.assert_array_equal(again[0].acts, traj.acts)  # the cached collection
+
+
+def test_every_adroit_experiment_fits_bc_with_the_adroit_settings() -> None:
+    """The Adroit experiments share one `bc` node (configs/baseline/bc_adroit.yaml); the
+    chapter-5 one keeps its parent's task heads; the classic experiments keep theirs."""
+    adroit = ("dail_door_friction4", "dail_hammer_mass1", "tail_door_hammer", "dtail_door_hammer")
+    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+        cfgs = {
+            e: compose(config_name="config", overrides=[f"experiment={e}"])
+            for e in (*adroit, "dtail_pendulum_cartpole", "tail_pendulum_cartpole")
+        }
+    for e in adroit:
+        bc = cfgs[e].bc
+        assert bc.epochs == 1000 and bc.config.lr_schedule == "linear", e
+        assert list(bc.config.embedding_hidden) == [256, 256] and bc.config.activation == "relu"
+    assert cfgs["dtail_door_hammer"].bc.config.task_heads is True
+    assert cfgs["dtail_pendulum_cartpole"].bc.epochs == 200
+    assert "lr_schedule" not in cfgs["tail_pendulum_cartpole"].bc.config

@@ -6,6 +6,7 @@
 # episode; docs/experts.md), collected on the first run and cached.
 defaults:
   - /protocol/domain_adaptation
+  - /baseline/bc_adroit@bc   # BC: the Adroit settings
   - _self_
 
 experiment_name: dail_door_friction4

@@ -7,6 +7,7 @@
 # demos.expert.kind=file +demos.expert.path=<npz> (demos.expert.kind=mpc: the MPPI planner).
 defaults:
   - /protocol/domain_adaptation
+  - /baseline/bc_adroit@bc   # BC: the Adroit settings
   - _self_
 
 experiment_name: dail_hammer_mass1

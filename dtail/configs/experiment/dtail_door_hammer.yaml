@@ -6,6 +6,7 @@
 # Minari / D4RL human dataset works too: source_expert: {kind: minari, path: D4RL/door/human-v2}.
 defaults:
   - dtail_pendulum_cartpole
+  - /baseline/bc_adroit@bc   # BC: the Adroit settings
   - _self_
 
 experiment_name: dtail_door_hammer

@@ -14,6 +14,7 @@
 #     demos.source_expert.kind=file +demos.source_expert.path=<door demos.npz> (same for target)
 defaults:
   - /protocol/task_adaptation
+  - /baseline/bc_adroit@bc   # BC: the Adroit settings
   - _self_
 
 experiment_name: tail_door_hammer
