@@ -70,11 +70,15 @@ class DAILGANConfig(AlignmentConfig):
     first iteration (0: none; π_L then starts at its initialization)."""
     anchor_pretrain_lr: float = 1e-3
     """Adam learning rate of that pre-training (its own optimizer, dropped afterwards)."""
+    anchor_pretrain_lr_schedule: str = "constant"
+    """"constant", or "linear": the pre-training's rate decays from `anchor_pretrain_lr` to 0
+    (as BC's `lr_schedule`), so π_L starts at a minimum of the BC loss."""
 
     _label: ClassVar[str] = "DAIL-GAN"
     _choices: ClassVar[dict[str, tuple[str, ...]]] = {
         **AlignmentConfig._choices,
         "learner_obs_norm": ("bounds", "expert"),
+        "anchor_pretrain_lr_schedule": ("constant", "linear"),
     }
     _nonnegative: ClassVar[tuple[str, ...]] = (
         *AlignmentConfig._nonnegative,
@@ -222,7 +226,9 @@ class DAILGAN(AdversarialAgent):
         params = [*self.policy.embedding.parameters(), *self.policy.head(0).parameters()]
         opt = torch.optim.Adam(params, lr=cfg.anchor_pretrain_lr)
         steps = max(1, len(self.anchor) // cfg.batch_size) * cfg.anchor_pretrain_epochs
-        for _ in range(steps):
+        for step in range(steps):
+            if cfg.anchor_pretrain_lr_schedule == "linear":
+                opt.param_groups[0]["lr"] = cfg.anchor_pretrain_lr * (1.0 - step / steps)
             loss = self._bc_loss(0)
             opt.zero_grad()
             loss.backward()
