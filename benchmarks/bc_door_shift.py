@@ -5,16 +5,20 @@ learner domain (door-friction4): how much of BC's success the friction shift cos
 
 Reads the cached collections of `dtail experiment=dail_door_friction4 seed=<s>` (20 door
 demonstrations of the scripted door expert per seed; run the experiment first), trains BC
-as that experiment's BC row does (200 epochs, default config, seed s) and evaluates 100
-deterministic episodes per domain on the held-out seeds of s.
+as that experiment's BC row does (the Adroit settings, dtail/configs/baseline/bc_adroit.yaml;
+`--agents-network`: the agents' 64-64 tanh network for 200 epochs, the row's settings before
+session 12; seed s) and evaluates 100 deterministic episodes per domain on the held-out
+seeds of s.
 """
 
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 
 import torch
+import yaml
 
 from dtail.baselines import BC
 from dtail.data import load_demos
@@ -24,11 +28,20 @@ from dtail.eval import evaluate
 def main() -> None:
     torch.set_num_threads(1)
     cache = Path(os.environ.get("DTAIL_CACHE", Path.home() / ".cache" / "dtail")) / "demos"
+    if "--agents-network" in sys.argv[1:]:
+        epochs, config = 200, {}
+    else:
+        node = yaml.safe_load(
+            (
+                Path(__file__).resolve().parents[1] / "dtail/configs/baseline/bc_adroit.yaml"
+            ).read_text()
+        )
+        epochs, config = int(node["epochs"]), dict(node["config"])
     print("seed | domain | success | mean return")
     for seed in (0, 1, 2):
         demos = load_demos(cache / f"door-adroit-seed{seed}-n20.npz")
-        bc = BC("door", demos, seed=seed)
-        bc.train(200)
+        bc = BC("door", demos, config=config, seed=seed)
+        bc.train(epochs)
         for env in ("door", "door-friction4"):
             r = evaluate(bc, env, n_episodes=100, seed=seed)
             print(
