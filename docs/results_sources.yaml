@@ -38,11 +38,11 @@
 # Table 3.4 (session 7): Door → Door (friction 4), every row
 - folder: ../runs/ch3door
   methods: [DAIL-GAN, "DAIL-GAN (thesis)", "DAIL-GAN (untrained D)", "DAIL-GAN (ending only)",
-            GAIL, BC, TRPO]
+            GAIL, TRPO]
 # Table 3.4 (session 9): Hammer → Hammer (mass 1), seed 0, every row
 - folder: result_files/ch3hammer_s0
   methods: [DAIL-GAN, "DAIL-GAN (thesis)", "DAIL-GAN (untrained D)", "DAIL-GAN (ending only)",
-            GAIL, BC, TRPO]
+            GAIL, TRPO]
 # Table 3.4 (session 11): GAMA-PA on both Adroit shifts, 3 seeds (its Adroit alignment tasks)
 - folder: result_files/ch3gama34
   methods: [GAMA-PA]
@@ -63,7 +63,7 @@
   methods: ["NFQI + TA-TL"]
 # Table 4.3 (session 10): Door → Hammer, TAIL-GAN and BC, seed 0
 - folder: result_files/ch4dh_s0
-  methods: [TAIL-GAN, BC]
+  methods: [TAIL-GAN]
 # Table 4.3 (session 11): Door → Hammer, NFQI + TA-TL, seed 0
 - folder: result_files/ch4dh_nfqi_s0
   methods: ["NFQI + TA-TL"]
@@ -81,4 +81,16 @@
 # Tables 5.3–5.6 (session 9): Door → Hammer, seed 0, every row but PPO (scripted experts)
 - folder: result_files/ch5dh_s0
   methods: [DTAIL-GAN, "DTAIL-GAN (thesis)", "DTAIL-GAN + fine-tuning", "GAIL + fine-tuning",
-            BC, "BC + fine-tuning", "BC (joint)", "PPO + fine-tuning"]
+            "PPO + fine-tuning"]
+# Session 12: Table 3.3's CartPole columns with today's code, every row (with ch3pa_s10's
+# Pendulum → CartPole seed 0, these replace the lost ../runs folders' CartPole cells), and
+# every Adroit BC cell with the Adroit BC settings, 3 seeds (replacing the session 7-10 BC
+# cells above)
+- folder: result_files/ch3pc_s12
+  methods: [DAIL-GAN, "DAIL-GAN (thesis)", "DAIL-GAN (untrained D)", "DAIL-GAN (ending only)",
+            GAMA-PA, TRPO]
+- folder: result_files/ch3ac_s12
+  methods: [DAIL-GAN, "DAIL-GAN (thesis)", "DAIL-GAN (untrained D)", "DAIL-GAN (ending only)",
+            GAMA-PA, TRPO]
+- folder: result_files/adroit_bc_s12
+  methods: [BC, "BC + fine-tuning", "BC (joint)"]
