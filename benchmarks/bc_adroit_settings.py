@@ -39,11 +39,14 @@ SETTINGS: dict[str, tuple[int, dict[str, Any]]] = {
 }
 
 
+def adroit_bc_settings() -> tuple[int, dict[str, Any]]:
+    """(epochs, BCConfig overrides) of the Adroit experiments' BC rows (bc_adroit.yaml)."""
+    node = yaml.safe_load(_ADROIT.read_text())
+    return int(node["epochs"]), dict(node["config"])
+
+
 def _setting(name: str) -> tuple[int, dict[str, Any]]:
-    if name == "adroit":
-        node = yaml.safe_load(_ADROIT.read_text())
-        return int(node["epochs"]), dict(node["config"])
-    return SETTINGS[name]
+    return adroit_bc_settings() if name == "adroit" else SETTINGS[name]
 
 
 def main() -> None:

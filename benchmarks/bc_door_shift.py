@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 import torch
-import yaml
+from bc_adroit_settings import adroit_bc_settings
 
 from dtail.baselines import BC
 from dtail.data import load_demos
@@ -31,12 +31,7 @@ def main() -> None:
     if "--agents-network" in sys.argv[1:]:
         epochs, config = 200, {}
     else:
-        node = yaml.safe_load(
-            (
-                Path(__file__).resolve().parents[1] / "dtail/configs/baseline/bc_adroit.yaml"
-            ).read_text()
-        )
-        epochs, config = int(node["epochs"]), dict(node["config"])
+        epochs, config = adroit_bc_settings()
     print("seed | domain | success | mean return")
     for seed in (0, 1, 2):
         demos = load_demos(cache / f"door-adroit-seed{seed}-n20.npz")

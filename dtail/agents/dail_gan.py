@@ -41,6 +41,7 @@ from dtail.agents.core.alignment import (
     aligned_batch,
 )
 from dtail.agents.core.checkpoint import demos_bytes, demos_from_bytes
+from dtail.agents.core.learners import LR_SCHEDULES, schedule_lr
 from dtail.agents.core.rollout import Rollout
 from dtail.agents.core.tasks import ENV_ONLY, TaskSet, TaskSlot
 from dtail.data import Demonstrations, ReplayBuffer, RunningMeanStd
@@ -78,7 +79,7 @@ class DAILGANConfig(AlignmentConfig):
     _choices: ClassVar[dict[str, tuple[str, ...]]] = {
         **AlignmentConfig._choices,
         "learner_obs_norm": ("bounds", "expert"),
-        "anchor_pretrain_lr_schedule": ("constant", "linear"),
+        "anchor_pretrain_lr_schedule": LR_SCHEDULES,
     }
     _nonnegative: ClassVar[tuple[str, ...]] = (
         *AlignmentConfig._nonnegative,
@@ -227,8 +228,9 @@ class DAILGAN(AdversarialAgent):
         opt = torch.optim.Adam(params, lr=cfg.anchor_pretrain_lr)
         steps = max(1, len(self.anchor) // cfg.batch_size) * cfg.anchor_pretrain_epochs
         for step in range(steps):
-            if cfg.anchor_pretrain_lr_schedule == "linear":
-                opt.param_groups[0]["lr"] = cfg.anchor_pretrain_lr * (1.0 - step / steps)
+            schedule_lr(
+                opt, cfg.anchor_pretrain_lr, 1.0 - step / steps, cfg.anchor_pretrain_lr_schedule
+            )
             loss = self._bc_loss(0)
             opt.zero_grad()
             loss.backward()

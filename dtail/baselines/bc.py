@@ -34,7 +34,7 @@ from dtail.agents.core.checkpoint import (
 )
 from dtail.agents.core.config import ConfigDict
 from dtail.agents.core.device import DEVICES, is_device_name, resolve_device, tensor
-from dtail.agents.core.learners import adam
+from dtail.agents.core.learners import LR_SCHEDULES, adam, schedule_lr
 from dtail.agents.core.policy import PolicyPredictor
 from dtail.data import Demonstrations
 
@@ -82,7 +82,7 @@ class BCConfig(ConfigDict):
             setattr(self, name, tuple(int(v) for v in getattr(self, name)))
         if self.activation not in ("tanh", "relu"):
             raise ValueError(f"activation must be tanh or relu, got {self.activation!r}")
-        if self.lr_schedule not in ("constant", "linear"):
+        if self.lr_schedule not in LR_SCHEDULES:
             raise ValueError(f"lr_schedule must be constant or linear, got {self.lr_schedule!r}")
         for name in ("embedding_dim", "batch_size"):
             v = getattr(self, name)
@@ -196,9 +196,12 @@ class BC(PolicyPredictor):
             perms = [self._rng.permutation(len(x)) for _, x, _ in data]
             sums = {c: 0.0 for c in idx}
             for b in range(n_batches):
-                if self.config.lr_schedule == "linear":
-                    for group in self.optimizer.param_groups:
-                        group["lr"] = self.config.lr * (1.0 - step / total_steps)
+                schedule_lr(
+                    self.optimizer,
+                    self.config.lr,
+                    1.0 - step / total_steps,
+                    self.config.lr_schedule,
+                )
                 step += 1
                 loss = torch.zeros(())
                 for (c, x, a), perm in zip(data, perms, strict=True):

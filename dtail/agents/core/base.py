@@ -45,7 +45,14 @@ from dtail.agents.core.checkpoint import (
 from dtail.agents.core.config import ConfigDict
 from dtail.agents.core.device import DEVICES, is_device_name, resolve_device, tensor
 from dtail.agents.core.discriminator import Discriminators
-from dtail.agents.core.learners import PPOStats, adam, ppo_update, trpo_update
+from dtail.agents.core.learners import (
+    LR_SCHEDULES,
+    PPOStats,
+    adam,
+    ppo_update,
+    schedule_lr,
+    trpo_update,
+)
 from dtail.agents.core.policy import Policy, PolicyPredictor
 from dtail.agents.core.rollout import Rollout, collect_rollout, with_absorbing
 from dtail.agents.core.tasks import TaskSet, TaskSlot
@@ -168,7 +175,7 @@ class AdversarialConfig(ConfigDict):
         "disc_input": ("action", "state_action"),
         "agent_pairs": ("rollout", "generated", "both"),
         "reward_kind": ("gail", "airl", "logd"),
-        "lr_schedule": ("constant", "linear"),
+        "lr_schedule": LR_SCHEDULES,
         "activation": ("tanh", "relu"),
         "learner": ("ppo", "trpo"),
         "selection": callbacks.SELECTIONS,
@@ -792,10 +799,8 @@ class AdversarialAgent(PolicyPredictor):
         ]
 
     def _set_learning_rates(self, remaining: float, phase: str) -> None:
-        frac = max(remaining, 0.0) if self.config.lr_schedule == "linear" else 1.0
         for opt, base in self._optimizers(phase):
-            for group in opt.param_groups:
-                group["lr"] = base * frac
+            schedule_lr(opt, base, remaining, self.config.lr_schedule)
 
     # -- checkpoints ----------------------------------------------------------------------
 

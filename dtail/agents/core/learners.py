@@ -13,7 +13,10 @@ import numpy as np
 import torch
 from torch import nn
 
-__all__ = ["PPOStats", "adam", "ppo_update", "trpo_update"]
+__all__ = ["LR_SCHEDULES", "PPOStats", "adam", "ppo_update", "schedule_lr", "trpo_update"]
+
+LR_SCHEDULES = ("constant", "linear")
+"""The learning-rate schedules: constant, or decaying linearly to 0."""
 
 
 def adam(
@@ -27,6 +30,16 @@ def adam(
         return torch.optim.Adam(params, lr=lr, weight_decay=weight_decay, fused=True)
     except (RuntimeError, TypeError):
         return torch.optim.Adam(params, lr=lr, weight_decay=weight_decay)
+
+
+def schedule_lr(
+    optimizer: torch.optim.Optimizer, base: float, remaining: float, schedule: str
+) -> None:
+    """Sets every group's rate: `base` (``"constant"``), or `base` × `remaining` (the
+    fraction of the run still to go, floored at 0) for ``"linear"``."""
+    frac = max(remaining, 0.0) if schedule == "linear" else 1.0
+    for group in optimizer.param_groups:
+        group["lr"] = base * frac
 
 
 @dataclass
