@@ -61,7 +61,7 @@ def main() -> None:
     base = {**BASE, "anchor_pretrain_epochs": args.pretrain_epochs}
     t0 = time.perf_counter()
     ref = DAILGAN(door, demos, shifted, config=base, seed=0, verbose=0)
-    ref._pretrain_anchor()
+    ref._pretrain_bc(0)
     print(
         f"pre-trained ({args.pretrain_epochs} epochs, {time.perf_counter() - t0:.0f} s) | "
         f"{score(ref)}",
@@ -73,7 +73,7 @@ def main() -> None:
     for variant in VARIANTS:
         agent = DAILGAN(door, demos, shifted, config={**base, **variant}, seed=0, verbose=0)
         agent.policy.load_state_dict(weights, strict=False)
-        agent.anchor_pretrained = True
+        agent.bc_pretrained = True
         agent.train(args.steps)
         print(f"{json.dumps(variant)} after {args.steps} steps | {score(agent)}", flush=True)
 

@@ -28,7 +28,6 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
-import torch
 
 from dtail import rewards
 from dtail.agents.core import AdversarialAgent, AdversarialConfig, as_task_ref
@@ -41,7 +40,6 @@ from dtail.agents.core.alignment import (
     aligned_batch,
 )
 from dtail.agents.core.checkpoint import demos_bytes, demos_from_bytes
-from dtail.agents.core.learners import LR_SCHEDULES, schedule_lr
 from dtail.agents.core.rollout import Rollout
 from dtail.agents.core.tasks import ENV_ONLY, TaskSet, TaskSlot
 from dtail.data import Demonstrations, ReplayBuffer, RunningMeanStd
@@ -66,25 +64,15 @@ class DAILGANConfig(AlignmentConfig):
     """How π_L's states are normalized: by the learner's observation space's finite bounds
     (`bounds`), or by the expert demonstrations' statistics (`expert`: only where the two
     domains have the same spaces — the BC anchor's states then read like BC's)."""
-    anchor_pretrain_epochs: int = 0
-    """With the BC anchor (`ppo_bc_weight > 0`): epochs of BC on the anchor's rows before the
-    first iteration (0: none; π_L then starts at its initialization)."""
-    anchor_pretrain_lr: float = 1e-3
-    """Adam learning rate of that pre-training (its own optimizer, dropped afterwards)."""
-    anchor_pretrain_lr_schedule: str = "constant"
-    """"constant", or "linear": the pre-training's rate decays from `anchor_pretrain_lr` to 0
-    (as BC's `lr_schedule`), so π_L starts at a minimum of the BC loss."""
 
     _label: ClassVar[str] = "DAIL-GAN"
     _choices: ClassVar[dict[str, tuple[str, ...]]] = {
         **AlignmentConfig._choices,
         "learner_obs_norm": ("bounds", "expert"),
-        "anchor_pretrain_lr_schedule": LR_SCHEDULES,
     }
     _nonnegative: ClassVar[tuple[str, ...]] = (
         *AlignmentConfig._nonnegative,
         "disc_grad_penalty",
-        "anchor_pretrain_epochs",
     )
 
     def _value_problems(self, skip: set[str]) -> list[str]:
@@ -97,8 +85,6 @@ class DAILGANConfig(AlignmentConfig):
             problems.append(
                 "anchor_pretrain_epochs > 0 pre-trains the BC anchor: set ppo_bc_weight > 0"
             )
-        if "anchor_pretrain_lr" not in skip and not self.anchor_pretrain_lr > 0:
-            problems.append(f"anchor_pretrain_lr must be > 0, got {self.anchor_pretrain_lr!r}")
         if "agent_pairs" not in skip and self.agent_pairs != "rollout":
             problems.append(
                 f"agent_pairs must be 'rollout' for DAIL-GAN (D's negatives are the learner's "
@@ -188,7 +174,6 @@ class DAILGAN(AdversarialAgent):
         ).to(self.device)
         self.terminal_counts = TerminalCounts([expert_demos])  # `absorbing`: ℓ_abs
         self.anchor: ReplayBuffer | None = None  # `ppo_bc_weight`: expert rows, as learner rows
-        self.anchor_pretrained = False
         if cfg.learner_obs_norm == "expert":
             self._check_same_spaces("learner_obs_norm: expert")
             rms = self.expert.obs_rms
@@ -217,25 +202,6 @@ class DAILGAN(AdversarialAgent):
         """The anchor's rows (`ppo_bc_weight > 0`): the expert-domain demonstrations cloned in
         the learner domain as they are, encoded with the learner's state normalization."""
         return self.anchor
-
-    def _pretrain_anchor(self) -> None:
-        """`anchor_pretrain_epochs` of BC on the anchor's rows (π_L's mean only; its own Adam),
-        once, before the first iteration."""
-        cfg = self.config
-        if self.anchor is None or self.anchor_pretrained or cfg.anchor_pretrain_epochs == 0:
-            return
-        params = [*self.policy.embedding.parameters(), *self.policy.head(0).parameters()]
-        opt = torch.optim.Adam(params, lr=cfg.anchor_pretrain_lr)
-        steps = max(1, len(self.anchor) // cfg.batch_size) * cfg.anchor_pretrain_epochs
-        for step in range(steps):
-            schedule_lr(
-                opt, cfg.anchor_pretrain_lr, 1.0 - step / steps, cfg.anchor_pretrain_lr_schedule
-            )
-            loss = self._bc_loss(0)
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-        self.anchor_pretrained = True
 
     @property
     def expert(self) -> TaskSlot:
@@ -317,7 +283,6 @@ class DAILGAN(AdversarialAgent):
         `checkpoint_every` iterations and at the end when `checkpoint_path` is given;
         `callback(agent, stats)` returning False stops."""
         self._check_steps(total_timesteps, checkpoint_every)
-        self._pretrain_anchor()
         return self._loop(
             "train", total_timesteps, lambda: 0, checkpoint_path, checkpoint_every, callback
         )
@@ -334,7 +299,6 @@ class DAILGAN(AdversarialAgent):
                 "buffer_rng": buf.get_rng_state(),
             },
             "anchor_rng": None if self.anchor is None else self.anchor.get_rng_state(),
-            "anchor_pretrained": self.anchor_pretrained,
             "alignment": self.alignment.full_state(),
             "terminal_counts": self.terminal_counts.state(),
         }
@@ -347,7 +311,6 @@ class DAILGAN(AdversarialAgent):
         buf.set_rng_state(state["expert"]["buffer_rng"])
         if self.anchor is not None and state.get("anchor_rng") is not None:
             self.anchor.set_rng_state(state["anchor_rng"])
-        self.anchor_pretrained = bool(state.get("anchor_pretrained", False))
 
     @classmethod
     def _checkpoint_keys(cls) -> dict[str, type | tuple[type, ...]]:

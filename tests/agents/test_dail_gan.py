@@ -334,12 +334,12 @@ def test_bc_anchor_clones_the_expert_domain_demos_in_the_learner_domain(tmp_path
     )
     before = pre.predict(wo[0].obs[:-1], deterministic=True)[0]
     pre.train(64)  # pre-trains once, then one iteration
-    assert pre.anchor_pretrained
+    assert pre.bc_pretrained
     pred = pre.predict(wo[0].obs[:-1], deterministic=True)[0]
     after = float(np.mean((pred - np.clip(wo[0].acts, -1, 1)) ** 2))
     assert after < 0.5 * float(np.mean((before - np.clip(wo[0].acts, -1, 1)) ** 2)), after
     pre.save(tmp_path / "p.pt")
-    assert DAILGAN.load(tmp_path / "p.pt").anchor_pretrained  # not pre-trained twice
+    assert DAILGAN.load(tmp_path / "p.pt").bc_pretrained  # not pre-trained twice
     with pytest.raises(ValueError, match="set ppo_bc_weight > 0"):
         DAILGANConfig(anchor_pretrain_epochs=5)
     with pytest.raises(ValueError, match="anchor_pretrain_lr_schedule"):
@@ -355,10 +355,10 @@ def test_bc_anchor_clones_the_expert_domain_demos_in_the_learner_domain(tmp_path
             "anchor_pretrain_lr_schedule": "linear",
         },
     )
-    lin._pretrain_anchor()
+    lin._pretrain_bc(0)
     lin_pred = lin.predict(wo[0].obs[:-1], deterministic=True)[0]
     lin_err = float(np.mean((lin_pred - np.clip(wo[0].acts, -1, 1)) ** 2))
-    assert lin.anchor_pretrained and lin_err < 0.75 * float(  # measured 0.34 vs 0.60
+    assert lin.bc_pretrained and lin_err < 0.75 * float(  # measured 0.34 vs 0.60
         np.mean((before - np.clip(wo[0].acts, -1, 1)) ** 2)
     )
     straight = DAILGAN("window-open", wo, "window-close", config={**cfg, "ppo_bc_weight": 5.0})

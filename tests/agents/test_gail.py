@@ -118,6 +118,37 @@ def test_finetune_learns_a_second_task_in_the_padded_network(demos) -> None:
         agent.finetune("pendulum", demos["pendulum"], total_timesteps=64)
 
 
+@pytest.mark.parametrize("cls", [GAIL, DTAILGAN])
+def test_bc_pretraining_starts_from_a_bc_fit_once(demos, tmp_path, cls) -> None:
+    """`anchor_pretrain_epochs` (the core's): BC on the first task's demonstrations before
+    the first iteration only; a checkpoint records it and a resumed agent skips it."""
+    d = demos["pendulum"]
+    obs, act = d[0].obs[:-1], np.clip(d[0].acts, -2, 2)
+
+    def err(agent) -> float:
+        return float(np.mean((agent.predict(obs, deterministic=True)[0] - act) ** 2))
+
+    pre = {"anchor_pretrain_epochs": 40, "anchor_pretrain_lr_schedule": "linear"}
+    plain = cls("pendulum", d, config=TINY, seed=0, verbose=0)
+    agent = cls("pendulum", d, config={**TINY, **pre}, seed=0, verbose=0)
+    assert not agent.bc_pretrained and err(agent) == pytest.approx(err(plain))
+    agent.train(128)
+    plain.train(128)
+    assert agent.bc_pretrained and not plain.bc_pretrained
+    assert err(agent) < 0.5 * err(plain), (err(agent), err(plain))
+    agent.save(tmp_path / "a.pt")
+    loaded = cls.load(tmp_path / "a.pt", verbose=0)
+    assert loaded.bc_pretrained
+    before = {k: v.clone() for k, v in loaded.policy.state_dict().items()}
+    loaded._pretrain_bc(0)  # already done: a no-op
+    for k, v in loaded.policy.state_dict().items():
+        assert torch.equal(v, before[k]), k
+    with pytest.raises(ValueError, match="anchor_pretrain_lr_schedule"):
+        cls("pendulum", d, config={**TINY, "anchor_pretrain_lr_schedule": "cosine"}, seed=0)
+    with pytest.raises(ValueError, match="anchor_pretrain_epochs"):
+        cls("pendulum", d, config={**TINY, "anchor_pretrain_epochs": -1}, seed=0)
+
+
 def test_bad_input(demos, tmp_path) -> None:
     with pytest.raises(ValueError, match="learner"):
         GAILConfig(learner="sac")

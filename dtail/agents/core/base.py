@@ -157,6 +157,16 @@ class AdversarialConfig(ConfigDict):
     """Weight of a behaviour-cloning term w · mean ‖G(E(s)) − a‖² on a minibatch of the
     current task's demonstration pairs, added to every PPO minibatch loss: an anchor to the
     expert's actions that damps the adversarial oscillation (0: off, plain GAIL / thesis)."""
+    anchor_pretrain_epochs: int = 0
+    """Epochs of behaviour cloning (the BC loss of `ppo_bc_weight`, on the rows the agent
+    clones: its first task's demonstrations) before the agent's first iteration, so the
+    policy starts from a BC fit instead of its initialization (0: none, the thesis). Once per
+    agent: a later task's phase starts from where the earlier one ended."""
+    anchor_pretrain_lr: float = 1e-3
+    """Adam learning rate of that pre-training (its own optimizer, dropped afterwards)."""
+    anchor_pretrain_lr_schedule: str = "constant"
+    """"constant", or "linear": the pre-training's rate decays from `anchor_pretrain_lr` to 0
+    (as BC's `lr_schedule`), so the policy starts at a minimum of the BC loss."""
     obs_norm_epsilon: float = 1e-4
     """Added to the demos' state variance before normalizing."""
     obs_clip: float = 10.0
@@ -176,6 +186,7 @@ class AdversarialConfig(ConfigDict):
         "agent_pairs": ("rollout", "generated", "both"),
         "reward_kind": ("gail", "airl", "logd"),
         "lr_schedule": LR_SCHEDULES,
+        "anchor_pretrain_lr_schedule": LR_SCHEDULES,
         "activation": ("tanh", "relu"),
         "learner": ("ppo", "trpo"),
         "selection": callbacks.SELECTIONS,
@@ -194,11 +205,13 @@ class AdversarialConfig(ConfigDict):
         "disc_updates",
         "eval_every",
         "trpo_critic_epochs",
+        "anchor_pretrain_epochs",
     )
     _unit: ClassVar[tuple[str, ...]] = ("gamma", "gae_lambda", "target_gamma")
     _positive: ClassVar[tuple[str, ...]] = (
         "lr",
         "disc_lr",
+        "anchor_pretrain_lr",
         "clip_range",
         "max_grad_norm",
         "trpo_max_kl",
@@ -398,6 +411,7 @@ class AdversarialAgent(PolicyPredictor):
         self.counters = Counters(phases={k: Phase() for k in self.phase_names})
         self.history: list[dict[str, Any]] = []
         self.best: dict[str, Any] | None = None
+        self.bc_pretrained = False  # `anchor_pretrain_epochs`: done (once per agent)
         self._envs: dict[int, list[Any]] = {}
         self._replays: dict[int, ReplayBuffer] = {}
         self._reward_stats: dict[int, dict[str, Any]] = {}
@@ -696,6 +710,26 @@ class AdversarialAgent(PolicyPredictor):
             return -self.policy.log_prob(dist, act, self.tasks.masks[c]).mean()
         return self._bc_term(self.policy.head(c)(self.policy.embedding(x)), d.act, c)
 
+    def _pretrain_bc(self, c: int) -> None:
+        """`anchor_pretrain_epochs` of BC (`_bc_loss`) on task c's rows, for E and G_c only,
+        with their own Adam: once, before the agent's first iteration."""
+        cfg = self.config
+        rows = self._bc_buffer(c)
+        if self.bc_pretrained or cfg.anchor_pretrain_epochs == 0 or rows is None:
+            return
+        params = [*self.policy.embedding.parameters(), *self.policy.head(c).parameters()]
+        opt = torch.optim.Adam(params, lr=cfg.anchor_pretrain_lr)
+        steps = max(1, len(rows) // cfg.batch_size) * cfg.anchor_pretrain_epochs
+        for step in range(steps):
+            schedule_lr(
+                opt, cfg.anchor_pretrain_lr, 1.0 - step / steps, cfg.anchor_pretrain_lr_schedule
+            )
+            loss = self._bc_loss(c)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+        self.bc_pretrained = True
+
     def _bc_buffer(self, c: int) -> ReplayBuffer | None:
         """The rows `_bc_loss` clones for task c: its demonstrations (an agent may say others)."""
         return self.tasks[c].buffer
@@ -753,6 +787,8 @@ class AdversarialAgent(PolicyPredictor):
                 before = p.env_steps
                 self._set_learning_rates(1.0 - p.env_steps / total, phase)
                 c = pick()
+                if not self.bc_pretrained and self.counters.iteration == 0:
+                    self._pretrain_bc(c)
                 stats = self._iterate(c, phase)
                 stats["task"] = c
                 if self.config.eval_every and p.iterations % self.config.eval_every == 0:
@@ -838,6 +874,7 @@ class AdversarialAgent(PolicyPredictor):
             "agent_replays": {c: buffer_bytes(b) for c, b in self._replays.items()},
             "best": self.best,
             "reward_stats": self._reward_stats,
+            "bc_pretrained": self.bc_pretrained,
             **self._extra_state(),
         }
 
@@ -998,6 +1035,8 @@ class AdversarialAgent(PolicyPredictor):
         agent.history = list(state["history"])
         agent._replays = replays
         agent.best = state.get("best")
+        # DAIL-GAN checkpoints of session 12 kept the flag as "anchor_pretrained"
+        agent.bc_pretrained = bool(state.get("bc_pretrained", state.get("anchor_pretrained")))
         agent._reward_stats = {int(k): dict(v) for k, v in state.get("reward_stats", {}).items()}
         agent._load_extra_state(state)
         torch.set_rng_state(state["torch_rng"])
