@@ -49,7 +49,10 @@ class DTAILGANConfig(AdversarialConfig):
     """The discriminators' learning rate during adaptation (None: disc_lr). The target's D
     starts from scratch with fewer iterations than the source's had."""
     contrastive_weight: float = 0.05
-    """Weight of the contrastive loss."""
+    """Weight of the contrastive loss (0: no contrastive step). The auxiliary step's Adam
+    makes its size independent of this weight whenever the loss is the step's only term
+    (the source phase by default): there it only switches the step on; while adapting it
+    sets the balance against distillation (docs/agents.md)."""
     sigma_aug: float = 0.1
     """Std of the positive pairs' state noise ε (thesis: 1 in raw units; measured harmful
     here, see docs/results.md)."""
