@@ -94,3 +94,11 @@
             GAMA-PA, TRPO]
 - folder: result_files/adroit_bc_s12
   methods: [BC, "BC + fine-tuning", "BC (joint)"]
+# Session 13: Table 4.3 Door → Hammer, 3 seeds at 300k steps (TAIL-GAN seed 0: ch4dh_s0 above),
+# (TAIL-GAN with the experiment's 1M steps, result_files/ch4dh_1m_s13, is the generated
+# block's "[1M]" row, added by hand: pooled with these it would mix the two budgets);
+# Tables 5.3–5.5 Door → Hammer: DTAIL-GAN from a BC fit (variants, seed 0)
+- folder: result_files/ch4dh_s13
+  methods: [TAIL-GAN, "TAIL-GAN (ending only)", "PPO + fine-tuning"]
+- folder: result_files/ch5dh_bcinit_s13
+  methods: ["DTAIL-GAN [bcinit]", "DTAIL-GAN [bcinit-lr]", "DTAIL-GAN [bcinit-nc]"]
