@@ -787,8 +787,7 @@ class AdversarialAgent(PolicyPredictor):
                 before = p.env_steps
                 self._set_learning_rates(1.0 - p.env_steps / total, phase)
                 c = pick()
-                if not self.bc_pretrained and self.counters.iteration == 0:
-                    self._pretrain_bc(c)
+                self._pretrain_bc(c)  # once per agent (a no-op after)
                 stats = self._iterate(c, phase)
                 stats["task"] = c
                 if self.config.eval_every and p.iterations % self.config.eval_every == 0:
