@@ -61,6 +61,10 @@ class TAILGANConfig(AlignmentConfig):
     β·(target-demonstration reward of D_T). 0: the literal Algorithm 3 (D_T not trained)."""
 
     _label: ClassVar[str] = "TAIL-GAN"
+    _choices: ClassVar[dict[str, tuple[str, ...]]] = {
+        **AlignmentConfig._choices,
+        "selection": ("final", "demo_loss", "oracle"),  # demo_loss: the target demos
+    }
     _unit: ClassVar[tuple[str, ...]] = (*AlignmentConfig._unit, "target_weight")
 
 
@@ -153,6 +157,11 @@ class TAILGAN(AdversarialAgent):
     def target(self) -> TaskSlot:
         """The target task's slot (task 1; `source` is task 0)."""
         return self.tasks[TARGET]
+
+    def _selection_tasks(self) -> list[int]:
+        """`selection: demo_loss` compares π with the target demonstrations only: π never
+        acts in the source task."""
+        return [TARGET]
 
     def _add_task(self, task: Any, demos: Demonstrations) -> TaskSlot:
         """`load` re-adds the checkpoint's tasks after the first; the constructor already

@@ -172,7 +172,7 @@ def test_bad_input_is_refused_before_work(demos, tmp_path) -> None:
     with pytest.raises(TypeError, match="target_demos must be"):
         TAILGAN(S, demos[S], T, None)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="selection must be one of"):
-        TAILGANConfig(selection="demo_loss")
+        TAILGANConfig(selection="best")
     gail = GAIL(T, demos[T], config=TINY, seed=0, verbose=0)
     gail.save(tmp_path / "gail.pt")
     with pytest.raises(ValueError, match=r"GAIL|TAIL-GAN"):
@@ -192,3 +192,21 @@ def test_presets_load_as_configs() -> None:
         node = OmegaConf.to_container(OmegaConf.load(config_dir() / "agent" / f"{name}.yaml"))
         node.pop("defaults")
         assert TAILGANConfig.from_dict(node).target_weight == beta
+
+
+def test_demo_loss_selection_reads_the_target_demonstrations_only(demos, monkeypatch) -> None:
+    import dtail.agents.core.callbacks as callbacks
+
+    seen: list[int] = []
+    measure = callbacks.demo_action_error
+
+    def spy(agent, c, rows=None):
+        seen.append(c)
+        return measure(agent, c, rows)
+
+    monkeypatch.setattr(callbacks, "demo_action_error", spy)
+    agent = _agent(demos, selection="demo_loss", eval_every=1, eval_episodes=1)
+    agent.train(2 * 64 * 3)
+    assert seen and set(seen) == {1}  # π never acts in the source task
+    assert agent.best is not None and agent.best["restored"]
+    assert -agent.best["score"] == pytest.approx(measure(agent, 1), rel=1e-6)

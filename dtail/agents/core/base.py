@@ -462,6 +462,11 @@ class AdversarialAgent(PolicyPredictor):
         self._build_optimizers()
         return slot
 
+    def _selection_tasks(self) -> list[int]:
+        """The tasks whose demonstrations `selection: demo_loss` compares the policy with:
+        every task the policy acts in (here all of them)."""
+        return [s.index for s in self.tasks]
+
     def _task_index(self, task: Any) -> int:
         return self.tasks.index(task)
 

@@ -6,9 +6,9 @@ environment's reward or success unless it is the oracle:
 
 - ``"final"``: the policy at the end of the phase (the default);
 - ``"demo_loss"``: at every evaluation point, the policy whose deterministic actions are
-  closest to the demonstrations of every task it knows (mean squared error in normalized
-  action units for Box actions, disagreement rate for Discrete ones) — a signal an
-  imitation learner has;
+  closest to the demonstrations of every task it acts in (`AdversarialAgent.
+  _selection_tasks`; mean squared error in normalized action units for Box actions,
+  disagreement rate for Discrete ones) — a signal an imitation learner has;
 - ``"oracle"``: the policy with the best mean success over the curve evaluations — it reads
   the true success, and every result and table that used it says so.
 """
@@ -85,7 +85,7 @@ def track_best(agent: AdversarialAgent, phase: str) -> None:
             return
         score = float(np.mean([h["success"] for h in latest]))
     else:
-        score = -float(np.mean([demo_action_error(agent, s.index) for s in agent.tasks]))
+        score = -float(np.mean([demo_action_error(agent, c) for c in agent._selection_tasks()]))
     best = agent.best
     if best is None or best.get("phase") != phase or score >= best["score"]:
         agent.best = {
