@@ -158,9 +158,9 @@ class TAILGAN(AdversarialAgent):
         """The target task's slot (task 1; `source` is task 0)."""
         return self.tasks[TARGET]
 
-    def _selection_tasks(self) -> list[int]:
-        """`selection: demo_loss` compares π with the target demonstrations only: π never
-        acts in the source task."""
+    def _acting_tasks(self) -> list[int]:
+        """π acts in the target task only: the curve evaluation and `selection: demo_loss`
+        (its target demonstrations) skip the source task."""
         return [TARGET]
 
     def _add_task(self, task: Any, demos: Demonstrations) -> TaskSlot:

@@ -194,7 +194,7 @@ def test_presets_load_as_configs() -> None:
         assert TAILGANConfig.from_dict(node).target_weight == beta
 
 
-def test_demo_loss_selection_reads_the_target_demonstrations_only(demos, monkeypatch) -> None:
+def test_curves_and_demo_loss_selection_read_the_target_only(demos, monkeypatch) -> None:
     import dtail.agents.core.callbacks as callbacks
 
     seen: list[int] = []
@@ -208,5 +208,6 @@ def test_demo_loss_selection_reads_the_target_demonstrations_only(demos, monkeyp
     agent = _agent(demos, selection="demo_loss", eval_every=1, eval_episodes=1)
     agent.train(2 * 64 * 3)
     assert seen and set(seen) == {1}  # π never acts in the source task
+    assert agent.history and {h["task"] for h in agent.history} == {T}
     assert agent.best is not None and agent.best["restored"]
     assert -agent.best["score"] == pytest.approx(measure(agent, 1), rel=1e-6)

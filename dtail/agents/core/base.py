@@ -462,9 +462,9 @@ class AdversarialAgent(PolicyPredictor):
         self._build_optimizers()
         return slot
 
-    def _selection_tasks(self) -> list[int]:
-        """The tasks whose demonstrations `selection: demo_loss` compares the policy with:
-        every task the policy acts in (here all of them)."""
+    def _acting_tasks(self) -> list[int]:
+        """The tasks the policy acts in (here all of them): what the curve evaluation runs
+        and whose demonstrations `selection: demo_loss` compares the policy with."""
         return [s.index for s in self.tasks]
 
     def _task_index(self, task: Any) -> int:

@@ -7,7 +7,7 @@ environment's reward or success unless it is the oracle:
 - ``"final"``: the policy at the end of the phase (the default);
 - ``"demo_loss"``: at every evaluation point, the policy whose deterministic actions are
   closest to the demonstrations of every task it acts in (`AdversarialAgent.
-  _selection_tasks`; mean squared error in normalized action units for Box actions,
+  _acting_tasks`; mean squared error in normalized action units for Box actions,
   disagreement rate for Discrete ones) — a signal an imitation learner has;
 - ``"oracle"``: the policy with the best mean success over the curve evaluations — it reads
   the true success, and every result and table that used it says so.
@@ -28,11 +28,12 @@ SELECTIONS = ("final", "demo_loss", "oracle")
 
 
 def evaluate_tasks(agent: AdversarialAgent, phase: str) -> None:
-    """Evaluates every task the agent knows on the curve seeds (disjoint from the final
-    evaluation's), appends the records to `agent.history` and logs them."""
+    """Evaluates every task the policy acts in (`AdversarialAgent._acting_tasks`) on the
+    curve seeds (disjoint from the final evaluation's), appends the records to
+    `agent.history` and logs them."""
     from dtail.eval import curve_base_seed, evaluate
 
-    for s in agent.tasks:
+    for s in (agent.tasks[c] for c in agent._acting_tasks()):
         res = evaluate(
             agent,
             s.ref.name,
@@ -85,7 +86,7 @@ def track_best(agent: AdversarialAgent, phase: str) -> None:
             return
         score = float(np.mean([h["success"] for h in latest]))
     else:
-        score = -float(np.mean([demo_action_error(agent, c) for c in agent._selection_tasks()]))
+        score = -float(np.mean([demo_action_error(agent, c) for c in agent._acting_tasks()]))
     best = agent.best
     if best is None or best.get("phase") != phase or score >= best["score"]:
         agent.best = {
