@@ -101,6 +101,19 @@ class DTAILGANConfig(AdversarialConfig):
     )
     _ppo_loss_terms: ClassVar[tuple[str, ...]] = ("ppo_bc_weight", "distill_weight")
 
+    def _value_problems(self, skip: set[str]) -> list[str]:
+        problems = super()._value_problems(skip)
+        if (
+            not skip & {"disc_input", "gen_adv_weight"}
+            and self.disc_input == "state"
+            and self.gen_adv_weight > 0
+        ):
+            problems.append(
+                "gen_adv_weight > 0 trains G through D, which a state-only D "
+                "(disc_input 'state') does not let reach the actions: set it to 0"
+            )
+        return problems
+
 
 class DTAILGAN(ContinualAgent):
     """DTAIL-GAN agent (see the module docstring; the arguments are the core's): `train`

@@ -8,7 +8,7 @@ import pytest
 import torch
 from controllers import collect
 
-from dtail.agents import DTAILGAN, GAIL, GAILConfig
+from dtail.agents import DTAILGAN, GAIL, DTAILGANConfig, GAILConfig
 
 TINY = dict(n_envs=2, n_steps=64, n_epochs=2, batch_size=64, disc_batch_size=64, eval_every=0)
 
@@ -61,6 +61,28 @@ def test_tiny_run_on_cartpole_trains_the_discriminator(demos, learner) -> None:
     for k, v in last.items():
         assert np.isfinite(v), k
     assert agent.env_steps == 6 * 2 * 64
+
+
+def test_state_only_discriminator_ignores_the_actions(demos, tmp_path) -> None:
+    cfg = {**TINY, "disc_input": "state"}
+    agent = GAIL("pendulum", demos["pendulum"], config=cfg, seed=0, verbose=0)
+    assert agent.discriminators[0][0].in_features == 3  # the state alone
+    x = agent.tasks.encode(np.random.default_rng(0).standard_normal((8, 3)).astype(np.float32), 0)
+    a1, a2 = np.full((8, 1), -0.9, np.float32), np.full((8, 1), 0.9, np.float32)
+    d = agent.discriminators
+    np.testing.assert_array_equal(d.logits(d.inputs(x, a1, 0), 0), d.logits(d.inputs(x, a2, 0), 0))
+    first = agent._iterate(0, "train")
+    for _ in range(5):
+        last = agent._iterate(0, "train")
+    assert last["disc/loss"] < first["disc/loss"]
+    agent.save(tmp_path / "s.pt")
+    back = GAIL.load(tmp_path / "s.pt")
+    assert back.config.disc_input == "state"
+    np.testing.assert_array_equal(back.discriminators.logits(x, 0), d.logits(x, 0))
+    with pytest.raises(ValueError, match="agent_pairs 'rollout'"):
+        GAILConfig(disc_input="state", agent_pairs="both")
+    with pytest.raises(ValueError, match="gen_adv_weight > 0"):
+        DTAILGANConfig(disc_input="state", gen_adv_weight=0.1)
 
 
 def test_reward_normalization_scales_by_the_return_std(demos) -> None:

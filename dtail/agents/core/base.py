@@ -83,7 +83,9 @@ class AdversarialConfig(ConfigDict):
     activation: str = "tanh"
     """Hidden activation of every network: tanh or relu."""
     disc_input: str = "state_action"
-    """What D sees: "action" (the DTAIL-GAN thesis) or "state_action" (GAIL)."""
+    """What D sees: "action" (the DTAIL-GAN thesis), "state_action" (GAIL) or "state" (the
+    state alone: imitation from observations, for learners whose dynamics differ from the
+    expert's; D's negatives must then be the rollouts, `agent_pairs: rollout`)."""
     agent_pairs: str = "rollout"
     """D's negatives: "rollout" (s, a), "generated" (ŝ, G(E(ŝ))) or "both"."""
     learner: str = "ppo"
@@ -182,7 +184,7 @@ class AdversarialConfig(ConfigDict):
 
     _label: ClassVar[str] = "adversarial-agent"
     _choices: ClassVar[dict[str, tuple[str, ...]]] = {
-        "disc_input": ("action", "state_action"),
+        "disc_input": ("action", "state", "state_action"),
         "agent_pairs": ("rollout", "generated", "both"),
         "reward_kind": ("gail", "airl", "logd"),
         "lr_schedule": LR_SCHEDULES,
@@ -258,6 +260,15 @@ class AdversarialConfig(ConfigDict):
             lambda v: v <= EVAL_SEEDS_PER_RUN,
             f"be at most {EVAL_SEEDS_PER_RUN} (the evaluation seeds per base seed)",
         )
+        if (
+            not skip & {"disc_input", "agent_pairs"}
+            and self.disc_input == "state"
+            and self.agent_pairs != "rollout"
+        ):
+            problems.append(
+                f"disc_input 'state' needs agent_pairs 'rollout' (generated pairs differ from "
+                f"the rollouts only in their actions), got {self.agent_pairs!r}"
+            )
         if not skip & {"selection", "eval_every"} and (
             self.selection != "final" and self.eval_every == 0
         ):

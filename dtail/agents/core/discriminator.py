@@ -1,4 +1,4 @@
-"""The discriminators: one D per task on actions or state–action pairs (padded), its
+"""The discriminators: one D per task on actions, states or state–action pairs (padded), its
 training step (BCE-with-logits in Rust, expert → 1, agent → 0, optional R1 penalty) and
 the learned reward softplus(ℓ) / ℓ through `dtail.rewards`."""
 
@@ -20,7 +20,7 @@ from dtail.features import mlp_forward
 
 __all__ = ["Discriminators", "discriminator_step"]
 
-INPUTS = ("action", "state_action")
+INPUTS = ("action", "state", "state_action")
 
 
 class Discriminators:
@@ -28,7 +28,9 @@ class Discriminators:
 
     Args:
         tasks: the agent's task set (padded sizes, action layout).
-        inputs: "action" (D sees the action alone, as in the thesis) or "state_action".
+        inputs: "action" (D sees the action alone, as in the thesis), "state" (the state
+            alone: imitation from observations, which does not ask the learner to repeat
+            the expert's actions where its dynamics differ) or "state_action".
         hidden: D's hidden layers.
         activation: "tanh" or "relu".
         lr: Adam learning rate.
@@ -67,7 +69,7 @@ class Discriminators:
 
     def width(self) -> int:
         t = self.tasks
-        return t.max_act if self.kind == "action" else t.max_obs + t.max_act
+        return {"action": t.max_act, "state": t.max_obs}.get(self.kind, t.max_obs + t.max_act)
 
     def new(self) -> nn.Sequential:
         """Appends a fresh discriminator for a new task (at the current padded width)."""
@@ -79,6 +81,8 @@ class Discriminators:
         """Re-lays the existing discriminators' inputs on the current padded sizes."""
         if self.kind == "action":
             positions = list(range(old_act))
+        elif self.kind == "state":
+            positions = list(range(old_obs))
         else:
             positions = list(range(old_obs)) + [self.tasks.max_obs + k for k in range(old_act)]
         for d in self.modules:
@@ -89,13 +93,18 @@ class Discriminators:
 
     def inputs(self, x: np.ndarray, a: np.ndarray, c: int) -> np.ndarray:
         """D's inputs for states x (already encoded) and normalized actions a of task c."""
+        if self.kind == "state":
+            return np.ascontiguousarray(x, dtype=np.float32)
         act = self.tasks.encode_actions(a, c)
         if self.kind == "action":
             return act
         return np.concatenate([x, act], axis=1)
 
     def torch_inputs(self, x: torch.Tensor, a: torch.Tensor, c: int) -> torch.Tensor:
-        """The differentiable counterpart of `inputs` (for a generator's adversarial loss)."""
+        """The differentiable counterpart of `inputs` (for a generator's adversarial loss;
+        not with "state" inputs, which the actions do not reach)."""
+        if self.kind == "state":
+            raise ValueError("a state-only discriminator gives an action no gradient")
         a = a.clamp(-1.0, 1.0) * self.tasks.masks[c].to(a.device)
         return a if self.kind == "action" else torch.cat([x, a], dim=1)
 
