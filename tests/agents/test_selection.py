@@ -45,13 +45,14 @@ def _fake_evaluate(successes):
     return fake
 
 
-def _trained(demos, monkeypatch, selection, successes) -> GAIL:
+def _trained(demos, monkeypatch, selection, successes, tensorboard_log=None) -> GAIL:
     monkeypatch.setattr(dtail_eval, "evaluate", _fake_evaluate(successes))
     agent = GAIL(
         "pendulum",
         demos,
         config={**TINY, "selection": selection, "eval_every": 1, "eval_episodes": 1},
         seed=0,
+        tensorboard_log=tensorboard_log,
         verbose=0,
     )
     return agent.train(64 * 6)
@@ -80,10 +81,17 @@ def test_oracle_selection_follows_env_success(demos, monkeypatch) -> None:
     assert any(not torch.equal(x, y) for x, y in zip(_params(a), _params(b), strict=True))
 
 
-def test_demo_loss_selection_restores_the_closest_policy(demos, monkeypatch) -> None:
-    agent = _trained(demos, monkeypatch, "demo_loss", [0] * 6)
+def test_demo_loss_selection_restores_the_closest_policy(demos, monkeypatch, tmp_path) -> None:
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    agent = _trained(demos, monkeypatch, "demo_loss", [0] * 6, tensorboard_log=tmp_path)
     assert agent.best is not None
     assert -agent.best["score"] == pytest.approx(demo_action_error(agent, 0), rel=1e-6)
+    agent.logger.close()
+    events = EventAccumulator(str(tmp_path))
+    events.Reload()
+    logged = [e.value for e in events.Scalars("train/selection/demo_loss")]
+    assert len(logged) == 6 and min(logged) == pytest.approx(-agent.best["score"], rel=1e-5)
 
 
 def test_selection_config() -> None:

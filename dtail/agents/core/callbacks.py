@@ -87,6 +87,7 @@ def track_best(agent: AdversarialAgent, phase: str) -> None:
         score = float(np.mean([h["success"] for h in latest]))
     else:
         score = -float(np.mean([demo_action_error(agent, c) for c in agent._acting_tasks()]))
+        agent.logger.scalar(f"{phase}/selection/demo_loss", -score, agent.env_steps)
     best = agent.best
     if best is None or best.get("phase") != phase or score >= best["score"]:
         agent.best = {
