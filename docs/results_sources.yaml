@@ -102,3 +102,7 @@
   methods: [TAIL-GAN, "TAIL-GAN (ending only)", "PPO + fine-tuning"]
 - folder: result_files/ch5dh_bcinit_s13
   methods: ["DTAIL-GAN [bcinit]", "DTAIL-GAN [bcinit-lr]", "DTAIL-GAN [bcinit-nc]"]
+# Session 14 (added to the generated block by hand, marked "(s14)"; variants at 1M steps):
+# result_files/ch3hammer_1m_s14 (Table 3.4 Hammer → Hammer (mass 1): DAIL-GAN [1M],
+# [1M-expertnorm], GAIL [1M], [1M-state], [bcinit-state*]), result_files/ch4dh_demoloss_s14
+# (Table 4.3 TAIL-GAN [demo_loss]) and result_files/ch4dh_1m_s13/tdh1m_ending_s2.
