@@ -69,6 +69,8 @@ class DAILGANConfig(AlignmentConfig):
     _choices: ClassVar[dict[str, tuple[str, ...]]] = {
         **AlignmentConfig._choices,
         "learner_obs_norm": ("bounds", "expert"),
+        # no learner-domain demonstrations for "demo_loss" to compare π_L with
+        "selection": ("final", "oracle"),
     }
     _nonnegative: ClassVar[tuple[str, ...]] = (
         *AlignmentConfig._nonnegative,

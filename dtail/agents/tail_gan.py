@@ -61,10 +61,6 @@ class TAILGANConfig(AlignmentConfig):
     β·(target-demonstration reward of D_T). 0: the literal Algorithm 3 (D_T not trained)."""
 
     _label: ClassVar[str] = "TAIL-GAN"
-    _choices: ClassVar[dict[str, tuple[str, ...]]] = {
-        **AlignmentConfig._choices,
-        "selection": ("final", "demo_loss", "oracle"),  # demo_loss: the target demos
-    }
     _unit: ClassVar[tuple[str, ...]] = (*AlignmentConfig._unit, "target_weight")
 
 

@@ -142,9 +142,6 @@ class AlignmentConfig(AdversarialConfig):
         "inputs": INPUTS,
         "absorbing_value": ABSORBING_VALUES,
         "size": tuple(SIZES),
-        # DAIL-GAN has no learner-domain demonstrations to measure "demo_loss" against;
-        # TAIL-GAN widens this to its target demonstrations
-        "selection": ("final", "oracle"),
     }
     _positive: ClassVar[tuple[str, ...]] = (*AdversarialConfig._positive, "gumbel_tau")
     _nonnegative: ClassVar[tuple[str, ...]] = (*AdversarialConfig._nonnegative, "lam")

@@ -69,7 +69,11 @@ class Discriminators:
 
     def width(self) -> int:
         t = self.tasks
-        return {"action": t.max_act, "state": t.max_obs}.get(self.kind, t.max_obs + t.max_act)
+        if self.kind == "action":
+            return t.max_act
+        if self.kind == "state":
+            return t.max_obs
+        return t.max_obs + t.max_act
 
     def new(self) -> nn.Sequential:
         """Appends a fresh discriminator for a new task (at the current padded width)."""
