@@ -2,6 +2,7 @@
 with the same n_envs, n_steps, epochs and batch size (docs/benchmarks.md).
 
     python benchmarks/profile_dtail.py [--tasks pendulum window-open] [--steps 10000] [--repeats 3]
+        [--env-workers 2]
 
 DTAIL-GAN runs the chapter-5 settings (configs/experiment/dtail_pendulum_cartpole.yaml;
 WindowOpen with its own discount) on demonstrations of the hand-written Pendulum controller
@@ -11,6 +12,12 @@ forward in rollouts, the discriminator update, the learned reward, GAE, PPO, the
 (contrastive) step, and the rest (Python glue, buffers, encoding). SB3 PPO learns the same
 number of steps with n_envs, n_steps, n_epochs and batch_size equal to DTAIL-GAN's. The two
 alternate over the repeats; medians are printed, with the ratio dtail / SB3 in env steps/s.
+
+With ``--env-workers k`` DTAIL-GAN steps its envs in k worker processes
+(`AdversarialConfig.env_workers`), and SB3 is measured twice: with its default
+`DummyVecEnv` (one process) and with `SubprocVecEnv` (one process per env, SB3's only
+multi-process option), each ratio printed. "env stepping" is then the time the rollout
+waits for the workers.
 """
 
 from __future__ import annotations
@@ -70,15 +77,18 @@ class _Timers:
         setattr(obj, name, timed)
 
 
-def profile_dtail(task: str, demos: Any, steps: int) -> tuple[dict[str, float], float]:
+def profile_dtail(
+    task: str, demos: Any, steps: int, workers: int = 0
+) -> tuple[dict[str, float], float]:
     from dtail.agents import DTAILGAN
     from dtail.agents.core import base
 
-    agent = DTAILGAN(task, demos, config={**SETTINGS, "gamma": GAMMA[task]}, seed=0, verbose=0)
+    config = {**SETTINGS, "gamma": GAMMA[task], "env_workers": workers}
+    agent = DTAILGAN(task, demos, config=config, seed=0, verbose=0)
     timers = _Timers()
-    for env in agent._env_pool(0):
-        timers.wrap(env, "step", "env stepping")
-        timers.wrap(env, "reset", "env stepping")
+    pool = agent._env_pool(0)
+    timers.wrap(pool, "step", "env stepping")
+    timers.wrap(pool, "reset", "env stepping")
     timers.wrap(agent.policy, "act", "policy forward (rollout)")
     timers.wrap(agent, "_update_discriminator", "discriminator update")
     timers.wrap(agent, "_learned_reward", "learned reward")
@@ -102,13 +112,21 @@ def profile_dtail(task: str, demos: Any, steps: int) -> tuple[dict[str, float], 
     return {k: v * scale for k, v in parts.items()}, done / total
 
 
-def sb3_ppo(task: str, steps: int) -> float:
+def sb3_ppo(task: str, steps: int, subproc: bool = False) -> float:
+    import functools
+
     from stable_baselines3 import PPO
     from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     from dtail.envs import make_env
 
-    venv = make_vec_env(lambda: make_env(task), n_envs=SETTINGS["n_envs"], seed=0)
+    venv = make_vec_env(
+        functools.partial(make_env, task),
+        n_envs=SETTINGS["n_envs"],
+        seed=0,
+        vec_env_cls=SubprocVecEnv if subproc else DummyVecEnv,
+    )
     model = PPO(
         "MlpPolicy",
         venv,
@@ -136,31 +154,38 @@ def main() -> None:
     parser.add_argument("--tasks", nargs="+", default=["pendulum", "window-open"])
     parser.add_argument("--steps", type=int, default=10_000)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--env-workers", type=int, default=0)
     args = parser.parse_args()
+    sb3_kinds = ["sb3"] + (["sb3-subproc"] if args.env_workers else [])
     torch.set_num_threads(1)
     for task in args.tasks:
         demos = _demos(task)
         parts_runs: list[dict[str, float]] = []
-        ours, theirs = [], []
+        ours: list[float] = []
+        theirs: dict[str, list[float]] = {k: [] for k in sb3_kinds}
         for r in range(args.repeats):
-            order = ("dtail", "sb3") if r % 2 == 0 else ("sb3", "dtail")
-            for who in order:
+            order = ["dtail", *sb3_kinds]
+            for who in order if r % 2 == 0 else order[::-1]:
                 if who == "dtail":
-                    parts, rate = profile_dtail(task, demos, args.steps)
+                    parts, rate = profile_dtail(task, demos, args.steps, args.env_workers)
                     parts_runs.append(parts)
                     ours.append(rate)
                 else:
-                    theirs.append(sb3_ppo(task, args.steps))
+                    theirs[who].append(sb3_ppo(task, args.steps, who == "sb3-subproc"))
         med = {k: statistics.median(p[k] for p in parts_runs) for k in parts_runs[0]}
         total = sum(med.values())
         print(f"\n{task}: where 10k DTAIL-GAN env steps go (median of {args.repeats})")
         for k, v in sorted(med.items(), key=lambda kv: -kv[1]):
             print(f"  {k:<40} {v:7.2f} s  {100 * v / total:5.1f} %")
-        o, t = statistics.median(ours), statistics.median(theirs)
-        print(
-            f"  env steps/s: DTAIL-GAN {o:,.0f}  SB3 PPO {t:,.0f}  ratio {o / t:.2f}x "
-            f"(runs: {[round(x) for x in ours]} vs {[round(x) for x in theirs]})"
-        )
+        o = statistics.median(ours)
+        label = f"DTAIL-GAN ({args.env_workers} env workers)" if args.env_workers else "DTAIL-GAN"
+        for kind, runs in theirs.items():
+            t = statistics.median(runs)
+            name = "SB3 PPO, SubprocVecEnv" if kind == "sb3-subproc" else "SB3 PPO"
+            print(
+                f"  env steps/s: {label} {o:,.0f}  {name} {t:,.0f}  ratio {o / t:.2f}x "
+                f"(runs: {[round(x) for x in ours]} vs {[round(x) for x in runs]})"
+            )
     print(f"\nload average: {Path('/proc/loadavg').read_text().split()[:3]}")
 
 

@@ -19,6 +19,7 @@ checkpoints that resume bit-exactly and `predict` live here.
 
 from __future__ import annotations
 
+import functools
 import numbers
 import os
 import time
@@ -45,6 +46,7 @@ from dtail.agents.core.checkpoint import (
 from dtail.agents.core.config import ConfigDict
 from dtail.agents.core.device import DEVICES, is_device_name, resolve_device, tensor
 from dtail.agents.core.discriminator import Discriminators
+from dtail.agents.core.envpool import EnvPool, make_env_pool
 from dtail.agents.core.learners import (
     LR_SCHEDULES,
     PPOStats,
@@ -102,6 +104,11 @@ class AdversarialConfig(ConfigDict):
     seeds — an oracle, marked as such in results). See dtail.agents.core.callbacks."""
     n_envs: int = 8
     """Parallel envs per task."""
+    env_workers: int = 0
+    """Worker processes that step each task's `n_envs` envs (0: this process steps them).
+    The rollouts are the same either way; on free cores, workers shorten the env time of
+    Python-heavy envs (Meta-World, Adroit; docs/benchmarks.md). Training only: evaluation
+    episodes run in this process."""
     n_steps: int | None = None
     """Steps per env per iteration; None: the task's horizon (one episode length)."""
     gamma: float = 0.99
@@ -205,6 +212,7 @@ class AdversarialConfig(ConfigDict):
     )
     _nonnegative_ints: ClassVar[tuple[str, ...]] = (
         "disc_updates",
+        "env_workers",
         "eval_every",
         "trpo_critic_epochs",
         "anchor_pretrain_epochs",
@@ -260,6 +268,14 @@ class AdversarialConfig(ConfigDict):
             lambda v: v <= EVAL_SEEDS_PER_RUN,
             f"be at most {EVAL_SEEDS_PER_RUN} (the evaluation seeds per base seed)",
         )
+        if (
+            not skip & {"env_workers", "n_envs"}
+            and self.env_workers > 0
+            and self.env_workers > self.n_envs
+        ):
+            problems.append(
+                f"env_workers must be at most n_envs ({self.n_envs}), got {self.env_workers}"
+            )
         if (
             not skip & {"disc_input", "agent_pairs"}
             and self.disc_input == "state"
@@ -423,7 +439,7 @@ class AdversarialAgent(PolicyPredictor):
         self.history: list[dict[str, Any]] = []
         self.best: dict[str, Any] | None = None
         self.bc_pretrained = False  # `anchor_pretrain_epochs`: done (once per agent)
-        self._envs: dict[int, list[Any]] = {}
+        self._envs: dict[int, EnvPool] = {}
         self._replays: dict[int, ReplayBuffer] = {}
         self._reward_stats: dict[int, dict[str, Any]] = {}
         self._build_optimizers()
@@ -488,9 +504,15 @@ class AdversarialAgent(PolicyPredictor):
 
     # -- one iteration --------------------------------------------------------------------
 
-    def _env_pool(self, c: int) -> list[Any]:
+    def _env_pool(self, c: int) -> EnvPool:
         if c not in self._envs:
-            self._envs[c] = [self.tasks[c].ref.make(seed=None) for _ in range(self.config.n_envs)]
+            ref = self.tasks[c].ref
+            self._envs[c] = make_env_pool(
+                functools.partial(ref.make, seed=None),
+                self.config.n_envs,
+                workers=self.config.env_workers,
+                name=ref.name,
+            )
         return self._envs[c]
 
     def _agent_replay(self, c: int, rollout_size: int) -> ReplayBuffer:
@@ -1059,8 +1081,7 @@ class AdversarialAgent(PolicyPredictor):
     def close(self) -> None:
         """Closes the agent's envs and TensorBoard writer."""
         for pool in self._envs.values():
-            for env in pool:
-                env.close()
+            pool.close()
         self._envs.clear()
         self.logger.close()
 

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
 
-import gymnasium as gym
 import numpy as np
+
+from dtail.agents.core.envpool import EnvPool
 
 __all__ = ["Rollout", "collect_rollout", "with_absorbing"]
 
@@ -47,7 +47,7 @@ class Rollout:
 
 
 def collect_rollout(
-    envs: Sequence[gym.Env[Any, Any]],
+    envs: EnvPool,
     *,
     reset_seeds: Sequence[int],
     n_steps: int,
@@ -59,7 +59,7 @@ def collect_rollout(
     """Rolls the policy out for `n_steps` in every env, each reset with its seed first.
 
     Args:
-        envs: the env pool.
+        envs: the env pool (`dtail.agents.core.envpool`: in this process or in workers).
         reset_seeds: one reset seed per env (a rollout is a deterministic function of these,
             the policy and the torch generator state).
         n_steps: steps per env.
@@ -68,8 +68,8 @@ def collect_rollout(
         value: inputs → values (for bootstrapping truncated episodes).
         to_env_action: a sampled action → what the env receives.
     """
-    n = len(envs)
-    raw = np.stack([env.reset(seed=int(s))[0] for env, s in zip(envs, reset_seeds, strict=True)])
+    n = envs.n
+    raw = envs.reset(reset_seeds)
     x = encode(raw)
     starts = np.ones(n, dtype=np.float32)
     step_index = np.zeros(n, dtype=np.int64)
@@ -86,30 +86,21 @@ def collect_rollout(
         buf_v.append(v)
         buf_start.append(starts.copy())
         buf_t.append(step_index.copy())
-        next_raw = np.empty_like(raw)
-        trunc_obs: list[tuple[int, np.ndarray]] = []
-        done = np.zeros(n, dtype=np.float32)
-        term = np.zeros(n, dtype=np.float32)
-        for e, env in enumerate(envs):
-            o, r, terminated, truncated, info = env.step(to_env_action(a[e]))
-            ep_ret[e] += float(r)
-            if terminated or truncated:
-                returns.append(float(ep_ret[e]))
-                successes.append(bool(info.get("is_success", False)))
-                ep_ret[e] = 0.0
-                if truncated and not terminated:
-                    trunc_obs.append((e, np.asarray(o)))
-                term[e] = float(bool(terminated))
-                o, _ = env.reset()
-                done[e] = 1.0
-            next_raw[e] = o
+        out = envs.step([to_env_action(a[e]) for e in range(n)])
+        ep_ret += out.rewards
+        ended = out.terminated | out.truncated
+        for e in np.flatnonzero(ended):
+            returns.append(float(ep_ret[e]))
+            successes.append(bool(out.successes[e]))
+        ep_ret[ended] = 0.0
+        done = ended.astype(np.float32)
         trunc_v = np.zeros(n, dtype=np.float32)
-        if trunc_obs:
-            idx = [e for e, _ in trunc_obs]
-            trunc_v[idx] = value(encode(np.stack([o for _, o in trunc_obs])))
+        if out.final_obs:
+            idx = sorted(out.final_obs)
+            trunc_v[idx] = value(encode(np.stack([out.final_obs[e] for e in idx])))
         buf_trunc.append(trunc_v)
-        buf_term.append(term)
-        raw = next_raw
+        buf_term.append(out.terminated.astype(np.float32))
+        raw = out.obs.astype(raw.dtype, copy=False)
         x = encode(raw)
         starts = done
         step_index = np.where(done > 0, 0, step_index + 1)

@@ -1,0 +1,225 @@
+"""The envs a rollout steps: in this process, or spread over worker processes.
+
+Meta-World's and Adroit's steps are mostly Python (observations, rewards), so on a machine
+with free cores the rollout's env time shrinks with the number of workers
+(`AdversarialConfig.env_workers`; docs/benchmarks.md). Both pools step the same envs, built
+by the same factory, with the same seeds and actions, so they return the same rollouts
+bit for bit: the workers change the speed, never the numbers.
+
+A pool steps every env once per call and resets an env whose episode ended (unseeded, as
+``env.reset()``), returning the reset observation in its place, the episode's last
+observation where it was truncated, and the final step's ``info["is_success"]``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing as mp
+import pickle
+import traceback
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from multiprocessing.connection import Connection
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+__all__ = ["EnvPool", "PoolStep", "ProcessEnvPool", "SerialEnvPool", "make_env_pool"]
+
+EnvFactory = Callable[[], gym.Env[Any, Any]]
+
+
+@dataclass
+class PoolStep:
+    """One step of every env of a pool; arrays have one row per env."""
+
+    obs: np.ndarray
+    """The next observations: the reset observation where the episode ended."""
+    rewards: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+    successes: np.ndarray
+    """``info["is_success"]`` of the final step where the episode ended (else False)."""
+    final_obs: dict[int, np.ndarray]
+    """Env index → the last observation of an episode truncated (not terminated) here."""
+
+
+# one env step's outcome: (obs, reward, terminated, truncated, success, final obs or None)
+_Outcome = tuple[np.ndarray, float, bool, bool, bool, np.ndarray | None]
+
+
+def _step_envs(envs: Sequence[gym.Env[Any, Any]], actions: Sequence[Any]) -> list[_Outcome]:
+    """Steps each env with its action, resetting those whose episode ended."""
+    out: list[_Outcome] = []
+    for env, a in zip(envs, actions, strict=True):
+        o, r, terminated, truncated, info = env.step(a)
+        success, final = False, None
+        if terminated or truncated:
+            success = bool(info.get("is_success", False))
+            if truncated and not terminated:
+                final = np.asarray(o)
+            o, _ = env.reset()
+        out.append((np.asarray(o), float(r), bool(terminated), bool(truncated), success, final))
+    return out
+
+
+def _reset_envs(envs: Sequence[gym.Env[Any, Any]], seeds: Sequence[int]) -> list[np.ndarray]:
+    return [np.asarray(env.reset(seed=int(s))[0]) for env, s in zip(envs, seeds, strict=True)]
+
+
+def _gather(outcomes: list[_Outcome]) -> PoolStep:
+    return PoolStep(
+        obs=np.stack([o[0] for o in outcomes]),
+        rewards=np.array([o[1] for o in outcomes], dtype=np.float64),
+        terminated=np.array([o[2] for o in outcomes], dtype=bool),
+        truncated=np.array([o[3] for o in outcomes], dtype=bool),
+        successes=np.array([o[4] for o in outcomes], dtype=bool),
+        final_obs={e: o[5] for e, o in enumerate(outcomes) if o[5] is not None},
+    )
+
+
+class EnvPool:
+    """`n` envs of one task, stepped together (`SerialEnvPool`, `ProcessEnvPool`)."""
+
+    n: int
+
+    def reset(self, seeds: Sequence[int]) -> np.ndarray:
+        """Resets env i with ``seeds[i]``; the observations, one row per env."""
+        raise NotImplementedError
+
+    def step(self, actions: Sequence[Any]) -> PoolStep:
+        """Steps env i with ``actions[i]`` (what the env receives)."""
+        raise NotImplementedError
+
+    def close(self) -> None:
+        raise NotImplementedError
+
+
+class SerialEnvPool(EnvPool):
+    """The envs in this process, stepped one after the other."""
+
+    def __init__(self, envs: Sequence[gym.Env[Any, Any]]) -> None:
+        self.envs = list(envs)
+        self.n = len(self.envs)
+
+    def reset(self, seeds: Sequence[int]) -> np.ndarray:
+        return np.stack(_reset_envs(self.envs, seeds))
+
+    def step(self, actions: Sequence[Any]) -> PoolStep:
+        return _gather(_step_envs(self.envs, actions))
+
+    def close(self) -> None:
+        for env in self.envs:
+            env.close()
+
+
+def _worker(conn: Connection, factory: EnvFactory, n: int) -> None:
+    """A worker's loop: builds its n envs, then answers reset / step / close."""
+    envs: list[gym.Env[Any, Any]] = []
+    try:
+        envs = [factory() for _ in range(n)]
+        conn.send(("ok", None))
+        while True:
+            cmd, payload = conn.recv()
+            if cmd == "step":
+                conn.send(("ok", _step_envs(envs, payload)))
+            elif cmd == "reset":
+                conn.send(("ok", _reset_envs(envs, payload)))
+            else:
+                break
+    except (EOFError, KeyboardInterrupt):
+        pass
+    except Exception:  # reported to the parent, which raises with the traceback
+        conn.send(("error", traceback.format_exc()))
+    finally:
+        for env in envs:
+            env.close()
+        conn.close()
+
+
+class ProcessEnvPool(EnvPool):
+    """`n` envs spread over `workers` processes (contiguous chunks, the first ones one env
+    larger), each stepping its chunk in turn while the others step theirs.
+
+    The processes start with ``forkserver`` (``spawn`` where it is missing), as SB3's
+    `SubprocVecEnv` does, so `factory` must be picklable.
+    """
+
+    def __init__(self, factory: EnvFactory, n: int, *, workers: int, name: str = "env") -> None:
+        if not 1 <= workers <= n:
+            raise ValueError(f"env_workers must lie in [1, n_envs={n}], got {workers}")
+        try:
+            pickle.dumps(factory)
+        except Exception as e:
+            raise ValueError(
+                f"env_workers > 0 needs a task that can be sent to a worker process; "
+                f"{name!r} cannot be pickled ({e}). Use a registered dtail env name, or "
+                "env_workers=0."
+            ) from e
+        self.n, self.name = n, name
+        sizes = [n // workers + (1 if i < n % workers else 0) for i in range(workers)]
+        self._bounds = np.cumsum([0, *sizes]).tolist()
+        methods = mp.get_all_start_methods()
+        ctx = mp.get_context("forkserver" if "forkserver" in methods else "spawn")
+        self._conns: list[Connection] = []
+        self._procs: list[Any] = []
+        for size in sizes:
+            parent, child = ctx.Pipe()
+            proc = ctx.Process(target=_worker, args=(child, factory, size), daemon=True)
+            proc.start()
+            child.close()
+            self._conns.append(parent)
+            self._procs.append(proc)
+        self._receive()  # every worker has built its envs
+
+    def _receive(self) -> list[Any]:
+        results, errors = [], []
+        for i, conn in enumerate(self._conns):
+            try:
+                status, payload = conn.recv()
+            except EOFError:
+                status, payload = "error", "the worker process died"
+            if status == "error":
+                errors.append(f"worker {i}: {payload}")
+            results.append(payload)
+        if errors:
+            self.close()
+            raise RuntimeError(f"an env worker of {self.name!r} failed:\n" + "\n".join(errors))
+        return results
+
+    def _chunks(self, values: Sequence[Any]) -> list[list[Any]]:
+        if len(values) != self.n:
+            raise ValueError(f"expected {self.n} values (one per env), got {len(values)}")
+        b = self._bounds
+        return [list(values[b[i] : b[i + 1]]) for i in range(len(self._conns))]
+
+    def _call(self, cmd: str, values: Sequence[Any]) -> list[Any]:
+        for conn, chunk in zip(self._conns, self._chunks(values), strict=True):
+            conn.send((cmd, chunk))
+        return [x for part in self._receive() for x in part]
+
+    def reset(self, seeds: Sequence[int]) -> np.ndarray:
+        return np.stack(self._call("reset", [int(s) for s in seeds]))
+
+    def step(self, actions: Sequence[Any]) -> PoolStep:
+        return _gather(self._call("step", actions))
+
+    def close(self) -> None:
+        for conn in self._conns:
+            with contextlib.suppress(BrokenPipeError, OSError):
+                conn.send(("close", None))
+        for proc in self._procs:
+            proc.join(timeout=5)
+            if proc.is_alive():
+                proc.terminate()
+        for conn in self._conns:
+            conn.close()
+        self._conns, self._procs = [], []
+
+
+def make_env_pool(factory: EnvFactory, n: int, *, workers: int, name: str = "env") -> EnvPool:
+    """`n` envs from `factory`: in this process (`workers` 0) or in `workers` processes."""
+    if workers == 0:
+        return SerialEnvPool([factory() for _ in range(n)])
+    return ProcessEnvPool(factory, n, workers=workers, name=name)

@@ -1,0 +1,96 @@
+"""Env pools: worker processes step the same envs as this process does, bit for bit;
+`env_workers` in the agents' config; failures named."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+import torch
+from controllers import collect
+
+from dtail.agents import GAIL, GAILConfig
+from dtail.agents.core.envpool import ProcessEnvPool, SerialEnvPool, make_env_pool
+from dtail.agents.core.tasks import TaskRef
+
+TINY = dict(n_envs=3, n_steps=64, n_epochs=2, batch_size=64, disc_batch_size=64, eval_every=0)
+
+
+def _run(pool, n: int, steps: int, seed: int) -> list:
+    """`steps` steps of random actions; everything the pool returns."""
+    rng = np.random.default_rng(seed)
+    out = [pool.reset([100 + i for i in range(n)])]
+    for _ in range(steps):
+        s = pool.step([rng.uniform(-2, 2, size=1).astype(np.float32) for _ in range(n)])
+        out.append((s.obs, s.rewards, s.terminated, s.truncated, s.successes, s.final_obs))
+    return out
+
+
+def _equal(a, b) -> None:
+    if isinstance(a, dict):
+        assert a.keys() == b.keys()
+        for k in a:
+            _equal(a[k], b[k])
+    elif isinstance(a, tuple | list):
+        assert len(a) == len(b)
+        for x, y in zip(a, b, strict=True):
+            _equal(x, y)
+    else:
+        np.testing.assert_array_equal(a, b)
+
+
+def test_workers_step_the_same_envs_bit_for_bit() -> None:
+    # Pendulum truncates at 200 steps: resets, final observations, 3 envs on 2 workers
+    factory = functools.partial(TaskRef("pendulum").make, seed=None)
+    serial = make_env_pool(factory, 3, workers=0)
+    procs = make_env_pool(factory, 3, workers=2, name="pendulum")
+    assert isinstance(serial, SerialEnvPool) and isinstance(procs, ProcessEnvPool)
+    try:
+        a, b = _run(serial, 3, 450, 0), _run(procs, 3, 450, 0)
+    finally:
+        serial.close()
+        procs.close()
+    _equal(a, b)
+    truncated = [step[3] for step in a[1:]]
+    assert np.array_equal(np.flatnonzero([t.any() for t in truncated]), [199, 399])
+    assert sorted(a[200][5]) == [0, 1, 2]  # the truncated episodes' last observations
+    assert not procs._procs  # closed
+
+
+def test_agent_trains_the_same_with_env_workers() -> None:
+    demos = collect("cartpole", 3, 0)
+    params = []
+    for workers in (0, 2):
+        agent = GAIL("cartpole", demos, config={**TINY, "env_workers": workers}, seed=0, verbose=0)
+        try:
+            stats = [agent._iterate(0, "train") for _ in range(3)]
+        finally:
+            agent.close()
+        assert agent._envs == {}
+        params.append((agent.policy.state_dict(), stats))
+    (p0, s0), (p1, s1) = params
+    for k in p0:
+        torch.testing.assert_close(p0[k], p1[k], rtol=0, atol=0)
+    assert s0 == s1 and "rollout/true_return" in s0[-1]  # episodes ended in the rollouts
+
+
+def _broken_env():
+    raise RuntimeError("no such robot")
+
+
+def test_failures_are_named() -> None:
+    with pytest.raises(ValueError, match="env_workers must be at most n_envs"):
+        GAILConfig.from_dict({"n_envs": 2, "env_workers": 3})
+    with pytest.raises(ValueError, match="env_workers"):
+        GAILConfig.from_dict({"env_workers": -1})
+    with pytest.raises(RuntimeError, match=r"(?s)an env worker of 'robot' failed.*no such robot"):
+        ProcessEnvPool(_broken_env, 2, workers=1, name="robot")
+    with pytest.raises(ValueError, match="cannot be pickled"):
+        ProcessEnvPool(lambda: None, 2, workers=1, name="lambda")
+    pool = ProcessEnvPool(functools.partial(TaskRef("pendulum").make, seed=None), 1, workers=1)
+    try:
+        with pytest.raises(ValueError, match="expected 1 values"):
+            pool.reset([1, 2])
+    finally:
+        pool.close()
