@@ -2,7 +2,7 @@
 with the same n_envs, n_steps, epochs and batch size (docs/benchmarks.md).
 
     python benchmarks/profile_dtail.py [--tasks pendulum window-open] [--steps 10000] [--repeats 3]
-        [--env-workers 2]
+        [--env-workers 0 1]
 
 DTAIL-GAN runs the chapter-5 settings (configs/experiment/dtail_pendulum_cartpole.yaml;
 WindowOpen with its own discount) on demonstrations of the hand-written Pendulum controller
@@ -13,11 +13,12 @@ forward in rollouts, the discriminator update, the learned reward, GAE, PPO, the
 number of steps with n_envs, n_steps, n_epochs and batch_size equal to DTAIL-GAN's. The two
 alternate over the repeats; medians are printed, with the ratio dtail / SB3 in env steps/s.
 
-With ``--env-workers k`` DTAIL-GAN steps its envs in k worker processes
-(`AdversarialConfig.env_workers`), and SB3 is measured twice: with its default
-`DummyVecEnv` (one process) and with `SubprocVecEnv` (one process per env, SB3's only
-multi-process option), each ratio printed. "env stepping" is then the time the rollout
-waits for the workers.
+With ``--env-workers 0 1`` DTAIL-GAN is measured once per value: k worker processes step a
+share of the envs while the main process steps the rest (`AdversarialConfig.env_workers`),
+and SB3 is measured twice: with its default `DummyVecEnv` (one process) and with
+`SubprocVecEnv` (one process per env, SB3's only multi-process option), each ratio
+printed. "env stepping" is then the main process's own share plus its wait for the
+workers.
 """
 
 from __future__ import annotations
@@ -154,38 +155,53 @@ def main() -> None:
     parser.add_argument("--tasks", nargs="+", default=["pendulum", "window-open"])
     parser.add_argument("--steps", type=int, default=10_000)
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--env-workers", type=int, default=0)
+    parser.add_argument(
+        "--env-workers",
+        type=int,
+        nargs="+",
+        default=[0],
+        help="DTAIL-GAN's env_workers, one measurement each (e.g. 0 1)",
+    )
     args = parser.parse_args()
-    sb3_kinds = ["sb3"] + (["sb3-subproc"] if args.env_workers else [])
+    ours_kinds = [f"dtail-{w}" for w in args.env_workers]
+    sb3_kinds = ["sb3"] + (["sb3-subproc"] if any(args.env_workers) else [])
     torch.set_num_threads(1)
     for task in args.tasks:
         demos = _demos(task)
-        parts_runs: list[dict[str, float]] = []
-        ours: list[float] = []
-        theirs: dict[str, list[float]] = {k: [] for k in sb3_kinds}
+        parts_runs: dict[str, list[dict[str, float]]] = {k: [] for k in ours_kinds}
+        rates: dict[str, list[float]] = {k: [] for k in ours_kinds + sb3_kinds}
         for r in range(args.repeats):
-            order = ["dtail", *sb3_kinds]
+            order = [*ours_kinds, *sb3_kinds]
             for who in order if r % 2 == 0 else order[::-1]:
-                if who == "dtail":
-                    parts, rate = profile_dtail(task, demos, args.steps, args.env_workers)
-                    parts_runs.append(parts)
-                    ours.append(rate)
+                if who.startswith("dtail-"):
+                    workers = int(who.split("-")[1])
+                    parts, rate = profile_dtail(task, demos, args.steps, workers)
+                    parts_runs[who].append(parts)
                 else:
-                    theirs[who].append(sb3_ppo(task, args.steps, who == "sb3-subproc"))
-        med = {k: statistics.median(p[k] for p in parts_runs) for k in parts_runs[0]}
-        total = sum(med.values())
-        print(f"\n{task}: where 10k DTAIL-GAN env steps go (median of {args.repeats})")
-        for k, v in sorted(med.items(), key=lambda kv: -kv[1]):
-            print(f"  {k:<40} {v:7.2f} s  {100 * v / total:5.1f} %")
-        o = statistics.median(ours)
-        label = f"DTAIL-GAN ({args.env_workers} env workers)" if args.env_workers else "DTAIL-GAN"
-        for kind, runs in theirs.items():
-            t = statistics.median(runs)
-            name = "SB3 PPO, SubprocVecEnv" if kind == "sb3-subproc" else "SB3 PPO"
+                    rate = sb3_ppo(task, args.steps, who == "sb3-subproc")
+                rates[who].append(rate)
+        for who in ours_kinds:
+            runs = parts_runs[who]
+            med = {k: statistics.median(p[k] for p in runs) for k in runs[0]}
+            total = sum(med.values())
+            workers = who.split("-")[1]
             print(
-                f"  env steps/s: {label} {o:,.0f}  {name} {t:,.0f}  ratio {o / t:.2f}x "
-                f"(runs: {[round(x) for x in ours]} vs {[round(x) for x in runs]})"
+                f"\n{task}: where 10k DTAIL-GAN env steps go, env_workers {workers} "
+                f"(median of {args.repeats})"
             )
+            for k, v in sorted(med.items(), key=lambda kv: -kv[1]):
+                print(f"  {k:<40} {v:7.2f} s  {100 * v / total:5.1f} %")
+        names = {"sb3": "SB3 PPO", "sb3-subproc": "SB3 PPO, SubprocVecEnv"}
+        print(f"\n{task}: env steps / s (median; runs)")
+        for who, runs in rates.items():
+            label = names.get(who) or f"DTAIL-GAN, env_workers {who.split('-')[1]}"
+            print(f"  {label:<32} {statistics.median(runs):7,.0f}  {[round(x) for x in runs]}")
+        for who in ours_kinds:
+            o = statistics.median(rates[who])
+            ratios = ", ".join(
+                f"{o / statistics.median(rates[k]):.2f}x {names[k]}" for k in sb3_kinds
+            )
+            print(f"  ratio, DTAIL-GAN env_workers {who.split('-')[1]}: {ratios}")
     print(f"\nload average: {Path('/proc/loadavg').read_text().split()[:3]}")
 
 

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import functools
+import multiprocessing
 
 import numpy as np
 import pytest
@@ -75,22 +76,24 @@ def test_agent_trains_the_same_with_env_workers() -> None:
     assert s0 == s1 and "rollout/true_return" in s0[-1]  # episodes ended in the rollouts
 
 
-def _broken_env():
-    raise RuntimeError("no such robot")
+def _broken_in_a_worker():
+    if multiprocessing.parent_process() is not None:
+        raise RuntimeError("no such robot")
+    return TaskRef("pendulum").make(seed=None)
 
 
 def test_failures_are_named() -> None:
-    with pytest.raises(ValueError, match="env_workers must be at most n_envs"):
-        GAILConfig.from_dict({"n_envs": 2, "env_workers": 3})
+    with pytest.raises(ValueError, match="env_workers must be below n_envs"):
+        GAILConfig.from_dict({"n_envs": 2, "env_workers": 2})
     with pytest.raises(ValueError, match="env_workers"):
         GAILConfig.from_dict({"env_workers": -1})
     with pytest.raises(RuntimeError, match=r"(?s)an env worker of 'robot' failed.*no such robot"):
-        ProcessEnvPool(_broken_env, 2, workers=1, name="robot")
+        ProcessEnvPool(_broken_in_a_worker, 3, workers=2, name="robot")
     with pytest.raises(ValueError, match="cannot be pickled"):
         ProcessEnvPool(lambda: None, 2, workers=1, name="lambda")
-    pool = ProcessEnvPool(functools.partial(TaskRef("pendulum").make, seed=None), 1, workers=1)
+    pool = ProcessEnvPool(functools.partial(TaskRef("pendulum").make, seed=None), 2, workers=1)
     try:
-        with pytest.raises(ValueError, match="expected 1 values"):
-            pool.reset([1, 2])
+        with pytest.raises(ValueError, match="expected 2 values"):
+            pool.reset([1, 2, 3])
     finally:
         pool.close()

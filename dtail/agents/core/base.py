@@ -105,10 +105,12 @@ class AdversarialConfig(ConfigDict):
     n_envs: int = 8
     """Parallel envs per task."""
     env_workers: int = 0
-    """Worker processes that step each task's `n_envs` envs (0: this process steps them).
-    The rollouts are the same either way; on free cores, workers shorten the env time of
-    Python-heavy envs (Meta-World, Adroit; docs/benchmarks.md). Training only: evaluation
-    episodes run in this process."""
+    """Worker processes that step a share of each task's `n_envs` envs while this process
+    steps the rest (0: this process steps them all). The rollouts are the same either way;
+    on free cores, workers shorten the env time of Python-heavy envs (Meta-World, Adroit;
+    docs/benchmarks.md). Training only: evaluation episodes run in this process. A script
+    using them needs the ``if __name__ == "__main__":`` guard (the workers start with
+    forkserver)."""
     n_steps: int | None = None
     """Steps per env per iteration; None: the task's horizon (one episode length)."""
     gamma: float = 0.99
@@ -271,10 +273,11 @@ class AdversarialConfig(ConfigDict):
         if (
             not skip & {"env_workers", "n_envs"}
             and self.env_workers > 0
-            and self.env_workers > self.n_envs
+            and self.env_workers >= self.n_envs
         ):
             problems.append(
-                f"env_workers must be at most n_envs ({self.n_envs}), got {self.env_workers}"
+                f"env_workers must be below n_envs ({self.n_envs}: this process steps a "
+                f"share too), got {self.env_workers}"
             )
         if (
             not skip & {"disc_input", "agent_pairs"}

@@ -16,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import multiprocessing as mp
 import pickle
+import time
 import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -114,6 +115,21 @@ class SerialEnvPool(EnvPool):
             env.close()
 
 
+_SPIN_S = 0.003
+"""How long a waiting side polls its pipe before it blocks: a rollout's next step comes
+within a few milliseconds, and a process that slept is woken late and steps its envs
+slower (measured in docs/benchmarks.md); the PPO update between rollouts is long enough
+for the workers to block."""
+
+
+def _recv(conn: Connection) -> Any:
+    """`conn.recv()`, polling for up to `_SPIN_S` first."""
+    end = time.perf_counter() + _SPIN_S
+    while not conn.poll() and time.perf_counter() < end:
+        pass
+    return conn.recv()
+
+
 def _worker(conn: Connection, factory: EnvFactory, n: int) -> None:
     """A worker's loop: builds its n envs, then answers reset / step / close."""
     envs: list[gym.Env[Any, Any]] = []
@@ -121,7 +137,7 @@ def _worker(conn: Connection, factory: EnvFactory, n: int) -> None:
         envs = [factory() for _ in range(n)]
         conn.send(("ok", None))
         while True:
-            cmd, payload = conn.recv()
+            cmd, payload = _recv(conn)
             if cmd == "step":
                 conn.send(("ok", _step_envs(envs, payload)))
             elif cmd == "reset":
@@ -139,16 +155,17 @@ def _worker(conn: Connection, factory: EnvFactory, n: int) -> None:
 
 
 class ProcessEnvPool(EnvPool):
-    """`n` envs spread over `workers` processes (contiguous chunks, the first ones one env
-    larger), each stepping its chunk in turn while the others step theirs.
+    """`n` envs in `workers` + 1 contiguous chunks (the first ones one env larger): this
+    process steps the first chunk while `workers` worker processes step the others.
 
     The processes start with ``forkserver`` (``spawn`` where it is missing), as SB3's
-    `SubprocVecEnv` does, so `factory` must be picklable.
+    `SubprocVecEnv` does, so `factory` must be picklable and a script that starts them
+    needs the ``if __name__ == "__main__":`` guard.
     """
 
     def __init__(self, factory: EnvFactory, n: int, *, workers: int, name: str = "env") -> None:
-        if not 1 <= workers <= n:
-            raise ValueError(f"env_workers must lie in [1, n_envs={n}], got {workers}")
+        if not 1 <= workers < n:
+            raise ValueError(f"env_workers must lie in [1, n_envs={n}), got {workers}")
         try:
             pickle.dumps(factory)
         except Exception as e:
@@ -158,13 +175,15 @@ class ProcessEnvPool(EnvPool):
                 "env_workers=0."
             ) from e
         self.n, self.name = n, name
-        sizes = [n // workers + (1 if i < n % workers else 0) for i in range(workers)]
+        k = workers + 1
+        sizes = [n // k + (1 if i < n % k else 0) for i in range(k)]
         self._bounds = np.cumsum([0, *sizes]).tolist()
         methods = mp.get_all_start_methods()
         ctx = mp.get_context("forkserver" if "forkserver" in methods else "spawn")
+        self._local = [factory() for _ in range(sizes[0])]
         self._conns: list[Connection] = []
         self._procs: list[Any] = []
-        for size in sizes:
+        for size in sizes[1:]:
             parent, child = ctx.Pipe()
             proc = ctx.Process(target=_worker, args=(child, factory, size), daemon=True)
             proc.start()
@@ -177,27 +196,26 @@ class ProcessEnvPool(EnvPool):
         results, errors = [], []
         for i, conn in enumerate(self._conns):
             try:
-                status, payload = conn.recv()
+                status, payload = _recv(conn)
             except EOFError:
                 status, payload = "error", "the worker process died"
             if status == "error":
-                errors.append(f"worker {i}: {payload}")
+                errors.append(f"worker {i + 1}: {payload}")
             results.append(payload)
         if errors:
             self.close()
             raise RuntimeError(f"an env worker of {self.name!r} failed:\n" + "\n".join(errors))
         return results
 
-    def _chunks(self, values: Sequence[Any]) -> list[list[Any]]:
+    def _call(self, cmd: str, values: Sequence[Any]) -> list[Any]:
         if len(values) != self.n:
             raise ValueError(f"expected {self.n} values (one per env), got {len(values)}")
         b = self._bounds
-        return [list(values[b[i] : b[i + 1]]) for i in range(len(self._conns))]
-
-    def _call(self, cmd: str, values: Sequence[Any]) -> list[Any]:
-        for conn, chunk in zip(self._conns, self._chunks(values), strict=True):
-            conn.send((cmd, chunk))
-        return [x for part in self._receive() for x in part]
+        for i, conn in enumerate(self._conns, start=1):
+            conn.send((cmd, list(values[b[i] : b[i + 1]])))
+        mine = values[: b[1]]
+        own = _step_envs(self._local, mine) if cmd == "step" else _reset_envs(self._local, mine)
+        return [*own, *(x for part in self._receive() for x in part)]
 
     def reset(self, seeds: Sequence[int]) -> np.ndarray:
         return np.stack(self._call("reset", [int(s) for s in seeds]))
@@ -215,11 +233,14 @@ class ProcessEnvPool(EnvPool):
                 proc.terminate()
         for conn in self._conns:
             conn.close()
-        self._conns, self._procs = [], []
+        for env in getattr(self, "_local", []):
+            env.close()
+        self._conns, self._procs, self._local = [], [], []
 
 
 def make_env_pool(factory: EnvFactory, n: int, *, workers: int, name: str = "env") -> EnvPool:
-    """`n` envs from `factory`: in this process (`workers` 0) or in `workers` processes."""
+    """`n` envs from `factory`: all in this process (`workers` 0), or shared between this
+    process and `workers` worker processes."""
     if workers == 0:
         return SerialEnvPool([factory() for _ in range(n)])
     return ProcessEnvPool(factory, n, workers=workers, name=name)
