@@ -97,7 +97,9 @@ class AdversarialConfig(ConfigDict):
     disc_lr: float = 3e-4
     """Adam learning rate of the discriminators."""
     lr_schedule: str = "constant"
-    """"constant", or "linear": every learning rate decays linearly to 0 over each phase."""
+    """"constant", or "linear": every learning rate decays linearly to 0 over each phase
+    (with `learner: trpo` the critic's and the discriminators'; TRPO's policy step is bounded
+    by `trpo_max_kl`, which stays)."""
     selection: str = "final"
     """Which policy a phase ends with: "final"; "demo_loss" (closest to the demonstrations
     at the evaluation points, no env signal); "oracle" (best true success on the curve
