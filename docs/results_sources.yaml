@@ -106,3 +106,13 @@
 # result_files/ch3hammer_1m_s14 (Table 3.4 Hammer → Hammer (mass 1): DAIL-GAN [1M],
 # [1M-expertnorm], GAIL [1M], [1M-state], [bcinit-state*]), result_files/ch4dh_demoloss_s14
 # (Table 4.3 TAIL-GAN [demo_loss]) and result_files/ch4dh_1m_s13/tdh1m_ending_s2.
+# Session 15: seeds 1 and 2 of Table 3.4 Hammer → Hammer (mass 1) at 200k (every row that
+# had seed 0 only) and of Table 4.3 Door → Hammer's literal, untrained-D (300k) and NFQI + TA-TL
+# rows; added to the generated block by hand, marked "(s15)"
+- folder: result_files/ch3hammer_s15
+  methods: [DAIL-GAN, "DAIL-GAN (thesis)", "DAIL-GAN (untrained D)", "DAIL-GAN (ending only)",
+            GAIL, TRPO]
+- folder: result_files/ch4dh_more_s15
+  methods: ["TAIL-GAN (literal)", "TAIL-GAN (untrained D)"]
+- folder: result_files/ch4dh_nfqi_s15
+  methods: ["NFQI + TA-TL"]
