@@ -116,3 +116,6 @@
   methods: ["TAIL-GAN (literal)", "TAIL-GAN (untrained D)"]
 - folder: result_files/ch4dh_nfqi_s15
   methods: ["NFQI + TA-TL"]
+# Session 15, added by hand: result_files/ch3hammer_1m_s15 (DAIL-GAN [1M] seed 2, pooled with
+# ch3hammer_1m_s14's seeds 0-1) and result_files/ch4ww_nfqi_s15 (NFQI + TA-TL [levels5], a
+# variant reported in docs/baselines.md, not in the tables)
