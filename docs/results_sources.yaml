@@ -119,3 +119,5 @@
 # Session 15, added by hand: result_files/ch3hammer_1m_s15 (DAIL-GAN [1M] seed 2, pooled with
 # ch3hammer_1m_s14's seeds 0-1) and result_files/ch4ww_nfqi_s15 (NFQI + TA-TL [levels5], a
 # variant reported in docs/baselines.md, not in the tables)
+# Session 15, added by hand: result_files/ch4dh_1m_s15 (Table 4.3 Door → Hammer: TAIL-GAN
+# (literal) [1M], 3 seeds, and TAIL-GAN [1M] seeds 3-4, pooled with ch4dh_1m_s13's seeds 0-2)
