@@ -163,45 +163,43 @@ def main() -> None:
         help="DTAIL-GAN's env_workers, one measurement each (e.g. 0 1)",
     )
     args = parser.parse_args()
-    ours_kinds = [f"dtail-{w}" for w in args.env_workers]
-    sb3_kinds = ["sb3"] + (["sb3-subproc"] if any(args.env_workers) else [])
+    # a measurement: ("dtail", env_workers) or ("sb3", subproc)
+    ours = [("dtail", w) for w in args.env_workers]
+    sb3 = [("sb3", False)] + ([("sb3", True)] if any(args.env_workers) else [])
+    labels = {("sb3", False): "SB3 PPO", ("sb3", True): "SB3 PPO, SubprocVecEnv"}
+    labels.update({k: f"DTAIL-GAN, env_workers {k[1]}" for k in ours})
     torch.set_num_threads(1)
     for task in args.tasks:
         demos = _demos(task)
-        parts_runs: dict[str, list[dict[str, float]]] = {k: [] for k in ours_kinds}
-        rates: dict[str, list[float]] = {k: [] for k in ours_kinds + sb3_kinds}
+        parts_runs: dict[tuple, list[dict[str, float]]] = {k: [] for k in ours}
+        rates: dict[tuple, list[float]] = {k: [] for k in ours + sb3}
         for r in range(args.repeats):
-            order = [*ours_kinds, *sb3_kinds]
+            order = ours + sb3
             for who in order if r % 2 == 0 else order[::-1]:
-                if who.startswith("dtail-"):
-                    workers = int(who.split("-")[1])
-                    parts, rate = profile_dtail(task, demos, args.steps, workers)
+                kind, arg = who
+                if kind == "dtail":
+                    parts, rate = profile_dtail(task, demos, args.steps, arg)
                     parts_runs[who].append(parts)
                 else:
-                    rate = sb3_ppo(task, args.steps, who == "sb3-subproc")
+                    rate = sb3_ppo(task, args.steps, arg)
                 rates[who].append(rate)
-        for who in ours_kinds:
+        for who in ours:
             runs = parts_runs[who]
             med = {k: statistics.median(p[k] for p in runs) for k in runs[0]}
             total = sum(med.values())
-            workers = who.split("-")[1]
             print(
-                f"\n{task}: where 10k DTAIL-GAN env steps go, env_workers {workers} "
+                f"\n{task}: where 10k DTAIL-GAN env steps go, env_workers {who[1]} "
                 f"(median of {args.repeats})"
             )
             for k, v in sorted(med.items(), key=lambda kv: -kv[1]):
                 print(f"  {k:<40} {v:7.2f} s  {100 * v / total:5.1f} %")
-        names = {"sb3": "SB3 PPO", "sb3-subproc": "SB3 PPO, SubprocVecEnv"}
+        median = {k: statistics.median(v) for k, v in rates.items()}
         print(f"\n{task}: env steps / s (median; runs)")
         for who, runs in rates.items():
-            label = names.get(who) or f"DTAIL-GAN, env_workers {who.split('-')[1]}"
-            print(f"  {label:<32} {statistics.median(runs):7,.0f}  {[round(x) for x in runs]}")
-        for who in ours_kinds:
-            o = statistics.median(rates[who])
-            ratios = ", ".join(
-                f"{o / statistics.median(rates[k]):.2f}x {names[k]}" for k in sb3_kinds
-            )
-            print(f"  ratio, DTAIL-GAN env_workers {who.split('-')[1]}: {ratios}")
+            print(f"  {labels[who]:<32} {median[who]:7,.0f}  {[round(x) for x in runs]}")
+        for who in ours:
+            ratios = ", ".join(f"{median[who] / median[k]:.2f}x {labels[k]}" for k in sb3)
+            print(f"  ratio, {labels[who]}: {ratios}")
     print(f"\nload average: {Path('/proc/loadavg').read_text().split()[:3]}")
 
 

@@ -69,6 +69,13 @@ def _reset_envs(envs: Sequence[gym.Env[Any, Any]], seeds: Sequence[int]) -> list
     return [np.asarray(env.reset(seed=int(s))[0]) for env, s in zip(envs, seeds, strict=True)]
 
 
+_OPS: dict[str, Callable[[Sequence[gym.Env[Any, Any]], Sequence[Any]], list[Any]]] = {
+    "step": _step_envs,
+    "reset": _reset_envs,
+}
+"""What a pool's `reset` / `step` run on a chunk of envs, in a worker or in this process."""
+
+
 def _gather(outcomes: list[_Outcome]) -> PoolStep:
     return PoolStep(
         obs=np.stack([o[0] for o in outcomes]),
@@ -138,12 +145,9 @@ def _worker(conn: Connection, factory: EnvFactory, n: int) -> None:
         conn.send(("ok", None))
         while True:
             cmd, payload = _recv(conn)
-            if cmd == "step":
-                conn.send(("ok", _step_envs(envs, payload)))
-            elif cmd == "reset":
-                conn.send(("ok", _reset_envs(envs, payload)))
-            else:
+            if cmd not in _OPS:  # "close"
                 break
+            conn.send(("ok", _OPS[cmd](envs, payload)))
     except (EOFError, KeyboardInterrupt):
         pass
     except Exception:  # reported to the parent, which raises with the traceback
@@ -179,7 +183,7 @@ class ProcessEnvPool(EnvPool):
         sizes = [n // k + (1 if i < n % k else 0) for i in range(k)]
         self._bounds = np.cumsum([0, *sizes]).tolist()
         methods = mp.get_all_start_methods()
-        ctx = mp.get_context("forkserver" if "forkserver" in methods else "spawn")
+        ctx: Any = mp.get_context("forkserver" if "forkserver" in methods else "spawn")
         self._local = [factory() for _ in range(sizes[0])]
         self._conns: list[Connection] = []
         self._procs: list[Any] = []
@@ -213,8 +217,7 @@ class ProcessEnvPool(EnvPool):
         b = self._bounds
         for i, conn in enumerate(self._conns, start=1):
             conn.send((cmd, list(values[b[i] : b[i + 1]])))
-        mine = values[: b[1]]
-        own = _step_envs(self._local, mine) if cmd == "step" else _reset_envs(self._local, mine)
+        own = _OPS[cmd](self._local, values[: b[1]])
         return [*own, *(x for part in self._receive() for x in part)]
 
     def reset(self, seeds: Sequence[int]) -> np.ndarray:
@@ -233,7 +236,7 @@ class ProcessEnvPool(EnvPool):
                 proc.terminate()
         for conn in self._conns:
             conn.close()
-        for env in getattr(self, "_local", []):
+        for env in self._local:
             env.close()
         self._conns, self._procs, self._local = [], [], []
 
