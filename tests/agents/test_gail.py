@@ -110,6 +110,32 @@ def test_trpo_step_respects_the_trust_region(demos) -> None:
         assert 0.0 <= stats["trpo/approx_kl"] <= 0.005 + 1e-6
 
 
+def test_linear_schedule_shrinks_the_trpo_trust_region(demos) -> None:
+    """`lr_schedule: linear` scales TRPO's KL bound with the rates: the steps of a run's
+    second half stay inside the shrunken region, the constant schedule's do not shrink."""
+    kls = {}
+    for schedule in ("constant", "linear"):
+        cfg = {**TINY, "learner": "trpo", "trpo_max_kl": 0.01, "lr_schedule": schedule}
+        agent = GAIL("pendulum", demos["pendulum"], config=cfg, seed=0, verbose=0)
+        seen = []
+        original = agent._iterate
+
+        def spy(c, phase, original=original, agent=agent, seen=seen):
+            stats = original(c, phase)
+            seen.append((agent._step_scale, stats["trpo/approx_kl"]))
+            return stats
+
+        agent._iterate = spy
+        agent.train(5 * 2 * 64)  # five iterations of 2 envs x 64 steps
+        kls[schedule] = seen
+    assert [s for s, _ in kls["constant"]] == [1.0] * 5
+    assert [s for s, _ in kls["linear"]] == pytest.approx([1.0, 0.8, 0.6, 0.4, 0.2])
+    for scale, kl in kls["linear"]:
+        assert 0.0 <= kl <= 0.01 * scale + 1e-6
+    assert kls["linear"][0][1] == pytest.approx(kls["constant"][0][1])  # same first step
+    assert kls["linear"][-1][1] < 0.5 * min(k for _, k in kls["constant"])
+
+
 @pytest.mark.parametrize("normalize", [False, True])
 def test_checkpoint_resumes_bit_exactly(demos, tmp_path, normalize) -> None:
     cfg = {**TINY, "normalize_reward": normalize}

@@ -97,9 +97,9 @@ class AdversarialConfig(ConfigDict):
     disc_lr: float = 3e-4
     """Adam learning rate of the discriminators."""
     lr_schedule: str = "constant"
-    """"constant", or "linear": every learning rate decays linearly to 0 over each phase
-    (with `learner: trpo` the critic's and the discriminators'; TRPO's policy step is bounded
-    by `trpo_max_kl`, which stays)."""
+    """"constant", or "linear": every step size decays linearly to 0 over each phase: the
+    learning rates and, with `learner: trpo`, the trust region's KL bound `trpo_max_kl`, so
+    the policy and the reward settle by the end of a phase."""
     selection: str = "final"
     """Which policy a phase ends with: "final"; "demo_loss" (closest to the demonstrations
     at the evaluation points, no env signal); "oracle" (best true success on the curve
@@ -412,6 +412,7 @@ class AdversarialAgent(PolicyPredictor):
         self.device = resolve_device(c.device)
         torch.manual_seed(seed)
         self._rng = np.random.default_rng(seed)
+        self._step_scale = 1.0  # `lr_schedule`'s factor of TRPO's KL bound (set per iteration)
         self.tasks = TaskSet(
             seed=seed,
             obs_norm_epsilon=c.obs_norm_epsilon,
@@ -706,7 +707,7 @@ class AdversarialAgent(PolicyPredictor):
                 critic_parameters=list(pol.critic.parameters()),
                 critic_optimizer=self.policy_optimizer,
                 rng=self._rng,
-                max_kl=cfg.trpo_max_kl,
+                max_kl=cfg.trpo_max_kl * self._step_scale,
                 cg_iters=cfg.trpo_cg_iters,
                 cg_damping=cfg.trpo_cg_damping,
                 line_search_shrink=cfg.trpo_line_search_shrink,
@@ -877,6 +878,10 @@ class AdversarialAgent(PolicyPredictor):
         ]
 
     def _set_learning_rates(self, remaining: float, phase: str) -> None:
+        """Scales every step size for the fraction `remaining` of the phase (`lr_schedule`):
+        the optimizers' rates and `_step_scale`, the factor of TRPO's KL bound."""
+        linear = self.config.lr_schedule == "linear"
+        self._step_scale = max(remaining, 0.0) if linear else 1.0
         for opt, base in self._optimizers(phase):
             schedule_lr(opt, base, remaining, self.config.lr_schedule)
 
