@@ -19,9 +19,10 @@ One iteration (`NFQI.train`):
 2. freeze a copy ``Q_old`` and compute every transition's target
    ``reward_scale·r + γ·(1 − terminated)·max_a' Q_old(s', a')`` — a time-limit truncation is
    *not* a termination: a truncated episode's last state is bootstrapped;
-3. fit Q to those targets (Huber or squared loss) with Adam for ``epochs`` passes over the
-   dataset, at most ``max_updates`` minibatch steps (Riedmiller used RPROP on full batches;
-   Adam minibatches are this implementation's choice).
+3. fit Q to those targets (Huber or squared loss) for ``epochs`` passes over the dataset:
+   ``optimizer: adam`` (the default) takes Adam minibatch steps, at most ``max_updates``;
+   ``optimizer: rprop`` takes one full-batch RPROP step per pass, as Riedmiller did, its
+   step sizes adapted afresh in every iteration (the targets change between iterations).
 
 Observations are standardized with the mean and standard deviation of the data of the first
 fit (then frozen, saved in the checkpoint). Every episode starts with a reset seeded from
@@ -57,6 +58,7 @@ __all__ = ["NFQI", "ActionGrid", "NFQIConfig", "discretization_problem"]
 _FORMAT = "dtail.NFQI"
 _MULTI_DIM = ("auto", "grid", "axes")
 _SELECTIONS = ("final", "best_return")
+_OPTIMIZERS = ("adam", "rprop")
 
 
 def discretization_problem(space: gym.Space[Any]) -> str | None:
@@ -157,13 +159,17 @@ class NFQIConfig(ConfigDict):
     gamma: float = 0.97
     """Discount."""
     lr: float = 1e-3
-    """Adam learning rate."""
+    """Adam's learning rate; with ``optimizer: rprop``, RPROP's initial step size."""
+    optimizer: str = "adam"
+    """How Q is fitted in an iteration: ``adam`` (minibatches of `batch_size`, at most
+    `max_updates` steps) or ``rprop`` (Riedmiller's: one full-batch step per epoch, the step
+    sizes reset at each iteration)."""
     batch_size: int = 256
     """Transitions per minibatch."""
     epochs: int = 50
     """Passes over the dataset per iteration (K)."""
     max_updates: int = 500
-    """At most this many minibatch steps per iteration."""
+    """At most this many minibatch steps per iteration (adam)."""
     loss: str = "huber"
     """Regression loss: huber or mse."""
     reward_scale: float = 1.0
@@ -205,6 +211,8 @@ class NFQIConfig(ConfigDict):
             out.append(f"loss must be huber or mse, got {self.loss!r}")
         if "selection" not in skip and self.selection not in _SELECTIONS:
             out.append(f"selection must be one of {_SELECTIONS}, got {self.selection!r}")
+        if "optimizer" not in skip and self.optimizer not in _OPTIMIZERS:
+            out.append(f"optimizer must be one of {_OPTIMIZERS}, got {self.optimizer!r}")
         if "multi_dim" not in skip and self.multi_dim not in _MULTI_DIM:
             out.append(f"multi_dim must be one of {_MULTI_DIM}, got {self.multi_dim!r}")
         for name in (
@@ -326,7 +334,7 @@ class NFQI:
         torch.manual_seed(seed)
         self._rng = np.random.default_rng(seed)
         self.q = build_mlp(self.n_obs, c.q_hidden, self.grid.n, activation=c.activation)
-        self.optimizer = torch.optim.Adam(self.q.parameters(), lr=c.lr)
+        self.optimizer = self._new_optimizer()
         self.data = _Data(self.n_obs, c.max_dataset)
         self.obs_mean: np.ndarray | None = None
         self.obs_std: np.ndarray | None = None
@@ -449,6 +457,11 @@ class NFQI:
         )
         return returns
 
+    def _new_optimizer(self) -> torch.optim.Optimizer:
+        if self.config.optimizer == "rprop":
+            return torch.optim.Rprop(self.q.parameters(), lr=self.config.lr)
+        return torch.optim.Adam(self.q.parameters(), lr=self.config.lr)
+
     def fit(self) -> dict[str, float]:
         """One fitted-Q step on the whole dataset (module docstring, steps 2–3); returns
         ``{"td_error", "loss"}``."""
@@ -473,6 +486,15 @@ class NFQI:
             td = float((self.q(x).gather(1, a[:, None])[:, 0] - y).abs().mean())
         loss_fn = nn.SmoothL1Loss() if c.loss == "huber" else nn.MSELoss()
         n, updates, losses = len(y), 0, []
+        if c.optimizer == "rprop":  # full-batch steps, step sizes adapted afresh
+            self.optimizer = self._new_optimizer()
+            for _ in range(c.epochs):
+                loss = loss_fn(self.q(x).gather(1, a[:, None])[:, 0], y)
+                self.optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                self.optimizer.step()
+                losses.append(float(loss.detach()))
+            return {"td_error": td, "loss": float(np.mean(losses))}
         for _ in range(c.epochs):
             perm = torch.from_numpy(self._rng.permutation(n))
             for b in range(0, n, c.batch_size):

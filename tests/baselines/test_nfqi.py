@@ -4,6 +4,8 @@ bit-exact resume and foreign checkpoints."""
 
 from __future__ import annotations
 
+import copy
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -67,6 +69,8 @@ def test_bad_config_is_refused_by_name() -> None:
         NFQI("pendulum", config={"action_levels": 1})
     with pytest.raises(ValueError, match="unknown NFQI config keys"):
         NFQI("pendulum", config={"gama": 0.9})
+    with pytest.raises(ValueError, match="optimizer must be one of"):
+        NFQIConfig(optimizer="sgd")
 
 
 def test_the_bellman_target_stops_at_termination_not_truncation() -> None:
@@ -136,8 +140,39 @@ def _params(m: NFQI) -> list[torch.Tensor]:
     return [p.detach().clone() for p in m.q.parameters()]
 
 
-def test_save_load_and_bit_exact_resume(tmp_path) -> None:
-    m = NFQI("cartpole", config=TINY, seed=3).train(3)
+def _full_batch_loss(m: NFQI, q_target: torch.nn.Module) -> float:
+    """The Huber loss of m.q on every transition against the targets of `q_target`."""
+    x, x_next = m._norm(m.data.obs), m._norm(m.data.next_obs)
+    a = torch.as_tensor(m.data.act)
+    with torch.no_grad():
+        y = bellman_targets(
+            q_target(x_next),
+            torch.as_tensor(m.data.rew),
+            torch.as_tensor(m.data.terminated),
+            gamma=m.config.gamma,
+        )
+        return float(torch.nn.SmoothL1Loss()(m.q(x).gather(1, a[:, None])[:, 0], y))
+
+
+def test_rprop_takes_one_full_batch_step_per_epoch_and_lowers_the_loss() -> None:
+    """`optimizer: rprop`: `epochs` full-batch steps per fit (no `max_updates` cap), with
+    step sizes adapted afresh in every fit; the loss on the fit's own targets falls."""
+    m = NFQI("cartpole", config={**TINY, "optimizer": "rprop", "epochs": 30}, seed=0)
+    m.collect(4, epsilon=1.0)
+    m.fit()
+    q_old = copy.deepcopy(m.q)
+    before = _full_batch_loss(m, q_old)
+    first = m.optimizer
+    m.fit()
+    assert isinstance(m.optimizer, torch.optim.Rprop) and m.optimizer is not first
+    assert [st["step"] for st in m.optimizer.state.values()] == [30] * len(m.optimizer.state)
+    assert _full_batch_loss(m, q_old) < 0.5 * before
+
+
+@pytest.mark.parametrize("optimizer", ["adam", "rprop"])
+def test_save_load_and_bit_exact_resume(tmp_path, optimizer) -> None:
+    cfg = {**TINY, "optimizer": optimizer}
+    m = NFQI("cartpole", config=cfg, seed=3).train(3)
     path = m.save(tmp_path / "nfqi.pt")
     loaded = NFQI.load(path)
     assert loaded.iterations == 3 and loaded.history == m.history
@@ -146,12 +181,12 @@ def test_save_load_and_bit_exact_resume(tmp_path) -> None:
     obs = np.array([0.01, -0.02, 0.03, 0.0], np.float32)
     np.testing.assert_array_equal(m.q_values(obs), loaded.q_values(obs))
     loaded.train(2)
-    straight = NFQI("cartpole", config=TINY, seed=3).train(5)
+    straight = NFQI("cartpole", config=cfg, seed=3).train(5)
     for a, b in zip(_params(straight), _params(loaded), strict=True):
         assert torch.equal(a, b)
     np.testing.assert_array_equal(straight.data.obs, loaded.data.obs)
     assert straight.history == loaded.history and straight.env_steps == loaded.env_steps
-    other_seed = NFQI("cartpole", config=TINY, seed=4).train(5)
+    other_seed = NFQI("cartpole", config=cfg, seed=4).train(5)
     assert not torch.equal(_params(other_seed)[0], _params(straight)[0])
 
 
