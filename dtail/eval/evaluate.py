@@ -81,6 +81,10 @@ class EvalResult:
     seed: int | None = None
     physics: dict[str, Any] = field(default_factory=dict, hash=False, compare=True)
     deterministic: bool = True
+    observations: tuple[np.ndarray, ...] = field(default=(), hash=False, compare=False, repr=False)
+    """Per episode, the states it visited (reset state first, final state last) when
+    `evaluate` was asked to keep them (``keep_observations=True``); else empty. Not part of
+    `to_dict`."""
 
     def __post_init__(self) -> None:
         for name, cast in (
@@ -231,6 +235,7 @@ def evaluate(
     task: Any = None,
     deterministic: bool = True,
     progress: bool = False,
+    keep_observations: bool = False,
 ) -> EvalResult:
     """Evaluate ``policy`` on ``n_episodes`` episodes of task ``env_name`` (DESIGN §3).
 
@@ -250,6 +255,9 @@ def evaluate(
             ``policy(obs, task=task)``) — for multi-task agents.
         deterministic: passed to ``predict``.
         progress: show a tqdm progress bar over episodes.
+        keep_observations: keep every episode's visited states in
+            `EvalResult.observations` (what `selection: demo_states` compares with the
+            demonstrations).
 
     Returns:
         The `EvalResult`.
@@ -280,6 +288,7 @@ def evaluate(
     returns: list[float] = []
     successes: list[bool] = []
     lengths: list[int] = []
+    visited: list[np.ndarray] = []
     episodes: Any = range(len(seeds))
     if progress:
         from tqdm.auto import tqdm
@@ -290,11 +299,14 @@ def evaluate(
         for i in episodes:
             obs, _ = env.reset(seed=seeds[i])
             total, steps, done, info = 0.0, 0, False, {}
+            states = [np.array(obs, copy=True)] if keep_observations else None
             while not done:
                 action = _env_action(
                     _predict(policy, obs, task, deterministic), env.action_space, env_name
                 )
                 obs, reward, terminated, truncated, info = env.step(action)
+                if states is not None:
+                    states.append(np.array(obs, copy=True))
                 total += float(reward)
                 steps += 1
                 done = bool(terminated or truncated)
@@ -308,6 +320,8 @@ def evaluate(
                     f"(seed {seeds[i]}); is it a dtail.envs.make_env env?"
                 )
             returns.append(total)
+            if states is not None:
+                visited.append(np.stack(states))
             successes.append(bool(info["is_success"]))
             lengths.append(steps)
     finally:
@@ -328,4 +342,5 @@ def evaluate(
         seed=int(seed),
         physics=_jsonable_physics(applied_physics or {}),
         deterministic=bool(deterministic),
+        observations=tuple(visited),
     )

@@ -211,3 +211,15 @@ def test_curves_and_demo_loss_selection_read_the_target_only(demos, monkeypatch)
     assert agent.history and {h["task"] for h in agent.history} == {T}
     assert agent.best is not None and agent.best["restored"]
     assert -agent.best["score"] == pytest.approx(measure(agent, 1), rel=1e-6)
+
+
+def test_demo_states_selection_compares_target_episodes_with_the_target_demos(demos) -> None:
+    """`selection: demo_states` with the real evaluation: the curve episodes' states are
+    kept and scored against the target demonstrations only; the best score is restored."""
+    agent = _agent(demos, selection="demo_states", eval_every=1, eval_episodes=2)
+    agent.train(2 * 64 * 3)
+    scored = [h for h in agent.history if "demo_state_distance" in h]
+    assert len(scored) == 3 and {h["task"] for h in scored} == {T}
+    assert all(h["demo_state_distance"] > 0 for h in scored)
+    assert agent.best is not None and agent.best["restored"]
+    assert -agent.best["score"] == pytest.approx(min(h["demo_state_distance"] for h in scored))

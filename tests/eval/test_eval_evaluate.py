@@ -56,6 +56,25 @@ def test_random_policy_fails_and_return_is_true_env_return() -> None:
     assert result.std_return == pytest.approx(np.std(result.lengths))
 
 
+def test_kept_observations_are_the_states_each_episode_visited() -> None:
+    seen: list[np.ndarray] = []
+
+    def weak(obs: Any) -> int:
+        seen.append(np.array(obs))
+        return 0  # the pole falls within a few dozen steps
+
+    plain = evaluate(weak, "cartpole", n_episodes=2, seed=0)
+    assert plain.observations == ()
+    seen.clear()
+    kept = evaluate(weak, "cartpole", n_episodes=2, seed=0, keep_observations=True)
+    same = {k: v for k, v in plain.to_dict().items() if k != "wall_time_s"}
+    assert {k: v for k, v in kept.to_dict().items() if k != "wall_time_s"} == same
+    assert [len(o) for o in kept.observations] == [n + 1 for n in kept.lengths]
+    first = kept.observations[0]
+    np.testing.assert_array_equal(first[:-1], np.stack(seen[: kept.lengths[0]]))
+    assert abs(first[-1][2]) > 0.2  # the final state: the pole has fallen
+
+
 def test_same_seed_same_returns_other_seed_other_starts() -> None:
     def weak(obs: Any) -> int:  # fails at seed-dependent times
         return 1 if obs[2] > 0 else 0

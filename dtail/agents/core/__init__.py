@@ -4,7 +4,7 @@ learners (PPO, TRPO), callbacks (evaluation, selection, TensorBoard), checkpoint
 base class whose iteration reads like the algorithm box."""
 
 from dtail.agents.core.base import AdversarialAgent, AdversarialConfig, Counters, Phase
-from dtail.agents.core.callbacks import SELECTIONS, demo_action_error
+from dtail.agents.core.callbacks import SELECTIONS, demo_action_error, demo_state_distance
 from dtail.agents.core.continual import ContinualAgent
 from dtail.agents.core.discriminator import Discriminators, discriminator_step
 from dtail.agents.core.learners import PPOStats, adam, ppo_update, trpo_update
@@ -32,6 +32,7 @@ __all__ = [
     "build_mlp",
     "collect_rollout",
     "demo_action_error",
+    "demo_state_distance",
     "discriminator_step",
     "grow_linear_out",
     "ppo_update",

@@ -101,9 +101,11 @@ class AdversarialConfig(ConfigDict):
     learning rates and, with `learner: trpo`, the trust region's KL bound `trpo_max_kl`, so
     the policy and the reward settle by the end of a phase."""
     selection: str = "final"
-    """Which policy a phase ends with: "final"; "demo_loss" (closest to the demonstrations
-    at the evaluation points, no env signal); "oracle" (best true success on the curve
-    seeds — an oracle, marked as such in results). See dtail.agents.core.callbacks."""
+    """Which policy a phase ends with: "final"; "demo_loss" (actions closest to the
+    demonstrations' at the evaluation points, no env signal); "demo_states" (evaluation
+    episodes whose states are closest, step by step, to the demonstrations': the states
+    reached, no reward or success); "oracle" (best true success on the curve seeds — an
+    oracle, marked as such in results). See dtail.agents.core.callbacks."""
     n_envs: int = 8
     """Parallel envs per task."""
     env_workers: int = 0
@@ -186,7 +188,7 @@ class AdversarialConfig(ConfigDict):
     """Normalized states are clipped to ±obs_clip."""
     eval_every: int = 5
     """Evaluate every task seen so far every this many iterations (0: never); selection
-    ("demo_loss", "oracle") runs at the same points."""
+    ("demo_loss", "demo_states", "oracle") runs at the same points."""
     eval_episodes: int = 10
     """Episodes per task of each evaluation during training (held-out seeds)."""
     device: str = "cpu"

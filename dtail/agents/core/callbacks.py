@@ -9,12 +9,16 @@ environment's reward or success unless it is the oracle:
   closest to the demonstrations of every task it acts in (`AdversarialAgent.
   _acting_tasks`; mean squared error in normalized action units for Box actions,
   disagreement rate for Discrete ones) — a signal an imitation learner has;
+- ``"demo_states"``: at every evaluation point, the policy whose evaluation episodes visit
+  states closest, step by step, to the demonstrations' (`demo_state_distance`): it reads the
+  states the policy reaches, never the reward or the success;
 - ``"oracle"``: the policy with the best mean success over the curve evaluations — it reads
   the true success, and every result and table that used it says so.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -22,17 +26,26 @@ import numpy as np
 if TYPE_CHECKING:
     from dtail.agents.core.base import AdversarialAgent
 
-__all__ = ["SELECTIONS", "TensorBoardLogger", "demo_action_error", "evaluate_tasks", "track_best"]
+__all__ = [
+    "SELECTIONS",
+    "TensorBoardLogger",
+    "demo_action_error",
+    "demo_state_distance",
+    "evaluate_tasks",
+    "track_best",
+]
 
-SELECTIONS = ("final", "demo_loss", "oracle")
+SELECTIONS = ("final", "demo_loss", "demo_states", "oracle")
 
 
 def evaluate_tasks(agent: AdversarialAgent, phase: str) -> None:
     """Evaluates every task the policy acts in (`AdversarialAgent._acting_tasks`) on the
     curve seeds (disjoint from the final evaluation's), appends the records to
-    `agent.history` and logs them."""
+    `agent.history` and logs them. With `selection: demo_states` a record also holds the
+    episodes' `demo_state_distance` (a task with demonstrations)."""
     from dtail.eval import curve_base_seed, evaluate
 
+    by_states = agent.config.selection == "demo_states"
     for s in (agent.tasks[c] for c in agent._acting_tasks()):
         res = evaluate(
             agent,
@@ -41,18 +54,25 @@ def evaluate_tasks(agent: AdversarialAgent, phase: str) -> None:
             seed=curve_base_seed(agent.seed),
             physics=dict(s.ref.physics) if s.ref.physics else None,
             task=s.index,
+            keep_observations=by_states,
         )
-        agent.history.append(
-            {
-                "env_steps": agent.env_steps,
-                "phase": phase,
-                "task": s.ref.name,
-                "role": "source" if s.index == 0 else "target",
-                "success": res.success_rate,
-                "return": res.mean_return,
-                "iteration": agent.counters.iteration,
-            }
-        )
+        record = {
+            "env_steps": agent.env_steps,
+            "phase": phase,
+            "task": s.ref.name,
+            "role": "source" if s.index == 0 else "target",
+            "success": res.success_rate,
+            "return": res.mean_return,
+            "iteration": agent.counters.iteration,
+        }
+        if by_states and s.demos is not None and res.observations:
+            record["demo_state_distance"] = demo_state_distance(agent, s.index, res.observations)
+            agent.logger.scalar(
+                f"eval/{s.ref.name}/demo_state_distance",
+                record["demo_state_distance"],
+                agent.env_steps,
+            )
+        agent.history.append(record)
         agent.logger.scalar(f"eval/{s.ref.name}/success", res.success_rate, agent.env_steps)
         agent.logger.scalar(f"eval/{s.ref.name}/return", res.mean_return, agent.env_steps)
 
@@ -75,6 +95,33 @@ def demo_action_error(agent: AdversarialAgent, c: int, rows: np.ndarray | None =
     return float(np.mean(err))
 
 
+def demo_state_distance(agent: AdversarialAgent, c: int, episodes: Sequence[np.ndarray]) -> float:
+    """How far the states of `episodes` (each: the raw states one episode visited, reset
+    state first) are from task c's demonstrations, step by step: at each step t, the mean
+    squared difference of the normalized network inputs to the nearest demonstration's
+    state at the same t, averaged over the steps and episodes. A trajectory that ended
+    stays at its last state, so an episode that ends early (or late) against the
+    demonstrations pays for the steps where they differ. Reads states only: no reward, no
+    success."""
+    slot = agent.tasks[c]
+    if slot.demos is None:
+        raise ValueError(f"task {slot.ref.name!r} has no demonstrations to compare states with")
+    demos = [agent.tasks.encode(np.asarray(t.obs), c) for t in slot.demos]
+    total, count = 0.0, 0
+    for raw in episodes:
+        x = agent.tasks.encode(np.asarray(raw), c)
+        horizon = max(len(x), *(len(d) for d in demos))
+        steps = np.arange(horizon)
+        ours = x[np.minimum(steps, len(x) - 1)]  # (H, d)
+        theirs = np.stack([d[np.minimum(steps, len(d) - 1)] for d in demos])  # (K, H, d)
+        per_demo = ((theirs - ours[None]) ** 2).mean(axis=2)  # (K, H)
+        total += float(per_demo.min(axis=0).sum())
+        count += horizon
+    if count == 0:
+        raise ValueError("demo_state_distance needs at least one episode")
+    return total / count
+
+
 def track_best(agent: AdversarialAgent, phase: str) -> None:
     """Keeps a snapshot of the best policy of the phase by the configured selection."""
     mode = agent.config.selection
@@ -85,6 +132,16 @@ def track_best(agent: AdversarialAgent, phase: str) -> None:
         if not latest:
             return
         score = float(np.mean([h["success"] for h in latest]))
+    elif mode == "demo_states":
+        latest = [
+            h
+            for h in agent.history
+            if h["iteration"] == agent.counters.iteration and "demo_state_distance" in h
+        ]
+        if not latest:
+            return
+        score = -float(np.mean([h["demo_state_distance"] for h in latest]))
+        agent.logger.scalar(f"{phase}/selection/demo_states", -score, agent.env_steps)
     else:
         score = -float(np.mean([demo_action_error(agent, c) for c in agent._acting_tasks()]))
         agent.logger.scalar(f"{phase}/selection/demo_loss", -score, agent.env_steps)
