@@ -56,7 +56,7 @@ def evaluate_tasks(agent: AdversarialAgent, phase: str) -> None:
             task=s.index,
             keep_observations=by_states,
         )
-        record = {
+        record: dict[str, Any] = {
             "env_steps": agent.env_steps,
             "phase": phase,
             "task": s.ref.name,
@@ -66,12 +66,9 @@ def evaluate_tasks(agent: AdversarialAgent, phase: str) -> None:
             "iteration": agent.counters.iteration,
         }
         if by_states and s.demos is not None and res.observations:
-            record["demo_state_distance"] = demo_state_distance(agent, s.index, res.observations)
-            agent.logger.scalar(
-                f"eval/{s.ref.name}/demo_state_distance",
-                record["demo_state_distance"],
-                agent.env_steps,
-            )
+            distance = demo_state_distance(agent, s.index, res.observations)
+            record["demo_state_distance"] = distance
+            agent.logger.scalar(f"eval/{s.ref.name}/demo_state_distance", distance, agent.env_steps)
         agent.history.append(record)
         agent.logger.scalar(f"eval/{s.ref.name}/success", res.success_rate, agent.env_steps)
         agent.logger.scalar(f"eval/{s.ref.name}/return", res.mean_return, agent.env_steps)
