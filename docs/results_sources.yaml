@@ -121,3 +121,6 @@
 # variant reported in docs/baselines.md, not in the tables)
 # Session 15, added by hand: result_files/ch4dh_1m_s15 (Table 4.3 Door → Hammer: TAIL-GAN
 # (literal) [1M], 3 seeds, and TAIL-GAN [1M] seeds 3-4, pooled with ch4dh_1m_s13's seeds 0-2)
+# Session 16, added by hand: result_files/ch4dh_s16 (Table 4.3 Door → Hammer: TAIL-GAN
+# [1M-linear], 7 seeds, and TAIL-GAN [1M-demo_states], seeds 3-4) and result_files/ch4ww_nfqi_s16
+# (NFQI + TA-TL [rprop], seed 0, a variant reported in docs/baselines.md, not in the tables)
