@@ -124,3 +124,5 @@
 # Session 16, added by hand: result_files/ch4dh_s16 (Table 4.3 Door → Hammer: TAIL-GAN
 # [1M-linear], 7 seeds, and TAIL-GAN [1M-demo_states], seeds 3-4) and result_files/ch4ww_nfqi_s16
 # (NFQI + TA-TL [rprop], seed 0, a variant reported in docs/baselines.md, not in the tables)
+# and result_files/ch5dh_s16 (Tables 5.3-5.6 Door → Hammer, the five preset rows, seeds 1-2,
+# pooled with ch5dh_s0's seed 0)
