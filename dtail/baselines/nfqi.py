@@ -486,28 +486,25 @@ class NFQI:
             td = float((self.q(x).gather(1, a[:, None])[:, 0] - y).abs().mean())
         loss_fn = nn.SmoothL1Loss() if c.loss == "huber" else nn.MSELoss()
         n, updates, losses = len(y), 0, []
-        if c.optimizer == "rprop":  # full-batch steps, step sizes adapted afresh
+        full_batch = c.optimizer == "rprop"  # one step per epoch, step sizes adapted afresh
+        if full_batch:
             self.optimizer = self._new_optimizer()
-            for _ in range(c.epochs):
-                loss = loss_fn(self.q(x).gather(1, a[:, None])[:, 0], y)
-                self.optimizer.zero_grad(set_to_none=True)
-                loss.backward()
-                self.optimizer.step()
-                losses.append(float(loss.detach()))
-            return {"td_error": td, "loss": float(np.mean(losses))}
         for _ in range(c.epochs):
-            perm = torch.from_numpy(self._rng.permutation(n))
-            for b in range(0, n, c.batch_size):
-                j = perm[b : b + c.batch_size]
+            if full_batch:
+                batches: list[Any] = [slice(None)]
+            else:
+                perm = torch.from_numpy(self._rng.permutation(n))
+                batches = [perm[b : b + c.batch_size] for b in range(0, n, c.batch_size)]
+            for j in batches:
                 loss = loss_fn(self.q(x[j]).gather(1, a[j, None])[:, 0], y[j])
                 self.optimizer.zero_grad(set_to_none=True)
                 loss.backward()
                 self.optimizer.step()
                 losses.append(float(loss.detach()))
                 updates += 1
-                if updates >= c.max_updates:
+                if not full_batch and updates >= c.max_updates:
                     break
-            if updates >= c.max_updates:
+            if not full_batch and updates >= c.max_updates:
                 break
         return {"td_error": td, "loss": float(np.mean(losses))}
 

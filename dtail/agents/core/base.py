@@ -52,6 +52,7 @@ from dtail.agents.core.learners import (
     PPOStats,
     adam,
     ppo_update,
+    schedule_factor,
     schedule_lr,
     trpo_update,
 )
@@ -882,8 +883,7 @@ class AdversarialAgent(PolicyPredictor):
     def _set_learning_rates(self, remaining: float, phase: str) -> None:
         """Scales every step size for the fraction `remaining` of the phase (`lr_schedule`):
         the optimizers' rates and `_step_scale`, the factor of TRPO's KL bound."""
-        linear = self.config.lr_schedule == "linear"
-        self._step_scale = max(remaining, 0.0) if linear else 1.0
+        self._step_scale = schedule_factor(remaining, self.config.lr_schedule)
         for opt, base in self._optimizers(phase):
             schedule_lr(opt, base, remaining, self.config.lr_schedule)
 

@@ -103,19 +103,24 @@ def demo_state_distance(agent: AdversarialAgent, c: int, episodes: Sequence[np.n
     slot = agent.tasks[c]
     if slot.demos is None:
         raise ValueError(f"task {slot.ref.name!r} has no demonstrations to compare states with")
+    if not episodes:
+        raise ValueError("demo_state_distance needs at least one episode")
     demos = [agent.tasks.encode(np.asarray(t.obs), c) for t in slot.demos]
+    runs = [agent.tasks.encode(np.asarray(raw), c) for raw in episodes]
+    longest = max(len(r) for r in [*demos, *runs])
+
+    def held(x: np.ndarray, n: int) -> np.ndarray:  # x's first n steps, its last state held
+        return x[np.minimum(np.arange(n), len(x) - 1)]
+
+    # held demonstrations, once: a prefix of them is what each episode is compared with
+    theirs_all = np.stack([held(d, longest) for d in demos])  # (K, longest, d)
+    demo_len = max(len(d) for d in demos)
     total, count = 0.0, 0
-    for raw in episodes:
-        x = agent.tasks.encode(np.asarray(raw), c)
-        horizon = max(len(x), *(len(d) for d in demos))
-        steps = np.arange(horizon)
-        ours = x[np.minimum(steps, len(x) - 1)]  # (H, d)
-        theirs = np.stack([d[np.minimum(steps, len(d) - 1)] for d in demos])  # (K, H, d)
-        per_demo = ((theirs - ours[None]) ** 2).mean(axis=2)  # (K, H)
+    for x in runs:
+        horizon = max(len(x), demo_len)
+        per_demo = ((theirs_all[:, :horizon] - held(x, horizon)[None]) ** 2).mean(axis=2)
         total += float(per_demo.min(axis=0).sum())
         count += horizon
-    if count == 0:
-        raise ValueError("demo_state_distance needs at least one episode")
     return total / count
 
 
@@ -124,17 +129,13 @@ def track_best(agent: AdversarialAgent, phase: str) -> None:
     mode = agent.config.selection
     if mode == "final":
         return
+    latest = [h for h in agent.history if h["iteration"] == agent.counters.iteration]
     if mode == "oracle":
-        latest = [h for h in agent.history if h["iteration"] == agent.counters.iteration]
         if not latest:
             return
         score = float(np.mean([h["success"] for h in latest]))
     elif mode == "demo_states":
-        latest = [
-            h
-            for h in agent.history
-            if h["iteration"] == agent.counters.iteration and "demo_state_distance" in h
-        ]
+        latest = [h for h in latest if "demo_state_distance" in h]
         if not latest:
             return
         score = -float(np.mean([h["demo_state_distance"] for h in latest]))

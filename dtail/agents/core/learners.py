@@ -32,12 +32,17 @@ def adam(
         return torch.optim.Adam(params, lr=lr, weight_decay=weight_decay)
 
 
+def schedule_factor(remaining: float, schedule: str) -> float:
+    """A step size's factor: 1 (``"constant"``), or `remaining` (the fraction of the run
+    still to go, floored at 0) for ``"linear"``."""
+    return max(remaining, 0.0) if schedule == "linear" else 1.0
+
+
 def schedule_lr(
     optimizer: torch.optim.Optimizer, base: float, remaining: float, schedule: str
 ) -> None:
-    """Sets every group's rate: `base` (``"constant"``), or `base` × `remaining` (the
-    fraction of the run still to go, floored at 0) for ``"linear"``."""
-    frac = max(remaining, 0.0) if schedule == "linear" else 1.0
+    """Sets every group's rate: `base` × `schedule_factor(remaining, schedule)`."""
+    frac = schedule_factor(remaining, schedule)
     for group in optimizer.param_groups:
         group["lr"] = base * frac
 
