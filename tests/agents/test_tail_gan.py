@@ -223,3 +223,28 @@ def test_demo_states_selection_compares_target_episodes_with_the_target_demos(de
     assert all(h["demo_state_distance"] > 0 for h in scored)
     assert agent.best is not None and agent.best["restored"]
     assert -agent.best["score"] == pytest.approx(min(h["demo_state_distance"] for h in scored))
+
+
+def test_reward_freeze_stops_every_reward_network_but_not_the_policy(demos) -> None:
+    """`reward_freeze_at`: from that fraction of the phase on, F, G, D, D_T and the
+    terminal counts stay as they were while π keeps learning; before it, all of them move."""
+    agent = _agent(demos, reward_freeze_at=0.5, absorbing=True)
+    reward, policy, frozen = [], [], []
+
+    def record(a: TAILGAN, stats: dict[str, float]) -> None:
+        state = _state(a)
+        reward.append({k: v for k, v in state.items() if not k.startswith("p.")})
+        reward[-1]["counts"] = torch.tensor(a.terminal_counts.state()["learner"])
+        policy.append({k: v for k, v in state.items() if k.startswith("p.")})
+        frozen.append("disc/frozen" in stats)
+
+    def moved(x: dict[str, torch.Tensor], y: dict[str, torch.Tensor]) -> bool:
+        return any(not torch.equal(x[k], y[k]) for k in x)
+
+    agent.train(128 * 4, callback=record)  # 4 iterations of 128 steps: 2 free, 2 frozen
+    assert frozen == [False, False, True, True]
+    assert moved(reward[0], reward[1])  # the reward's networks learn before the freeze
+    assert not moved(reward[1], reward[2]) and not moved(reward[2], reward[3])
+    assert moved(policy[1], policy[2]) and moved(policy[2], policy[3])  # π still learns
+    with pytest.raises(ValueError, match="reward_freeze_at must lie in"):
+        _agent(demos, reward_freeze_at=1.5)

@@ -162,6 +162,10 @@ class AdversarialConfig(ConfigDict):
     """Weight of the gradient penalty ‖∇ℓ‖² on expert inputs (R1), which smooths the reward."""
     disc_batch_size: int = 512
     """Expert and agent samples per discriminator step."""
+    reward_freeze_at: float = 1.0
+    """Fraction of each phase's env steps after which the networks of the learned reward
+    (D; the agents' own F, G, D_T) stop training, so the policy optimizes a fixed reward for
+    the rest of the phase. 1.0: never (the default; what every reported row used before)."""
     reward_kind: str = "gail"
     """Learner reward: "gail" softplus(ℓ) ≥ 0, "airl" ℓ, or "logd" log D = −softplus(−ℓ) ≤ 0
     (`dtail.rewards`)."""
@@ -224,7 +228,7 @@ class AdversarialConfig(ConfigDict):
         "trpo_critic_epochs",
         "anchor_pretrain_epochs",
     )
-    _unit: ClassVar[tuple[str, ...]] = ("gamma", "gae_lambda", "target_gamma")
+    _unit: ClassVar[tuple[str, ...]] = ("gamma", "gae_lambda", "target_gamma", "reward_freeze_at")
     _positive: ClassVar[tuple[str, ...]] = (
         "lr",
         "disc_lr",
@@ -416,6 +420,7 @@ class AdversarialAgent(PolicyPredictor):
         torch.manual_seed(seed)
         self._rng = np.random.default_rng(seed)
         self._step_scale = 1.0  # `lr_schedule`'s factor of TRPO's KL bound (set per iteration)
+        self._reward_frozen = False  # `reward_freeze_at` reached in this phase (set per iteration)
         self.tasks = TaskSet(
             seed=seed,
             obs_norm_epsilon=c.obs_norm_epsilon,
@@ -551,7 +556,7 @@ class AdversarialAgent(PolicyPredictor):
     def _iterate(self, c: int, phase: str) -> dict[str, float]:
         """One iteration on task c (the algorithm box of the module docstring)."""
         ro = self._roll_out(c)
-        stats = self._update_discriminator(c, ro)
+        stats = {"disc/frozen": 1.0} if self._reward_frozen else self._update_discriminator(c, ro)
         rew = self._learned_reward(c, ro)
         adv, ret = self._advantages(c, ro, rew)
         learner = self._update_policy(c, ro, adv, ret, phase)
@@ -833,6 +838,7 @@ class AdversarialAgent(PolicyPredictor):
                 t0 = time.perf_counter()
                 before = p.env_steps
                 self._set_learning_rates(1.0 - p.env_steps / total, phase)
+                self._reward_frozen = p.env_steps >= self.config.reward_freeze_at * total
                 c = pick()
                 self._pretrain_bc(c)  # once per agent (a no-op after)
                 stats = self._iterate(c, phase)
