@@ -239,8 +239,11 @@ class TAILGAN(AdversarialAgent):
     def _rewards(self, ro: Rollout) -> tuple[np.ndarray, np.ndarray | None]:
         """(source-likeness reward, target-demonstration reward or None when β = 0) of the
         rollout's pairs, flat, before normalization."""
+        return self._rewards_of(ro.flat("inputs"), ro.flat("actions"))
+
+    def _rewards_of(self, x: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """`_rewards` of rows of target inputs `x` and actions `a` in the padded layout."""
         kind: Any = self.config.reward_kind  # "gail" | "airl" | "logd", checked by the config
-        x, a = ro.flat("inputs"), ro.flat("actions")
         tgt = self.target
         logits = self.alignment.logits(x[:, : tgt.obs_dim], a[:, : tgt.act_dim], TARGET)
         r_align = rewards.from_logits(logits, kind)
