@@ -253,6 +253,7 @@ class DAILGAN(AdversarialAgent):
                 gumbel=gumbel,
                 grad_penalty=cfg.disc_grad_penalty,
                 max_grad_norm=cfg.max_grad_norm,
+                spread=cfg.feature_spread,
             )
         if cfg.absorbing:
             stats["align/absorbing_logit"] = self.terminal_counts.logit()

@@ -17,6 +17,7 @@ from dtail.agents.core.alignment import (
     DomainSpec,
     aligned_steps,
     sample_aligned_rows,
+    variance_floor,
 )
 from dtail.data import ReplayBuffer
 
@@ -126,6 +127,28 @@ def test_feature_step_ascends_the_likelihood_and_descends_alignment() -> None:
     assert lf[-1] < lf[0]  # and, weighted by λ, pulls the paired features together
     for p, q in zip(g_before, nets.generator.parameters(), strict=True):
         assert torch.equal(p, q)  # F's step leaves G alone
+
+
+def test_variance_floor_keeps_f_from_collapsing_under_the_alignment_loss() -> None:
+    """Under F's step (BCE + λ·L_F) the features shrink towards a constant; with `spread` μ > 0 the
+    variance floor holds them apart; the floor is ~1 for constant features, 0 at std ≥ 1."""
+    assert variance_floor(torch.zeros(64, 8)) == pytest.approx(0.99, abs=1e-3)
+    wide = torch.from_numpy(np.random.default_rng(0).standard_normal((4096, 8)) * 3.0).float()
+    assert variance_floor(wide) == 0.0
+    rng = np.random.default_rng(3)
+    e, a = (*_batch(PENDULUM, 256, rng), 0), (*_batch(CARTPOLE, 256, rng), 1)
+    xp, rows = _batch(CARTPOLE, 256, rng)[0], torch.arange(256)
+    start, stds = None, {}
+    for mu in (0.0, 1.0):
+        nets = _nets(seed=1)
+        for _ in range(60):
+            s = nets.feature_step(e, a, xp, rows, lam=1.0, gumbel=None, spread=mu)
+            start = start or s["align/feature_std"]
+        stds[mu] = s["align/feature_std"]
+    assert stds[0.0] < start / 10  # the collapse: L_F drives F to a constant
+    assert stds[1.0] > 10 * stds[0.0] and stds[1.0] > start  # the floor holds them apart
+    with pytest.raises(ValueError, match="feature_spread must be >= 0"):
+        DAILGANConfig.from_dict({"feature_spread": -1.0})
 
 
 def test_alignment_loss_falls_under_the_generator_step() -> None:

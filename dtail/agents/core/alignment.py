@@ -54,6 +54,7 @@ __all__ = [
     "aligned_steps",
     "gumbel_noise",
     "sample_aligned_rows",
+    "variance_floor",
 ]
 
 SIZES: dict[str, dict[str, tuple[int, ...]]] = {
@@ -131,6 +132,13 @@ class AlignmentConfig(AdversarialConfig):
     reward leaves an ending neutral: with "hold" any terminal state whose reward is a little
     above the rest is worth ending in, so where episodes end by failing (CartPole) the
     learner learns to fall at once, even with an untrained D (docs/agents.md)."""
+    feature_spread: float = 0.0
+    """μ ≥ 0, the weight of a variance floor in F's loss: μ·mean_j max(0, 1 − std_j), the
+    std of each feature over the step's expert rows and over its learner rows (VICReg's
+    variance term, Bardes et al. 2022). L_F has a trivial minimizer, a constant F, at which
+    D can tell nothing apart and the alignment's reward is the constant softplus(0) = ln 2;
+    on Door → Hammer our F went there (per-feature std 0.001; docs/results.md "Session 17").
+    0: off (the thesis; the default)."""
     train_networks: bool = True
     """False: F, G and D (and TAIL-GAN's D_T) keep their initial weights while the absorbing
     state's counts still accrue — the control that shows what knowing only *whether* the
@@ -144,7 +152,11 @@ class AlignmentConfig(AdversarialConfig):
         "size": tuple(SIZES),
     }
     _positive: ClassVar[tuple[str, ...]] = (*AdversarialConfig._positive, "gumbel_tau")
-    _nonnegative: ClassVar[tuple[str, ...]] = (*AdversarialConfig._nonnegative, "lam")
+    _nonnegative: ClassVar[tuple[str, ...]] = (
+        *AdversarialConfig._nonnegative,
+        "lam",
+        "feature_spread",
+    )
 
     def _value_problems(self, skip: set[str]) -> list[str]:
         problems = super()._value_problems(skip)
@@ -215,6 +227,13 @@ class TerminalCounts:
         """Restores `state` (None: a checkpoint from before absorbing states; counts stay)."""
         if state is not None:
             self.learner = [float(x) for x in state["learner"]]
+
+
+def variance_floor(features: torch.Tensor) -> torch.Tensor:
+    """mean_j max(0, 1 − std_j) over the rows of `features` `(n, d)`: 0 once every feature
+    varies with a std of at least 1, up to 1 for a constant F (VICReg's variance term)."""
+    std = torch.sqrt(features.var(dim=0) + 1e-4)
+    return torch.relu(1.0 - std).mean()
 
 
 def gumbel_noise(rng: np.random.Generator, n: int, k: int) -> np.ndarray:
@@ -468,15 +487,23 @@ class AlignmentNetworks(nn.Module):
         lam: float,
         gumbel: torch.Tensor | None,
         max_grad_norm: float | None = None,
+        spread: float = 0.0,
     ) -> dict[str, float]:
         """F descends BCE(D(F(E)), 1) + BCE(D(F(L)), 0) + λ·L_F (L_F on the expert rows
-        `f_rows` that have a paired learner state `x_paired`)."""
+        `f_rows` that have a paired learner state `x_paired`) + μ·(variance floor of the
+        expert's and of the learner's features), μ = `spread`."""
         f_e = self.feature(*expert)
         f_a = self.feature(*agent)
         adv = self._adversarial(f_e, f_a)
         l_f, _ = self.alignment_loss(f_e[f_rows], x_paired, gumbel)
-        self._step("feature", adv + lam * l_f, max_grad_norm)
-        return {"align/feature_adv": float(adv.detach()), "align/L_F": float(l_f.detach())}
+        floor = variance_floor(f_e) + variance_floor(f_a)
+        loss = adv + lam * l_f + (spread * floor if spread > 0 else 0.0)
+        self._step("feature", loss, max_grad_norm)
+        return {
+            "align/feature_adv": float(adv.detach()),
+            "align/L_F": float(l_f.detach()),
+            "align/feature_std": float(0.5 * (f_e.std(0).mean() + f_a.std(0).mean()).detach()),
+        }
 
     def disc_step(
         self,
@@ -532,6 +559,7 @@ class AlignmentNetworks(nn.Module):
         gumbel: np.ndarray | None,
         grad_penalty: float,
         max_grad_norm: float | None,
+        spread: float = 0.0,
     ) -> dict[str, float]:
         """One round of Algorithm 2's network updates: F, then D, then G.
 
@@ -542,13 +570,16 @@ class AlignmentNetworks(nn.Module):
             keep: which expert rows have a paired learner row (`aligned_steps`).
             lam: λ, the weight of L_F.
             gumbel: Gumbel noise `(keep.sum(), act_dim)` for a Discrete learner, else None.
+            spread: μ, the weight of F's variance floor (`AlignmentConfig.feature_spread`).
         """
         e = (self._t(expert.obs), self._t(expert.act), expert_domain)
         a = (self._t(agent.obs), self._t(agent.act), self.learner)
         xp = self._t(paired.obs)
         rows = torch.from_numpy(np.flatnonzero(keep)).to(self.device)
         g = None if gumbel is None else self._t(gumbel)
-        stats = self.feature_step(e, a, xp, rows, lam=lam, gumbel=g, max_grad_norm=max_grad_norm)
+        stats = self.feature_step(
+            e, a, xp, rows, lam=lam, gumbel=g, max_grad_norm=max_grad_norm, spread=spread
+        )
         stats.update(self.disc_step(e, a, grad_penalty=grad_penalty, max_grad_norm=max_grad_norm))
         stats.update(
             self.generator_step(e, xp, rows, lam=lam, gumbel=g, max_grad_norm=max_grad_norm)
