@@ -127,5 +127,5 @@
 # and result_files/ch5dh_s16 (Tables 5.3-5.6 Door → Hammer, the five preset rows, seeds 1-2,
 # pooled with ch5dh_s0's seed 0)
 # Session 17, added by hand: result_files/ch4dh_s17 (Table 4.3 Door → Hammer: TAIL-GAN
-# [1M-freeze50], seeds 0-1) and result_files/s17_spread (single-seed runs with the variance
-# floor feature_spread, reported in docs/results.md "Session 17", not in the tables)
+# [1M-freeze50], seeds 0-1) and result_files/s17_spread (single-seed runs: the variance floor
+# feature_spread, and TAIL-GAN with β = 1; docs/results.md "Session 17", not in the tables)
