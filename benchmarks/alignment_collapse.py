@@ -6,11 +6,11 @@ over a Pendulum → CartPole (continuous) run from controller demonstrations.
 
 The demonstrations come from the scripted controllers of the tests
 (`tests/agents/controllers.py`: 30 Pendulum, 15 CartPole-continuous episodes, seed 0), so the
-script needs no trained expert. The agent has the `agent=tail_gan` settings (TRPO, λ, β 0.5,
-normalized pairing, reward normalization, absorbing states) with `--lam` and
-`--feature-spread` (μ) as given; it prints every tenth iteration's D BCE (`disc/loss`; 2 ln 2
-= 1.386 is chance), F's adversarial term, L_F, F's mean per-feature std (`align/feature_std`),
-D_T's BCE and the rollouts' true return (logged only). One thread.
+script needs no trained expert. The agent has the `agent=tail_gan` preset's settings (read
+from its YAML: TRPO, β 0.5, normalized pairing, reward normalization, absorbing states) with
+`--lam` and `--feature-spread` (μ) as given; it prints every tenth iteration's D BCE
+(`disc/loss`; 2 ln 2 = 1.386 is chance), F's adversarial term, L_F, F's mean per-feature std
+(`align/feature_std`), D_T's BCE and the rollouts' true return (logged only). One thread.
 """
 
 from __future__ import annotations
@@ -20,8 +20,10 @@ import sys
 from pathlib import Path
 
 import torch
+from omegaconf import OmegaConf
 
 from dtail.agents import TAILGAN
+from dtail.cli import config_dir
 
 KEYS = (
     "disc/loss",
@@ -47,18 +49,10 @@ def main() -> None:
 
     torch.set_num_threads(1)
     s, t = "pendulum", "cartpole-continuous"
-    config = {
-        "learner": "trpo",
-        "lam": args.lam,
-        "target_weight": 0.5,
-        "pairing": "normalized",
-        "inputs": "pad",
-        "size": "low",
-        "normalize_reward": True,
-        "absorbing": True,
-        "eval_every": 0,
-        "feature_spread": args.feature_spread,
-    }
+    preset = OmegaConf.to_container(OmegaConf.load(config_dir() / "agent" / "tail_gan.yaml"))
+    assert isinstance(preset, dict)
+    preset.pop("defaults", None)
+    config = {**preset, "lam": args.lam, "feature_spread": args.feature_spread, "eval_every": 0}
     agent = TAILGAN(
         s, collect(s, 30, args.seed), t, collect(t, 15, args.seed), config=config, seed=args.seed
     )

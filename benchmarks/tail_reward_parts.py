@@ -27,8 +27,7 @@ def reward_parts(agent: TAILGAN, inputs: np.ndarray, actions: np.ndarray) -> dic
     """Per-step means of the two parts of TAIL-GAN's reward and their β-mix on rows of the
     agent's internal (padded, normalized) target inputs and actions."""
     r_align, r_target = agent._rewards_of(inputs, actions)
-    beta = agent.config.target_weight
-    mix = r_align if r_target is None else (1.0 - beta) * r_align + beta * r_target
+    mix = agent._mixed(r_align, r_target)
     out = {"r_align": float(np.mean(r_align)), "mix": float(np.mean(mix))}
     if r_target is not None:
         out["r_target"] = float(np.mean(r_target))

@@ -253,14 +253,19 @@ class TAILGAN(AdversarialAgent):
         disc = self.discriminators
         return r_align, disc.reward(disc.inputs(x, a, TARGET), TARGET, kind)
 
+    def _mixed(self, r_align: Any, r_target: Any) -> Any:
+        """(1 − β)·r_align + β·r_target; r_align alone when r_target is None (β = 0)."""
+        if r_target is None:
+            return r_align
+        beta = self.config.target_weight
+        return (1.0 - beta) * r_align + beta * r_target
+
     def _learned_reward(self, c: int, ro: Rollout) -> np.ndarray:
         """3. r = (1 − β)·softplus(ℓ_align) + β·softplus(ℓ_T) (`reward_kind`: or ℓ, or log D);
         with `absorbing`, each terminal step also earns γ/(1 − γ)·r(absorbing state), r of
         the absorbing state mixed the same way."""
         cfg = self.config
-        beta = cfg.target_weight
-        r_align, r_target = self._rewards(ro)
-        rew = r_align if r_target is None else (1.0 - beta) * r_align + beta * r_target
+        rew = self._mixed(*self._rewards(ro))
         rew = rew.astype(np.float32).reshape(ro.inputs.shape[:2])
 
         def from_counts() -> float:
@@ -268,7 +273,7 @@ class TAILGAN(AdversarialAgent):
             counts = self.terminal_counts
             ells = np.float32([counts.logit(SOURCE), counts.logit(TARGET)])
             r_src, r_tgt = (float(r) for r in rewards.from_logits(ells, kind))
-            return r_src if beta == 0 else (1.0 - beta) * r_src + beta * r_tgt
+            return self._mixed(r_src, None if cfg.target_weight == 0 else r_tgt)
 
         r_abs = absorbing_reward(cfg, rew, from_counts)
         return self._shaped(c, rew, ro, absorbing_reward=r_abs)

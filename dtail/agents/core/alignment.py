@@ -496,8 +496,9 @@ class AlignmentNetworks(nn.Module):
         f_a = self.feature(*agent)
         adv = self._adversarial(f_e, f_a)
         l_f, _ = self.alignment_loss(f_e[f_rows], x_paired, gumbel)
-        floor = variance_floor(f_e) + variance_floor(f_a)
-        loss = adv + lam * l_f + (spread * floor if spread > 0 else 0.0)
+        loss = adv + lam * l_f
+        if spread > 0:
+            loss = loss + spread * (variance_floor(f_e) + variance_floor(f_a))
         self._step("feature", loss, max_grad_norm)
         return {
             "align/feature_adv": float(adv.detach()),
