@@ -80,12 +80,14 @@ class DAILGANConfig(AlignmentConfig):
     def _value_problems(self, skip: set[str]) -> list[str]:
         problems = super()._value_problems(skip)
         if (
-            not skip & {"anchor_pretrain_epochs", "ppo_bc_weight"}
+            not skip & {"anchor_pretrain_epochs", "ppo_bc_weight", "trpo_bc_weight"}
             and self.anchor_pretrain_epochs > 0
             and self.ppo_bc_weight == 0
+            and self.trpo_bc_weight == 0
         ):
             problems.append(
-                "anchor_pretrain_epochs > 0 pre-trains the BC anchor: set ppo_bc_weight > 0"
+                "anchor_pretrain_epochs > 0 pre-trains the BC anchor: set ppo_bc_weight > 0 "
+                "(or trpo_bc_weight > 0 with learner='trpo')"
             )
         if "agent_pairs" not in skip and self.agent_pairs != "rollout":
             problems.append(
@@ -175,15 +177,16 @@ class DAILGAN(AdversarialAgent):
             activation=cfg.activation,
         ).to(self.device)
         self.terminal_counts = TerminalCounts([expert_demos])  # `absorbing`: ℓ_abs
-        self.anchor: ReplayBuffer | None = None  # `ppo_bc_weight`: expert rows, as learner rows
+        self.anchor: ReplayBuffer | None = None  # the BC anchor's rows: expert rows, as learner rows
         if cfg.learner_obs_norm == "expert":
             self._check_same_spaces("learner_obs_norm: expert")
             rms = self.expert.obs_rms
             assert rms is not None
             self.learner.obs_rms = RunningMeanStd(rms.shape)
             self.learner.obs_rms.load_state_dict(rms.state_dict())
-        if cfg.ppo_bc_weight > 0:
-            self._check_same_spaces("ppo_bc_weight > 0")
+        anchored = [f"{n} > 0" for n in ("ppo_bc_weight", "trpo_bc_weight") if getattr(cfg, n) > 0]
+        if anchored:
+            self._check_same_spaces(anchored[0])
             demos = self.expert.demos
             self.anchor = self.tasks.demo_buffer(self.learner, demos, seed=self.seed * 1009 + 91)
 
@@ -201,7 +204,7 @@ class DAILGAN(AdversarialAgent):
             )
 
     def _bc_buffer(self, c: int) -> ReplayBuffer | None:
-        """The anchor's rows (`ppo_bc_weight > 0`): the expert-domain demonstrations cloned in
+        """The anchor's rows (`ppo_bc_weight` or `trpo_bc_weight` > 0): the expert-domain demonstrations cloned in
         the learner domain as they are, encoded with the learner's state normalization."""
         return self.anchor
 

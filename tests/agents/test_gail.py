@@ -197,6 +197,58 @@ def test_bc_pretraining_starts_from_a_bc_fit_once(demos, tmp_path, cls) -> None:
         cls("pendulum", d, config={**TINY, "anchor_pretrain_epochs": -1}, seed=0)
 
 
+def test_trpo_bc_term_holds_a_bc_fit_that_plain_trpo_drifts_from(demos) -> None:
+    """`trpo_bc_weight` (DAPG's term): the demonstrations' log-likelihood enters TRPO's
+    surrogate, so after the same BC pre-training and iterations the policy stays closer to
+    the demonstrated actions than without it, every step stays in the trust region, and the
+    term is logged; `trpo_bc_schedule: linear` takes it to 0 by the end of the phase."""
+    d = demos["pendulum"]
+    obs, act = d[0].obs[:-1], np.clip(d[0].acts, -2, 2)
+
+    def err(agent) -> float:
+        return float(np.mean((agent.predict(obs, deterministic=True)[0] - act) ** 2))
+
+    base = {**TINY, "learner": "trpo", "trpo_max_kl": 0.05, "anchor_pretrain_epochs": 40}
+    errs, logged = {}, {}
+    for w in (0.0, 1.0):
+        agent = GAIL("pendulum", d, config={**base, "trpo_bc_weight": w}, seed=0, verbose=0)
+        agent._pretrain_bc(0)
+        start = err(agent)
+        for _ in range(8):
+            stats = agent._iterate(0, "train")
+            assert 0.0 <= stats["trpo/approx_kl"] <= 0.05 + 1e-6
+        errs[w], logged[w] = err(agent) - start, stats
+    assert "trpo/demo_objective" in logged[1.0] and "trpo/demo_objective" not in logged[0.0]
+    assert errs[1.0] < 0.5 * errs[0.0], errs
+    agent = GAIL(
+        "pendulum",
+        d,
+        config={**base, "trpo_bc_weight": 1.0, "trpo_bc_schedule": "linear"},
+        seed=0,
+        verbose=0,
+    )
+    seen = []
+    original = agent._trpo_demo_objective
+
+    def spy(c, original=original, seen=seen):
+        term = original(c)
+        seen.append(None if term is None else agent._remaining)
+        return term
+
+    agent._trpo_demo_objective = spy
+    agent.train(5 * 2 * 64)
+    assert seen == pytest.approx([1.0, 0.8, 0.6, 0.4, 0.2])
+    agent._remaining = 0.0
+    assert original(0) is None  # decayed to 0: no term
+    for bad, match in (
+        ({"trpo_bc_weight": -1.0}, "trpo_bc_weight must be >= 0"),
+        ({"trpo_bc_schedule": "cosine"}, "trpo_bc_schedule"),
+        ({"learner": "ppo", "trpo_bc_weight": 0.5}, "term of TRPO's surrogate"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            GAILConfig(**{**base, **bad})
+
+
 def test_bad_input(demos, tmp_path) -> None:
     with pytest.raises(ValueError, match="learner"):
         GAILConfig(learner="sac")

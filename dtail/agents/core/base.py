@@ -65,6 +65,9 @@ from dtail.rl import gae
 
 __all__ = ["AGENT_SEED_LIMIT", "AdversarialAgent", "AdversarialConfig", "check_agent_seed"]
 
+TRPO_BC_ROWS = 2048
+"""Demonstration pairs drawn for each TRPO step's `trpo_bc_weight` term."""
+
 A = TypeVar("A", bound="AdversarialAgent")
 C = TypeVar("C", bound="AdversarialConfig")
 
@@ -187,6 +190,15 @@ class AdversarialConfig(ConfigDict):
     anchor_pretrain_lr_schedule: str = "constant"
     """"constant", or "linear": the pre-training's rate decays from `anchor_pretrain_lr` to 0
     (as BC's `lr_schedule`), so the policy starts at a minimum of the BC loss."""
+    trpo_bc_weight: float = 0.0
+    """TRPO's demonstration term (DAPG's augmented gradient, Rajeswaran et al. 2018):
+    w · mean log π(a | s) over `TRPO_BC_ROWS` pairs drawn from the rows BC would clone (the
+    current task's demonstrations), added to the surrogate that TRPO's natural-gradient step
+    ascends and its line search must improve; w is in the units of the batch-normalized
+    advantages. The TRPO counterpart of `ppo_bc_weight` (0: off, the thesis)."""
+    trpo_bc_schedule: str = "constant"
+    """"constant", or "linear": `trpo_bc_weight` decays to 0 over each phase (DAPG decays
+    its weight geometrically)."""
     obs_norm_epsilon: float = 1e-4
     """Added to the demos' state variance before normalizing."""
     obs_clip: float = 10.0
@@ -207,6 +219,7 @@ class AdversarialConfig(ConfigDict):
         "reward_kind": ("gail", "airl", "logd"),
         "lr_schedule": LR_SCHEDULES,
         "anchor_pretrain_lr_schedule": LR_SCHEDULES,
+        "trpo_bc_schedule": LR_SCHEDULES,
         "activation": ("tanh", "relu"),
         "learner": ("ppo", "trpo"),
         "selection": callbacks.SELECTIONS,
@@ -242,6 +255,7 @@ class AdversarialConfig(ConfigDict):
         "ent_coef",
         "vf_coef",
         "ppo_bc_weight",
+        "trpo_bc_weight",
         "obs_norm_epsilon",
         "obs_clip",
     )
@@ -310,6 +324,13 @@ class AdversarialConfig(ConfigDict):
             are, them = ("are terms", "them") if len(terms) > 1 else ("is a term", "it")
             problems.append(
                 f"{' and '.join(terms)} {are} of the PPO loss; set {them} to 0 with learner='trpo'"
+            )
+        if not skip & {"learner", "trpo_bc_weight"} and (
+            self.learner == "ppo" and self.trpo_bc_weight > 0
+        ):
+            problems.append(
+                "trpo_bc_weight is a term of TRPO's surrogate; set it to 0 with learner='ppo' "
+                "(PPO's is ppo_bc_weight)"
             )
         return problems
 
@@ -420,6 +441,7 @@ class AdversarialAgent(PolicyPredictor):
         torch.manual_seed(seed)
         self._rng = np.random.default_rng(seed)
         self._step_scale = 1.0  # `lr_schedule`'s factor of TRPO's KL bound (set per iteration)
+        self._remaining = 1.0  # the share of the phase still to go (set per iteration)
         self._reward_frozen = False  # `reward_freeze_at` reached in this phase (set per iteration)
         self.tasks = TaskSet(
             seed=seed,
@@ -569,6 +591,7 @@ class AdversarialAgent(PolicyPredictor):
                 f"{self.config.learner}/entropy": learner.entropy,
                 f"{self.config.learner}/approx_kl": learner.approx_kl,
                 f"{self.config.learner}/clip_fraction": learner.clip_fraction,
+                **{f"{self.config.learner}/{k}": v for k, v in learner.extra.items()},
                 **aux,
             }
         )
@@ -723,6 +746,7 @@ class AdversarialAgent(PolicyPredictor):
                 critic_epochs=cfg.trpo_critic_epochs,
                 batch_size=cfg.batch_size,
                 max_grad_norm=cfg.max_grad_norm,
+                demo_objective=self._trpo_demo_objective(c),
                 **batch,
             )
         return ppo_update(
@@ -740,6 +764,20 @@ class AdversarialAgent(PolicyPredictor):
             extra_loss=self._extra_policy_loss(c, phase),
             **batch,
         )
+
+    def _trpo_demo_objective(self, c: int) -> Callable[[], torch.Tensor] | None:
+        """`trpo_bc_weight`'s term for this TRPO step: w · mean log π(a | s) on one draw of
+        `TRPO_BC_ROWS` of task c's BC rows, fixed for the step (its line search compares
+        like with like)."""
+        cfg = self.config
+        w = cfg.trpo_bc_weight * schedule_factor(self._remaining, cfg.trpo_bc_schedule)
+        rows = self._bc_buffer(c)
+        if w == 0 or rows is None:
+            return None
+        d = rows.sample(TRPO_BC_ROWS)
+        x, act = tensor(d.obs, self.device), tensor(d.act, self.device)
+        mask, pol = self.tasks.masks[c], self.policy
+        return lambda: w * pol.log_prob(pol.distribution(x, c, mask), act, mask).mean()
 
     def _extra_policy_loss(self, c: int, phase: str) -> Callable[[], torch.Tensor] | None:
         """Terms added to every PPO minibatch loss: the BC anchor `ppo_bc_weight` here;
@@ -889,6 +927,7 @@ class AdversarialAgent(PolicyPredictor):
     def _set_learning_rates(self, remaining: float, phase: str) -> None:
         """Scales every step size for the fraction `remaining` of the phase (`lr_schedule`):
         the optimizers' rates and `_step_scale`, the factor of TRPO's KL bound."""
+        self._remaining = remaining
         self._step_scale = schedule_factor(remaining, self.config.lr_schedule)
         for opt, base in self._optimizers(phase):
             schedule_lr(opt, base, remaining, self.config.lr_schedule)

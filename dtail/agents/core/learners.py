@@ -7,7 +7,7 @@ functions, so they know nothing of tasks or padding."""
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import torch
@@ -56,6 +56,8 @@ class PPOStats:
     entropy: float
     approx_kl: float
     clip_fraction: float
+    extra: dict[str, float] = field(default_factory=dict)
+    """The learner's further scalars (e.g. TRPO's demonstration term), logged under its name."""
 
 
 def ppo_update(
@@ -191,12 +193,17 @@ def trpo_update(
     critic_epochs: int,
     batch_size: int,
     max_grad_norm: float,
+    demo_objective: Callable[[], torch.Tensor] | None = None,
 ) -> PPOStats:
     """One TRPO step of the actor and `critic_epochs` Adam epochs of the critic.
 
     `distribution(inputs)` returns the policy's distribution parameters (e.g. mean and
     log σ, or logits); `log_prob(params, actions)`, `kl(old, new)` (per sample) and
     `entropy(params)` are computed from them. Advantages are normalized over the batch.
+    `demo_objective()`, if given, is added to the surrogate that the natural-gradient step
+    ascends and the line search must improve (DAPG's augmented gradient, Rajeswaran et al.
+    2018: a weighted log-likelihood of demonstration pairs); the trust region is still the
+    KL on the rollout's states.
     """
     with torch.no_grad():
         old = tuple(t.detach() for t in distribution(inputs))
@@ -205,7 +212,10 @@ def trpo_update(
 
     def surrogate() -> tuple[torch.Tensor, tuple[torch.Tensor, ...]]:
         new = distribution(inputs)
-        return (torch.exp(log_prob(new, actions) - old_log_probs) * adv).mean(), new
+        objective = (torch.exp(log_prob(new, actions) - old_log_probs) * adv).mean()
+        if demo_objective is not None:
+            objective = objective + demo_objective()
+        return objective, new
 
     loss, new = surrogate()
     g = _flat_grad(loss, params, retain_graph=True)
@@ -228,6 +238,7 @@ def trpo_update(
                 offset += n
 
     accepted, kl_value, scale = False, 0.0, 1.0
+    extra: dict[str, float] = {}
     with torch.no_grad():
         for _ in range(line_search_steps):
             assign(flat_old + scale * step)
@@ -241,6 +252,8 @@ def trpo_update(
             assign(flat_old)
             kl_value = 0.0
         ent = float(entropy(distribution(inputs)).mean())
+        if demo_objective is not None:
+            extra["demo_objective"] = float(demo_objective())
     n = inputs.shape[0]
     vfs = []
     for _ in range(critic_epochs):
@@ -259,4 +272,5 @@ def trpo_update(
         entropy=ent,
         approx_kl=kl_value,
         clip_fraction=float(scale if accepted else 0.0),
+        extra=extra,
     )
