@@ -177,7 +177,7 @@ class DAILGAN(AdversarialAgent):
             activation=cfg.activation,
         ).to(self.device)
         self.terminal_counts = TerminalCounts([expert_demos])  # `absorbing`: ℓ_abs
-        self.anchor: ReplayBuffer | None = None  # the BC anchor's rows: expert rows, as learner rows
+        self.anchor: ReplayBuffer | None = None  # the BC anchor's: expert rows, as learner rows
         if cfg.learner_obs_norm == "expert":
             self._check_same_spaces("learner_obs_norm: expert")
             rms = self.expert.obs_rms
@@ -204,8 +204,9 @@ class DAILGAN(AdversarialAgent):
             )
 
     def _bc_buffer(self, c: int) -> ReplayBuffer | None:
-        """The anchor's rows (`ppo_bc_weight` or `trpo_bc_weight` > 0): the expert-domain demonstrations cloned in
-        the learner domain as they are, encoded with the learner's state normalization."""
+        """The anchor's rows (`ppo_bc_weight` or `trpo_bc_weight` > 0): the expert-domain
+        demonstrations cloned in the learner domain as they are, encoded with the learner's
+        state normalization."""
         return self.anchor
 
     @property
