@@ -136,9 +136,17 @@ def test_linear_schedule_shrinks_the_trpo_trust_region(demos) -> None:
     assert kls["linear"][-1][1] < 0.5 * min(k for _, k in kls["constant"])
 
 
-@pytest.mark.parametrize("normalize", [False, True])
-def test_checkpoint_resumes_bit_exactly(demos, tmp_path, normalize) -> None:
-    cfg = {**TINY, "normalize_reward": normalize}
+@pytest.mark.parametrize(
+    "extra",
+    [
+        {},
+        {"normalize_reward": True},
+        {"learner": "trpo", "trpo_bc_weight": 0.2},
+    ],
+    ids=["plain", "normalized", "trpo_bc"],
+)
+def test_checkpoint_resumes_bit_exactly(demos, tmp_path, extra) -> None:
+    cfg = {**TINY, **extra}
     straight = GAIL("cartpole", demos["cartpole"], config=cfg, seed=3, verbose=0)
     straight.train(128 * 4)
     resumed = GAIL("cartpole", demos["cartpole"], config=cfg, seed=3, verbose=0)
