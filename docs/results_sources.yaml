@@ -129,3 +129,6 @@
 # Session 17, added by hand: result_files/ch4dh_s17 (Table 4.3 Door → Hammer: TAIL-GAN
 # [1M-freeze50], seeds 0-1) and result_files/s17_spread (single-seed runs: the variance floor
 # feature_spread, and TAIL-GAN with β = 1; docs/results.md "Session 17", not in the tables)
+# Session 18, added by hand: result_files/s18_dapg/1M-dapg0.2_s{1,2,3} (Table 4.3 Door →
+# Hammer: TAIL-GAN [1M-dapg], seeds 1-3); the folder's other runs are single-seed
+# explorations (docs/results.md "Session 18", not in the tables)
