@@ -440,7 +440,6 @@ class AdversarialAgent(PolicyPredictor):
         self.device = resolve_device(c.device)
         torch.manual_seed(seed)
         self._rng = np.random.default_rng(seed)
-        self._step_scale = 1.0  # `lr_schedule`'s factor of TRPO's KL bound (set per iteration)
         self._remaining = 1.0  # the share of the phase still to go (set per iteration)
         self._reward_frozen = False  # `reward_freeze_at` reached in this phase (set per iteration)
         self.tasks = TaskSet(
@@ -924,11 +923,15 @@ class AdversarialAgent(PolicyPredictor):
             *((o, cfg.disc_lr) for o in self.discriminators.optimizers),
         ]
 
+    @property
+    def _step_scale(self) -> float:
+        """`lr_schedule`'s factor of TRPO's KL bound at this point of the phase."""
+        return schedule_factor(self._remaining, self.config.lr_schedule)
+
     def _set_learning_rates(self, remaining: float, phase: str) -> None:
         """Scales every step size for the fraction `remaining` of the phase (`lr_schedule`):
         the optimizers' rates and `_step_scale`, the factor of TRPO's KL bound."""
         self._remaining = remaining
-        self._step_scale = schedule_factor(remaining, self.config.lr_schedule)
         for opt, base in self._optimizers(phase):
             schedule_lr(opt, base, remaining, self.config.lr_schedule)
 
