@@ -257,6 +257,43 @@ def test_trpo_bc_term_holds_a_bc_fit_that_plain_trpo_drifts_from(demos) -> None:
             GAILConfig(**{**base, **bad})
 
 
+def test_trpo_bc_term_mse_form_moves_the_mean_and_leaves_sigma(demos) -> None:
+    """`trpo_bc_form: mse`: the term is −w · mean ‖μ(s) − a‖², so its gradient reaches the
+    mean's parameters and not log σ (DAPG's log-likelihood form reaches both), and it too
+    holds a BC fit that plain TRPO drifts from."""
+    d = demos["pendulum"]
+    obs, act = d[0].obs[:-1], np.clip(d[0].acts, -2, 2)
+    base = {**TINY, "learner": "trpo", "trpo_max_kl": 0.05, "anchor_pretrain_epochs": 40}
+    grads = {}
+    for form in ("log_prob", "mse"):
+        cfg = {**base, "trpo_bc_weight": 1.0, "trpo_bc_form": form}
+        agent = GAIL("pendulum", d, config=cfg, seed=0, verbose=0)
+        term = agent._trpo_demo_objective(0)
+        assert term is not None
+        agent.policy.zero_grad()
+        term().backward()
+        log_std = agent.policy.log_std.grad
+        mean = [p.grad for p in agent.policy.embedding.parameters()]
+        grads[form] = (0.0 if log_std is None else float(log_std.abs().sum()),
+                       sum(float(g.abs().sum()) for g in mean if g is not None))
+    assert grads["log_prob"][0] > 0 and grads["mse"][0] == 0.0, grads
+    assert grads["mse"][1] > 0, grads
+
+    def drift(w: float) -> float:
+        cfg = {**base, "trpo_bc_weight": w, "trpo_bc_form": "mse"}
+        agent = GAIL("pendulum", d, config=cfg, seed=0, verbose=0)
+        agent._pretrain_bc(0)
+        start = float(np.mean((agent.predict(obs, deterministic=True)[0] - act) ** 2))
+        for _ in range(8):
+            agent._iterate(0, "train")
+        end = float(np.mean((agent.predict(obs, deterministic=True)[0] - act) ** 2))
+        return end - start
+
+    assert drift(1.0) < 0.5 * drift(0.0)
+    with pytest.raises(ValueError, match="trpo_bc_form"):
+        GAILConfig(**{**base, "trpo_bc_weight": 1.0, "trpo_bc_form": "l2"})
+
+
 def test_bad_input(demos, tmp_path) -> None:
     with pytest.raises(ValueError, match="learner"):
         GAILConfig(learner="sac")

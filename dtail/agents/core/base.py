@@ -199,6 +199,12 @@ class AdversarialConfig(ConfigDict):
     trpo_bc_schedule: str = "constant"
     """"constant", or "linear": `trpo_bc_weight` decays to 0 over each phase (DAPG decays
     its weight geometrically)."""
+    trpo_bc_form: str = "log_prob"
+    """The form of that term: "log_prob" (DAPG's, w · mean log π(a | s): it pulls the mean
+    to the demonstrated actions and narrows σ around them), or "mse" (−w · mean ‖μ(s) − a‖²
+    over the real action dimensions, the BC loss of `ppo_bc_weight`: it moves the mean only
+    and leaves σ, the exploration, to TRPO). A Discrete task has no mean: "mse" reads as
+    its negative log-likelihood there, the BC loss of that space."""
     obs_norm_epsilon: float = 1e-4
     """Added to the demos' state variance before normalizing."""
     obs_clip: float = 10.0
@@ -220,6 +226,7 @@ class AdversarialConfig(ConfigDict):
         "lr_schedule": LR_SCHEDULES,
         "anchor_pretrain_lr_schedule": LR_SCHEDULES,
         "trpo_bc_schedule": LR_SCHEDULES,
+        "trpo_bc_form": ("log_prob", "mse"),
         "activation": ("tanh", "relu"),
         "learner": ("ppo", "trpo"),
         "selection": callbacks.SELECTIONS,
@@ -765,9 +772,9 @@ class AdversarialAgent(PolicyPredictor):
         )
 
     def _trpo_demo_objective(self, c: int) -> Callable[[], torch.Tensor] | None:
-        """`trpo_bc_weight`'s term for this TRPO step: w · mean log π(a | s) on one draw of
-        `TRPO_BC_ROWS` of task c's BC rows, fixed for the step (its line search compares
-        like with like)."""
+        """`trpo_bc_weight`'s term for this TRPO step, in `trpo_bc_form`: w · mean log π(a | s)
+        or −w · mean ‖μ(s) − a‖² on one draw of `TRPO_BC_ROWS` of task c's BC rows, fixed for
+        the step (its line search compares like with like)."""
         cfg = self.config
         w = cfg.trpo_bc_weight * schedule_factor(self._remaining, cfg.trpo_bc_schedule)
         rows = self._bc_buffer(c)
@@ -776,6 +783,8 @@ class AdversarialAgent(PolicyPredictor):
         d = rows.sample(TRPO_BC_ROWS)
         x, act = tensor(d.obs, self.device), tensor(d.act, self.device)
         mask, pol = self.tasks.masks[c], self.policy
+        if cfg.trpo_bc_form == "mse" and not self.tasks.discrete:
+            return lambda: -w * self._bc_term(pol.head(c)(pol.embedding(x)), d.act, c)
         return lambda: w * pol.log_prob(pol.distribution(x, c, mask), act, mask).mean()
 
     def _extra_policy_loss(self, c: int, phase: str) -> Callable[[], torch.Tensor] | None:
