@@ -258,6 +258,7 @@ class DAILGAN(AdversarialAgent):
                 grad_penalty=cfg.disc_grad_penalty,
                 max_grad_norm=cfg.max_grad_norm,
                 spread=cfg.feature_spread,
+                max_accuracy=cfg.disc_max_accuracy,
             )
         if cfg.absorbing:
             stats["align/absorbing_logit"] = self.terminal_counts.logit()

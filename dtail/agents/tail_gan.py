@@ -228,6 +228,7 @@ class TAILGAN(AdversarialAgent):
                 grad_penalty=cfg.disc_grad_penalty,
                 max_grad_norm=cfg.max_grad_norm,
                 spread=cfg.feature_spread,
+                max_accuracy=cfg.disc_max_accuracy,
             )
         if cfg.target_weight > 0 and cfg.train_networks:
             target_stats = super()._update_discriminator(c, ro)

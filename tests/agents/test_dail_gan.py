@@ -19,7 +19,8 @@ from dtail.agents.core.alignment import (
     sample_aligned_rows,
     variance_floor,
 )
-from dtail.data import ReplayBuffer
+from dtail.agents.core.discriminator import discriminator_step
+from dtail.data import ReplayBuffer, ReplaySample
 
 TINY = dict(
     n_envs=2,
@@ -109,6 +110,46 @@ def test_disc_accuracy_rises_under_its_step() -> None:
     assert accuracy() > 0.9
     for p, q in zip(before, nets.feature.parameters(), strict=True):
         assert torch.equal(p, q)  # D's step leaves F alone
+
+
+def test_balance_rule_skips_a_winning_discriminator() -> None:
+    """`disc_max_accuracy`: once D separates the round's rows better than the bound, D's
+    step and F's adversarial part are skipped (`disc/skipped` 1) and D stays as it is; below
+    the bound (here: a fresh round with the bound at 1) the round trains D as before."""
+    nets = _nets()
+    rng = np.random.default_rng(1)
+    e, a = (*_batch(PENDULUM, 128, rng, 1.0), 0), (*_batch(CARTPOLE, 128, rng, -1.0), 1)
+    for _ in range(30):
+        nets.disc_step(e, a)
+    assert nets.accuracy(e, a) > 0.9
+
+    def rows(x: torch.Tensor, act: torch.Tensor) -> ReplaySample:
+        z, i = np.zeros(len(x), np.float32), np.zeros(len(x), np.int64)
+        return ReplaySample(x.numpy(), act.numpy(), z, x.numpy(), z, i, i, i)
+
+    ex, ag = rows(*e[:2]), rows(*a[:2])
+    keep = np.ones(128, dtype=bool)
+    d_before = [p.detach().clone() for p in nets.disc.parameters()]
+    f_before = [p.detach().clone() for p in nets.feature.parameters()]
+    kw = {"lam": 0.0, "gumbel": None, "grad_penalty": 0.0, "max_grad_norm": None}
+    stats = nets.update(ex, 0, ag, ag, keep, **kw, max_accuracy=0.8)
+    assert stats["disc/skipped"] == 1.0
+    for p, q in zip(d_before, nets.disc.parameters(), strict=True):
+        assert torch.equal(p, q)
+    for p, q in zip(f_before, nets.feature.parameters(), strict=True):
+        assert torch.equal(p, q)  # λ = 0: F's only loss was the skipped BCE
+    stats = nets.update(ex, 0, ag, ag, keep, **kw)
+    assert stats["disc/skipped"] == 0.0
+    assert any(not torch.equal(p, q) for p, q in zip(d_before, nets.disc.parameters(), strict=True))
+    # the core's discriminator step (GAIL, DTAIL-GAN) obeys the same bound
+    disc, opt = nets.disc, nets.optimizers["disc"]
+    f_e, f_a = nets.feature(*e).detach(), nets.feature(*a).detach()
+    before = [p.detach().clone() for p in disc.parameters()]
+    assert discriminator_step(disc, opt, f_e, f_a, max_accuracy=0.8)["disc/skipped"] == 1.0
+    assert all(torch.equal(p, q) for p, q in zip(before, disc.parameters(), strict=True))
+    assert discriminator_step(disc, opt, f_e, f_a)["disc/skipped"] == 0.0
+    with pytest.raises(ValueError, match="disc_max_accuracy must lie in"):
+        DAILGANConfig(disc_max_accuracy=0.3)
 
 
 def test_feature_step_ascends_the_likelihood_and_descends_alignment() -> None:

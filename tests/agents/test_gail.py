@@ -274,8 +274,10 @@ def test_trpo_bc_term_mse_form_moves_the_mean_and_leaves_sigma(demos) -> None:
         term().backward()
         log_std = agent.policy.log_std.grad
         mean = [p.grad for p in agent.policy.embedding.parameters()]
-        grads[form] = (0.0 if log_std is None else float(log_std.abs().sum()),
-                       sum(float(g.abs().sum()) for g in mean if g is not None))
+        grads[form] = (
+            0.0 if log_std is None else float(log_std.abs().sum()),
+            sum(float(g.abs().sum()) for g in mean if g is not None),
+        )
     assert grads["log_prob"][0] > 0 and grads["mse"][0] == 0.0, grads
     assert grads["mse"][1] > 0, grads
 

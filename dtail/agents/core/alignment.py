@@ -488,15 +488,17 @@ class AlignmentNetworks(nn.Module):
         gumbel: torch.Tensor | None,
         max_grad_norm: float | None = None,
         spread: float = 0.0,
+        adversarial: bool = True,
     ) -> dict[str, float]:
         """F descends BCE(D(F(E)), 1) + BCE(D(F(L)), 0) + λ·L_F (L_F on the expert rows
         `f_rows` that have a paired learner state `x_paired`) + μ·(variance floor of the
-        expert's and of the learner's features), μ = `spread`."""
+        expert's and of the learner's features), μ = `spread`; without the BCE part when
+        `adversarial` is False (the balance rule of `update`)."""
         f_e = self.feature(*expert)
         f_a = self.feature(*agent)
         adv = self._adversarial(f_e, f_a)
         l_f, _ = self.alignment_loss(f_e[f_rows], x_paired, gumbel)
-        loss = adv + lam * l_f
+        loss = (adv if adversarial else 0.0) + lam * l_f
         if spread > 0:
             loss = loss + spread * (variance_floor(f_e) + variance_floor(f_a))
         self._step("feature", loss, max_grad_norm)
@@ -513,8 +515,10 @@ class AlignmentNetworks(nn.Module):
         *,
         grad_penalty: float = 0.0,
         max_grad_norm: float | None = None,
+        max_accuracy: float = 1.0,
     ) -> dict[str, float]:
-        """D's BCE step on the (fixed) features: expert → 1, agent → 0."""
+        """D's BCE step on the (fixed) features: expert → 1, agent → 0 (skipped above
+        `max_accuracy`, as `discriminator_step`)."""
         with torch.no_grad():
             f_e, f_a = self.feature(*expert), self.feature(*agent)
         return discriminator_step(
@@ -524,7 +528,19 @@ class AlignmentNetworks(nn.Module):
             f_a,
             max_grad_norm=max_grad_norm,
             grad_penalty=grad_penalty,
+            max_accuracy=max_accuracy,
         )
+
+    def accuracy(
+        self,
+        expert: tuple[torch.Tensor, torch.Tensor, int],
+        agent: tuple[torch.Tensor, torch.Tensor, int],
+    ) -> float:
+        """D's accuracy on these rows: the mean of its expert (ℓ > 0) and agent (ℓ < 0) rates."""
+        with torch.no_grad():
+            le = self.disc(self.feature(*expert)).reshape(-1)
+            la = self.disc(self.feature(*agent)).reshape(-1)
+            return 0.5 * float((le > 0).float().mean() + (la < 0).float().mean())
 
     def generator_step(
         self,
@@ -561,8 +577,11 @@ class AlignmentNetworks(nn.Module):
         grad_penalty: float,
         max_grad_norm: float | None,
         spread: float = 0.0,
+        max_accuracy: float = 1.0,
     ) -> dict[str, float]:
-        """One round of Algorithm 2's network updates: F, then D, then G.
+        """One round of Algorithm 2's network updates: F, then D, then G. When D's accuracy
+        on the round's rows is above `max_accuracy` (`disc_max_accuracy`) D's step and the
+        adversarial part of F's are skipped (G still descends its losses).
 
         Args:
             expert: expert rows (encoded states and actions of `expert_domain`).
@@ -578,10 +597,27 @@ class AlignmentNetworks(nn.Module):
         xp = self._t(paired.obs)
         rows = torch.from_numpy(np.flatnonzero(keep)).to(self.device)
         g = None if gumbel is None else self._t(gumbel)
+        balanced = max_accuracy >= 1.0 or self.accuracy(e, a) <= max_accuracy
         stats = self.feature_step(
-            e, a, xp, rows, lam=lam, gumbel=g, max_grad_norm=max_grad_norm, spread=spread
+            e,
+            a,
+            xp,
+            rows,
+            lam=lam,
+            gumbel=g,
+            max_grad_norm=max_grad_norm,
+            spread=spread,
+            adversarial=balanced,
         )
-        stats.update(self.disc_step(e, a, grad_penalty=grad_penalty, max_grad_norm=max_grad_norm))
+        stats.update(
+            self.disc_step(
+                e,
+                a,
+                grad_penalty=grad_penalty,
+                max_grad_norm=max_grad_norm,
+                max_accuracy=max_accuracy if balanced else -1.0,  # -1: skipped
+            )
+        )
         stats.update(
             self.generator_step(e, xp, rows, lam=lam, gumbel=g, max_grad_norm=max_grad_norm)
         )

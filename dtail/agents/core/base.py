@@ -165,6 +165,13 @@ class AdversarialConfig(ConfigDict):
     """Weight of the gradient penalty ‖∇ℓ‖² on expert inputs (R1), which smooths the reward."""
     disc_batch_size: int = 512
     """Expert and agent samples per discriminator step."""
+    disc_max_accuracy: float = 1.0
+    """A balance rule for the adversarial game: a discriminator step whose batch D already
+    classifies with an accuracy (the mean of its expert and its agent accuracy, before the
+    step) above this is skipped, and so is the adversarial part of the feature extractor's
+    step where an agent has one (DAIL-GAN, TAIL-GAN: F descends D's loss too). A D that
+    separates every pair gives every learner pair a reward near 0, which normalization turns
+    into noise. 1.0 (the default, the thesis): never skipped. In [0.5, 1]."""
     reward_freeze_at: float = 1.0
     """Fraction of each phase's env steps after which the networks of the learned reward
     (D; the agents' own F, G, D_T) stop training, so the policy optimizes a fixed reward for
@@ -294,6 +301,7 @@ class AdversarialConfig(ConfigDict):
         for name in self._nonnegative:
             check(name, lambda v: v >= 0, "be >= 0")
         check("trpo_line_search_shrink", lambda v: 0.0 < v < 1.0, "lie in (0, 1)")
+        check("disc_max_accuracy", lambda v: 0.5 <= v <= 1.0, "lie in [0.5, 1]")
         check("device", is_device_name, f"be one of {DEVICES}")
         check(
             "eval_episodes",
@@ -654,6 +662,7 @@ class AdversarialAgent(PolicyPredictor):
                 np.concatenate(parts),
                 max_grad_norm=cfg.max_grad_norm,
                 grad_penalty=cfg.disc_grad_penalty,
+                max_accuracy=cfg.disc_max_accuracy,
             )
         return stats
 

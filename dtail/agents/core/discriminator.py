@@ -120,6 +120,7 @@ class Discriminators:
         *,
         max_grad_norm: float | None,
         grad_penalty: float,
+        max_accuracy: float = 1.0,
     ) -> dict[str, float]:
         """One training step of D_c (see `discriminator_step`)."""
         return discriminator_step(
@@ -129,6 +130,7 @@ class Discriminators:
             tensor(agent, self.device),
             max_grad_norm=max_grad_norm,
             grad_penalty=grad_penalty,
+            max_accuracy=max_accuracy,
         )
 
     def logits(self, inputs: np.ndarray, c: int) -> np.ndarray:
@@ -160,27 +162,34 @@ def discriminator_step(
     *,
     max_grad_norm: float | None = None,
     grad_penalty: float = 0.0,
+    max_accuracy: float = 1.0,
 ) -> dict[str, float]:
     """One BCE-with-logits step: expert inputs → 1, agent inputs → 0, plus an optional R1
-    gradient penalty `grad_penalty · E‖∇ₓℓ(x_expert)‖²`."""
+    gradient penalty `grad_penalty · E‖∇ₓℓ(x_expert)‖²`. The step is skipped (D unchanged,
+    `disc/skipped` 1) when D's accuracy on the batch is already above `max_accuracy`."""
     if grad_penalty > 0:
         expert = expert.clone().requires_grad_(True)
     logits_e = disc(expert).reshape(-1)
     logits_a = disc(agent).reshape(-1)
+    with torch.no_grad():
+        acc_e = float((logits_e > 0).float().mean())
+        acc_a = float((logits_a < 0).float().mean())
     loss = losses.bce_with_logits(logits_e, torch.ones_like(logits_e)) + losses.bce_with_logits(
         logits_a, torch.zeros_like(logits_a)
     )
-    if grad_penalty > 0:
+    skip = 0.5 * (acc_e + acc_a) > max_accuracy
+    if grad_penalty > 0 and not skip:
         (grad,) = torch.autograd.grad(logits_e.sum(), expert, create_graph=True)
         loss = loss + grad_penalty * grad.pow(2).sum(dim=1).mean()
-    optimizer.zero_grad(set_to_none=True)
-    loss.backward()
-    if max_grad_norm:
-        nn.utils.clip_grad_norm_(disc.parameters(), max_grad_norm)
-    optimizer.step()
-    with torch.no_grad():
-        return {
-            "disc/loss": float(loss),
-            "disc/accuracy_expert": float((logits_e > 0).float().mean()),
-            "disc/accuracy_agent": float((logits_a < 0).float().mean()),
-        }
+    if not skip:
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        if max_grad_norm:
+            nn.utils.clip_grad_norm_(disc.parameters(), max_grad_norm)
+        optimizer.step()
+    return {
+        "disc/loss": float(loss.detach()),
+        "disc/accuracy_expert": acc_e,
+        "disc/accuracy_agent": acc_a,
+        "disc/skipped": float(skip),
+    }
