@@ -132,3 +132,8 @@
 # Session 18, added by hand: result_files/s18_dapg/1M-dapg0.2_s{1,2,3} (Table 4.3 Door →
 # Hammer: TAIL-GAN [1M-dapg], seeds 1-3); the folder's other runs are single-seed
 # explorations (docs/results.md "Session 18", not in the tables)
+# Session 21, added by hand: result_files/ch4ww_nfqi_s15 with result_files/s21/nfqiw5_s{3,4}
+# (Table 4.3 WindowOpen → WindowClose NFQI + TA-TL, 17 actions, seeds 0-4, replacing the
+# session-6 cell; s21/nfqiw3_s{3,4} are the 9-action side of the check) and
+# result_files/s21/door-dapg1-ls2-bal0.75* (Table 3.4 Door → Door (friction 4), DAIL-GAN
+# [door-dapg1-ls2-bal0.75] and its untrained-D control, seeds 0-2)

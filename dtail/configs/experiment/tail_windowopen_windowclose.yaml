@@ -17,13 +17,15 @@ budget:
   ppo_source_timesteps: 300000   # as in dtail_windowopen_windowclose
   ppo_target_timesteps: 300000
   nfqi_source_iterations: 150    # NFQI + TA-TL (one 500-step episode per iteration): seed 0
-  nfqi_target_iterations: 150    # 65 % target success in 332 s (40 + 40: 0 %); docs/baselines.md
-# NFQI + TA-TL on Box(4): 3 levels → the axes set of 9 actions (stand still, ±1 along x, y, z,
-# gripper open / close); Meta-World rewards (0–10 per step) × 0.1
+  nfqi_target_iterations: 150    # 65 % target success in 332 s, 9 actions (40 + 40: 0 %); docs/baselines.md
+# NFQI + TA-TL on Box(4): 5 levels → the axes set of 17 actions (stand still, ±0.5 and ±1 along
+# x, y, z and the gripper); Meta-World rewards (0–10 per step) × 0.1. 5 levels since session 21,
+# by the rule fixed before seeds 3 and 4 ran: target success over seeds 0–4 46.8 ± 37.4 % with
+# 17 actions against 17.4 ± 18.3 % with 9 (3 levels; docs/baselines.md, "Seeds 3 and 4")
 nfqi_tatl:
-  source: {action_levels: 3, reward_scale: 0.1, gamma: 0.99, episodes_per_iteration: 1,
+  source: {action_levels: 5, reward_scale: 0.1, gamma: 0.99, episodes_per_iteration: 1,
            warmup_episodes: 2}
-  target: {action_levels: 3, reward_scale: 0.1, gamma: 0.99, episodes_per_iteration: 1,
+  target: {action_levels: 5, reward_scale: 0.1, gamma: 0.99, episodes_per_iteration: 1,
            warmup_episodes: 0}
   mapping_episodes: 5
 # TAIL-GAN on Meta-World: PPO with GAIL's chapter-5 step settings (as dtail_windowopen_
