@@ -137,3 +137,7 @@
 # session-6 cell; s21/nfqiw3_s{3,4} are the 9-action side of the check) and
 # result_files/s21/door-dapg1-ls2-bal0.75* (Table 3.4 Door → Door (friction 4), DAIL-GAN
 # [door-dapg1-ls2-bal0.75] and its untrained-D control, seeds 0-2)
+# Session 22, added by hand: result_files/s22/spread10_s{0..6} (Table 4.3 Door → Hammer:
+# TAIL-GAN [1M-spread10], F's variance floor μ = 10, seeds 0-6); result_files/s22/beta1_s0
+# (its β = 1 control, one seed) and s22/nfqiw5-300_s* (NFQI + TA-TL at 300 + 300 iterations,
+# docs/baselines.md) are reported in the text, not in the tables
