@@ -23,6 +23,9 @@ One iteration (`NFQI.train`):
    ``optimizer: adam`` (the default) takes Adam minibatch steps, at most ``max_updates``;
    ``optimizer: rprop`` takes one full-batch RPROP step per pass, as Riedmiller did, its
    step sizes adapted afresh in every iteration (the targets change between iterations).
+   The fit starts from the previous Q (``q_init: warm``, the default) or from new random
+   weights and a new optimizer (``q_init: fresh``, as fitted Q-iteration rebuilds its
+   regressor each iteration; the weights depend on the seed and the iteration only).
 
 Observations are standardized with the mean and standard deviation of the data of the first
 fit (then frozen, saved in the checkpoint). Every episode starts with a reset seeded from
@@ -59,6 +62,7 @@ _FORMAT = "dtail.NFQI"
 _MULTI_DIM = ("auto", "grid", "axes")
 _SELECTIONS = ("final", "best_return")
 _OPTIMIZERS = ("adam", "rprop")
+_Q_INITS = ("warm", "fresh")
 
 
 def discretization_problem(space: gym.Space[Any]) -> str | None:
@@ -164,6 +168,11 @@ class NFQIConfig(ConfigDict):
     """How Q is fitted in an iteration: ``adam`` (minibatches of `batch_size`, at most
     `max_updates` steps) or ``rprop`` (Riedmiller's: one full-batch step per epoch, the step
     sizes reset at each iteration)."""
+    q_init: str = "warm"
+    """Where each iteration's fit starts: ``warm`` (from the previous iteration's Q) or
+    ``fresh`` (from new random weights, drawn from the seed and the iteration, and a new
+    optimizer; the targets still come from the previous Q), as fitted Q-iteration rebuilds
+    its regressor every iteration."""
     batch_size: int = 256
     """Transitions per minibatch."""
     epochs: int = 50
@@ -213,6 +222,8 @@ class NFQIConfig(ConfigDict):
             out.append(f"selection must be one of {_SELECTIONS}, got {self.selection!r}")
         if "optimizer" not in skip and self.optimizer not in _OPTIMIZERS:
             out.append(f"optimizer must be one of {_OPTIMIZERS}, got {self.optimizer!r}")
+        if "q_init" not in skip and self.q_init not in _Q_INITS:
+            out.append(f"q_init must be one of {_Q_INITS}, got {self.q_init!r}")
         if "multi_dim" not in skip and self.multi_dim not in _MULTI_DIM:
             out.append(f"multi_dim must be one of {_MULTI_DIM}, got {self.multi_dim!r}")
         for name in (
@@ -462,6 +473,18 @@ class NFQI:
             return torch.optim.Rprop(self.q.parameters(), lr=self.config.lr)
         return torch.optim.Adam(self.q.parameters(), lr=self.config.lr)
 
+    def _reinitialize_q(self) -> None:
+        """New random weights for Q (``q_init: fresh``), a function of the seed and the
+        iteration only, so a resumed run draws the same ones; torch's global generator is
+        left as it was."""
+        draw = np.random.SeedSequence([self.seed, self.iterations]).generate_state(1)[0]
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(int(draw))
+            fresh = build_mlp(
+                self.n_obs, self.config.q_hidden, self.grid.n, activation=self.config.activation
+            )
+        self.q.load_state_dict(fresh.state_dict())
+
     def fit(self) -> dict[str, float]:
         """One fitted-Q step on the whole dataset (module docstring, steps 2–3); returns
         ``{"td_error", "loss"}``."""
@@ -487,7 +510,9 @@ class NFQI:
         loss_fn = nn.SmoothL1Loss() if c.loss == "huber" else nn.MSELoss()
         n, updates, losses = len(y), 0, []
         full_batch = c.optimizer == "rprop"  # one step per epoch, step sizes adapted afresh
-        if full_batch:
+        if c.q_init == "fresh":
+            self._reinitialize_q()
+        if full_batch or c.q_init == "fresh":
             self.optimizer = self._new_optimizer()
         for _ in range(c.epochs):
             if full_batch:

@@ -71,6 +71,8 @@ def test_bad_config_is_refused_by_name() -> None:
         NFQI("pendulum", config={"gama": 0.9})
     with pytest.raises(ValueError, match="optimizer must be one of"):
         NFQIConfig(optimizer="sgd")
+    with pytest.raises(ValueError, match="q_init must be one of"):
+        NFQIConfig(q_init="cold")
 
 
 def test_the_bellman_target_stops_at_termination_not_truncation() -> None:
@@ -169,9 +171,42 @@ def test_rprop_takes_one_full_batch_step_per_epoch_and_lowers_the_loss() -> None
     assert _full_batch_loss(m, q_old) < 0.5 * before
 
 
-@pytest.mark.parametrize("optimizer", ["adam", "rprop"])
-def test_save_load_and_bit_exact_resume(tmp_path, optimizer) -> None:
-    cfg = {**TINY, "optimizer": optimizer}
+def test_fresh_q_init_fits_new_weights_to_the_previous_qs_targets() -> None:
+    """`q_init: fresh`: each fit starts from new random weights (a function of the seed and
+    the iteration) and a new optimizer, while the targets come from the previous Q; the
+    global torch generator is left as it was."""
+    cfg = {**TINY, "q_init": "fresh", "epochs": 100, "max_updates": 200}
+    m = NFQI("cartpole", config=cfg, seed=0)
+    m.collect(4, epsilon=1.0)
+    m.fit()
+    m.iterations = 1
+    q_old = copy.deepcopy(m.q)
+    m._reinitialize_q()
+    drawn = copy.deepcopy(m.q)
+    m._reinitialize_q()
+    assert all(torch.equal(a, b) for a, b in zip(drawn.parameters(), _params(m), strict=True))
+    loss_at_draw = _full_batch_loss(m, q_old)
+    m.q.load_state_dict(q_old.state_dict())
+    first, torch_state = m.optimizer, torch.get_rng_state()
+    m.fit()
+    assert torch.equal(torch.get_rng_state(), torch_state)
+    assert m.optimizer is not first
+    assert m.optimizer.state_dict()["state"][0]["step"] == 200
+    assert _full_batch_loss(m, q_old) < 0.5 * loss_at_draw
+    # a warm fit of the same data from the same previous Q ends elsewhere
+    warm = NFQI("cartpole", config={**cfg, "q_init": "warm"}, seed=0)
+    warm.collect(4, epsilon=1.0)
+    warm.fit()
+    warm.iterations = 1
+    warm.fit()
+    assert not torch.equal(_params(warm)[0], _params(m)[0])
+
+
+@pytest.mark.parametrize(
+    ("optimizer", "q_init"), [("adam", "warm"), ("rprop", "warm"), ("adam", "fresh")]
+)
+def test_save_load_and_bit_exact_resume(tmp_path, optimizer, q_init) -> None:
+    cfg = {**TINY, "optimizer": optimizer, "q_init": q_init}
     m = NFQI("cartpole", config=cfg, seed=3).train(3)
     path = m.save(tmp_path / "nfqi.pt")
     loaded = NFQI.load(path)
