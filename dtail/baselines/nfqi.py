@@ -344,7 +344,7 @@ class NFQI:
             raise ValueError(f"{self.ref.name}: {e}") from e
         torch.manual_seed(seed)
         self._rng = np.random.default_rng(seed)
-        self.q = build_mlp(self.n_obs, c.q_hidden, self.grid.n, activation=c.activation)
+        self.q = self._new_q()
         self.optimizer = self._new_optimizer()
         self.data = _Data(self.n_obs, c.max_dataset)
         self.obs_mean: np.ndarray | None = None
@@ -473,6 +473,11 @@ class NFQI:
             return torch.optim.Rprop(self.q.parameters(), lr=self.config.lr)
         return torch.optim.Adam(self.q.parameters(), lr=self.config.lr)
 
+    def _new_q(self) -> nn.Module:
+        """A Q network of this model's shape, initialized from torch's global generator."""
+        c = self.config
+        return build_mlp(self.n_obs, c.q_hidden, self.grid.n, activation=c.activation)
+
     def _reinitialize_q(self) -> None:
         """New random weights for Q (``q_init: fresh``), a function of the seed and the
         iteration only, so a resumed run draws the same ones; torch's global generator is
@@ -480,9 +485,7 @@ class NFQI:
         draw = np.random.SeedSequence([self.seed, self.iterations]).generate_state(1)[0]
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(int(draw))
-            fresh = build_mlp(
-                self.n_obs, self.config.q_hidden, self.grid.n, activation=self.config.activation
-            )
+            fresh = self._new_q()
         self.q.load_state_dict(fresh.state_dict())
 
     def fit(self) -> dict[str, float]:
