@@ -96,6 +96,17 @@ def _load_saved_expert(path: Path) -> Any | None:
         return None
 
 
+def _saved_expert(*paths: Path) -> tuple[Any, Path] | None:
+    """The first readable expert of `paths` (the run folder's, then the cache's) and its
+    path, or None when none is there."""
+    for path in paths:
+        if path.exists():
+            loaded = _load_saved_expert(path)
+            if loaded is not None:
+                return loaded, path
+    return None
+
+
 def get_demonstrations(
     task: Mapping[str, Any],
     spec: Mapping[str, Any],
@@ -114,8 +125,10 @@ def get_demonstrations(
     Collected demonstrations are cached in `cache_dir` under a name that encodes the task,
     the expert kind, `seed`, `n` and (when not the defaults) the settings they depend on. A
     trained expert is saved in `out_dir` (``expert-<task>-<kind>-seed<seed>[-<hash>].zip``)
-    and loaded from there when the run is repeated (e.g. after the collection failed), not
-    trained again.
+    and a copy in `cache_dir/experts/` under the same name. It is loaded from the run folder
+    when the run is repeated (e.g. after the collection failed), else from the cache (a new
+    run folder, or another `n`), and trained again only when neither has it; so a new run
+    folder over cached demonstrations still has its expert (the PPO rows).
     """
     name, physics = str(task["name"]), task.get("physics") or None
     kind = str(spec.get("kind", "ppo"))
@@ -143,14 +156,15 @@ def get_demonstrations(
     suffix = _settings_suffix(task, spec)
     cache = cache_dir / f"{name}-{kind}-seed{seed}-n{n}{suffix}.npz"
     saved = out_dir / f"expert-{name}-{kind}-seed{seed}{suffix}.zip"
+    kept = cache_dir / "experts" / saved.name
     trained = kind in ("ppo", "trpo", "sac")
     if cache.exists():
         info["cache"] = str(cache)
-        if trained and saved.exists():
-            loaded = _load_saved_expert(saved)
-            if loaded is not None:
-                info["expert"] = loaded
-                info["expert_path"] = str(saved)
+        if trained:
+            found = _saved_expert(saved, kept)
+            if found is not None:
+                info["expert"], path = found
+                info["expert_source"], info["expert_path"] = "loaded", str(path)
         return load_demos(cache), info
     from dtail.experts import collect_demos
 
@@ -168,10 +182,10 @@ def get_demonstrations(
 
         expert = adroit_expert(name, seed=seed, **(spec.get("params") or {}))
     else:
-        from dtail.experts import train_expert
+        from dtail.experts import save_expert, train_expert
 
-        expert = _load_saved_expert(saved) if saved.exists() else None
-        if expert is None:
+        found = _saved_expert(saved, kept)
+        if found is None:
             expert = train_expert(
                 name,
                 algo=kind,
@@ -182,10 +196,11 @@ def get_demonstrations(
                 save_path=saved,
                 progress_bar=True,
             )
-            info["expert_source"] = "trained"
+            save_expert(expert, kept)
+            info["expert_source"], info["expert_path"] = "trained", str(saved)
         else:
-            info["expert_source"] = "loaded"
-        info["expert_path"] = str(saved)
+            (expert, path), info["expert_source"] = found, "loaded"
+            info["expert_path"] = str(path)
     info["expert_seconds"] = time.perf_counter() - t0
     demos = collect_demos(expert, name, n=n, seed=seed, physics=physics, progress=False)
     cache.parent.mkdir(parents=True, exist_ok=True)

@@ -401,6 +401,56 @@ def test_item10_expert_is_loaded_not_retrained_after_collection_failed(
     assert Path(demos["cache"]).name != "cartpole-ppo-seed0-n1.npz"
 
 
+def test_a_new_run_folder_over_cached_demos_loads_the_cached_expert(tmp_path, monkeypatch) -> None:
+    """The trained expert is kept next to the cached demonstrations: a second run folder (or
+    another number of demonstrations) loads it instead of training again or losing the PPO row."""
+    tgt = save_demos(collect("cartpole-continuous", 1, 50), tmp_path / "c.npz")
+
+    def overrides(run: str, n: int) -> list[str]:
+        return [
+            "experiment=dtail_pendulum_cartpole",
+            "source={name: cartpole, physics: null}",
+            f"demos.n_source={n}",
+            "demos.source_expert.kind=ppo",
+            "demos.source_expert.total_timesteps=64",
+            "+demos.source_expert.hyperparams={n_steps: 16, batch_size: 32}",
+            "demos.target_expert.kind=file",
+            f"+demos.target_expert.path={tgt}",
+            f"demos.cache_dir={tmp_path / 'cache'}",
+            "eval.episodes=1",
+            'methods=["PPO"]',
+            f"output_dir={tmp_path / run}",
+        ]
+
+    real_train = dtail.experts.train_expert
+    trained = []
+
+    def train(*args, **kwargs):
+        trained.append(kwargs["save_path"])
+        return real_train(*args, **kwargs)
+
+    monkeypatch.setattr(dtail.experts, "train_expert", train)
+    first = run_dtail_experiment(_compose(overrides("run1", 1)))
+    assert len(trained) == 1 and first["demos"]["source"]["expert_source"] == "trained"
+    kept = tmp_path / "cache" / "experts" / Path(trained[0]).name
+    assert kept.is_file()
+    # the same cached demonstrations, a new run folder: the PPO row is still there
+    second = run_dtail_experiment(_compose(overrides("run2", 1)))
+    assert len(trained) == 1, "the expert was trained again"
+    assert second["demos"]["source"]["expert_path"] == str(kept)
+    assert second["methods"]["PPO"]["source"]["n_episodes"] == 1
+    # another n: new demonstrations, collected by the kept expert
+    third = run_dtail_experiment(_compose(overrides("run3", 2)))
+    assert len(trained) == 1, "the expert was trained again"
+    assert third["demos"]["source"]["expert_source"] == "loaded"
+    assert third["demos"]["source"]["n"] == 2
+    # an unreadable kept copy is said so and trained around, not fatal
+    kept.write_bytes(b"not a zip")
+    fourth = run_dtail_experiment(_compose(overrides("run4", 3)))
+    assert len(trained) == 2 and fourth["demos"]["source"]["expert_source"] == "trained"
+    assert kept.stat().st_size > 100  # replaced by the new expert
+
+
 # -- item 13: the user's umask ---------------------------------------------------------------
 
 
