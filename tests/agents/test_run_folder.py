@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 from controllers import collect
 from hydra import compose, initialize_config_dir
+from omegaconf import DictConfig
 from test_pipeline import tiny_overrides
 
 import dtail.experts
@@ -356,25 +357,32 @@ def test_item4_a_record_of_an_older_dtail_is_adopted_only_if_it_matches(tmp_path
 # -- item 10: the expert of a run whose collection failed ------------------------------------
 
 
+def _ppo_expert_run(tmp_path: Path, target: Path, *, run: str = "run", n: int = 1) -> DictConfig:
+    """A chapter-5 run whose source demonstrations come from a tiny PPO expert (CartPole)
+    and whose target's from `target`, with the PPO row only and the cache in tmp_path."""
+    return _compose(
+        [
+            "experiment=dtail_pendulum_cartpole",
+            "source={name: cartpole, physics: null}",
+            f"demos.n_source={n}",
+            "demos.source_expert.kind=ppo",
+            "demos.source_expert.total_timesteps=64",
+            "+demos.source_expert.hyperparams={n_steps: 16, batch_size: 32}",
+            "demos.target_expert.kind=file",
+            f"+demos.target_expert.path={target}",
+            f"demos.cache_dir={tmp_path / 'cache'}",
+            "eval.episodes=1",
+            'methods=["PPO"]',
+            f"output_dir={tmp_path / run}",
+        ]
+    )
+
+
 def test_item10_expert_is_loaded_not_retrained_after_collection_failed(
     tmp_path, monkeypatch
 ) -> None:
     tgt = save_demos(collect("cartpole-continuous", 1, 50), tmp_path / "c.npz")
-    overrides = [
-        "experiment=dtail_pendulum_cartpole",
-        "source={name: cartpole, physics: null}",
-        "demos.n_source=1",
-        "demos.source_expert.kind=ppo",
-        "demos.source_expert.total_timesteps=64",
-        "+demos.source_expert.hyperparams={n_steps: 16, batch_size: 32}",
-        "demos.target_expert.kind=file",
-        f"+demos.target_expert.path={tgt}",
-        f"demos.cache_dir={tmp_path / 'cache'}",
-        "eval.episodes=1",
-        'methods=["PPO"]',
-        f"output_dir={tmp_path / 'run'}",
-    ]
-    cfg = _compose(overrides)
+    cfg = _ppo_expert_run(tmp_path, tgt)
     real_collect, real_train = dtail.experts.collect_demos, dtail.experts.train_expert
     trained = []
 
@@ -405,23 +413,6 @@ def test_a_new_run_folder_over_cached_demos_loads_the_cached_expert(tmp_path, mo
     """The trained expert is kept next to the cached demonstrations: a second run folder (or
     another number of demonstrations) loads it instead of training again or losing the PPO row."""
     tgt = save_demos(collect("cartpole-continuous", 1, 50), tmp_path / "c.npz")
-
-    def overrides(run: str, n: int) -> list[str]:
-        return [
-            "experiment=dtail_pendulum_cartpole",
-            "source={name: cartpole, physics: null}",
-            f"demos.n_source={n}",
-            "demos.source_expert.kind=ppo",
-            "demos.source_expert.total_timesteps=64",
-            "+demos.source_expert.hyperparams={n_steps: 16, batch_size: 32}",
-            "demos.target_expert.kind=file",
-            f"+demos.target_expert.path={tgt}",
-            f"demos.cache_dir={tmp_path / 'cache'}",
-            "eval.episodes=1",
-            'methods=["PPO"]',
-            f"output_dir={tmp_path / run}",
-        ]
-
     real_train = dtail.experts.train_expert
     trained = []
 
@@ -430,23 +421,23 @@ def test_a_new_run_folder_over_cached_demos_loads_the_cached_expert(tmp_path, mo
         return real_train(*args, **kwargs)
 
     monkeypatch.setattr(dtail.experts, "train_expert", train)
-    first = run_dtail_experiment(_compose(overrides("run1", 1)))
+    first = run_dtail_experiment(_ppo_expert_run(tmp_path, tgt, run="run1", n=1))
     assert len(trained) == 1 and first["demos"]["source"]["expert_source"] == "trained"
     kept = tmp_path / "cache" / "experts" / Path(trained[0]).name
     assert kept.is_file()
     # the same cached demonstrations, a new run folder: the PPO row is still there
-    second = run_dtail_experiment(_compose(overrides("run2", 1)))
+    second = run_dtail_experiment(_ppo_expert_run(tmp_path, tgt, run="run2", n=1))
     assert len(trained) == 1, "the expert was trained again"
     assert second["demos"]["source"]["expert_path"] == str(kept)
     assert second["methods"]["PPO"]["source"]["n_episodes"] == 1
     # another n: new demonstrations, collected by the kept expert
-    third = run_dtail_experiment(_compose(overrides("run3", 2)))
+    third = run_dtail_experiment(_ppo_expert_run(tmp_path, tgt, run="run3", n=2))
     assert len(trained) == 1, "the expert was trained again"
     assert third["demos"]["source"]["expert_source"] == "loaded"
     assert third["demos"]["source"]["n"] == 2
     # an unreadable kept copy is said so and trained around, not fatal
     kept.write_bytes(b"not a zip")
-    fourth = run_dtail_experiment(_compose(overrides("run4", 3)))
+    fourth = run_dtail_experiment(_ppo_expert_run(tmp_path, tgt, run="run4", n=3))
     assert len(trained) == 2 and fourth["demos"]["source"]["expert_source"] == "trained"
     assert kept.stat().st_size > 100  # replaced by the new expert
 
