@@ -51,6 +51,7 @@ __all__ = [
     "buffer_bytes",
     "buffer_from_bytes",
     "checkpoint_error",
+    "checkpoint_format",
     "demos_bytes",
     "demos_from_bytes",
     "read_checkpoint",
@@ -200,6 +201,43 @@ def _read_container(path: Path, data: bytes, *, fmt: str, what: str) -> Any:
             f"{state.get('format_version')!r}: corrupted"
         )
     return state
+
+
+def checkpoint_format(path: str | os.PathLike[str]) -> str:
+    """The format named in the header of the checkpoint at `path` (e.g. ``"dtail.TAILGAN"``),
+    read without loading or verifying the payload (`read_checkpoint` does that).
+
+    Raises:
+        FileNotFoundError: no file at `path`.
+        ValueError: a file without a dtail checkpoint header (an older dtail's, or
+            another program's: an SB3 model zip, say), or a damaged header; named.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no checkpoint at {str(path)!r}")
+    with path.open("rb") as f:
+        head = f.read(len(MAGIC) + 4)
+        if not head.startswith(MAGIC) or len(head) < len(MAGIC) + 4:
+            zipped = head.startswith(_LEGACY_MAGIC)
+            raise ValueError(
+                f"{str(path)!r} has no dtail checkpoint header"
+                + (
+                    ": a zip file, so an SB3 model (dtail.experts.load_expert) or a checkpoint "
+                    "of an older dtail (load it with its class's load and save it again)"
+                    if zipped
+                    else ""
+                )
+            )
+        (n,) = struct.unpack(">I", head[len(MAGIC) :])
+        raw = f.read(n) if n <= _MAX_HEADER else b""
+    try:
+        header = json.loads(raw.decode("ascii"))
+        fmt = header["format"]
+    except (UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError) as e:
+        raise checkpoint_error(path, "dtail", f"its header is damaged ({e})") from e
+    if not isinstance(fmt, str):
+        raise checkpoint_error(path, "dtail", f"its header names the format {fmt!r}")
+    return fmt
 
 
 def read_checkpoint(
