@@ -14,9 +14,9 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "agents"))
 from controllers import collect
 
-from dtail.agents import TAILGAN
+from dtail.agents import DAILGAN, TAILGAN
 from dtail.agents.core.checkpoint import checkpoint_format, write_checkpoint
-from dtail.baselines import NFQI
+from dtail.baselines import BC, NFQI, NFQITATL
 from dtail.eval import evaluate
 from dtail.eval.saved import EvalTarget, eval_targets, evaluate_saved, main
 
@@ -64,6 +64,15 @@ def test_another_env_or_physics_for_one_chosen_task(tail) -> None:
         evaluate_saved(tail, env=S)
     with pytest.raises(ValueError, match=r"task 2: .* 0 \(pendulum\), 1 \(cartpole-continuous\)"):
         evaluate_saved(tail, task=2)
+
+
+def test_each_kind_acts_in_its_own_tasks() -> None:
+    """DAIL-GAN: its learner domain only; BC: its task set; NFQI + TA-TL: the target task."""
+    dail = DAILGAN(S, collect(S, 1, 0), "cartpole", config=TINY, seed=0, verbose=0)
+    assert eval_targets(dail) == [EvalTarget("cartpole", None, 0)]
+    dail.close()
+    assert eval_targets(BC(T, collect(T, 1, 0), seed=0)) == [EvalTarget(T, None, 0)]
+    assert eval_targets(NFQITATL(S, "cartpole", seed=0)) == [EvalTarget("cartpole", None, None)]
 
 
 def test_a_single_task_baseline_and_the_cli(tmp_path, capsys) -> None:
