@@ -146,3 +146,6 @@
 # result_files/s23/lin2M_s{0..6} (TAIL-GAN [2M-spread10-linear], the linear schedule over 2M steps;
 # seeds 0, 4, 5 finished in session 24)
 # Session 24, added by hand: result_files/s24/lin2M_s{7..10} (the same row, fresh seeds 7-10)
+# Session 26, added by hand: result_files/s26/lin_s15 (the same row, seed 15, the entropy
+# check's control) and result_files/s25/ent_s1 with s26/ent_s{15..18} (TAIL-GAN
+# [2M-spread10-linear-ent0.01], TRPO's entropy bonus 0.01)
