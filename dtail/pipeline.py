@@ -199,8 +199,8 @@ def get_demonstrations(
             save_expert(expert, kept)
             info["expert_source"], info["expert_path"] = "trained", str(saved)
         else:
-            (expert, path), info["expert_source"] = found, "loaded"
-            info["expert_path"] = str(path)
+            expert, path = found
+            info["expert_source"], info["expert_path"] = "loaded", str(path)
     info["expert_seconds"] = time.perf_counter() - t0
     demos = collect_demos(expert, name, n=n, seed=seed, physics=physics, progress=False)
     cache.parent.mkdir(parents=True, exist_ok=True)
