@@ -102,6 +102,7 @@ class TAILGAN(AdversarialAgent):
     name = "TAIL-GAN"
     checkpoint_format = "dtail.TAILGAN"
     phase_names = ("train",)
+    acting_tasks = (TARGET,)  # the source's demonstrations only shape the reward
     config: TAILGANConfig
 
     def __init__(

@@ -1,15 +1,16 @@
 """Evaluate a saved agent or baseline: the checkpoint's own tasks, on the held-out
 evaluation seeds of its training seed, as the experiment that wrote it did.
 
-    python -m dtail.eval.saved runs/x/checkpoints/tail.pt             # every task it knows
-    python -m dtail.eval.saved runs/x/checkpoints/tail.pt --task 1 --sampled
+    python -m dtail.eval.saved runs/x/checkpoints/tail.pt             # every task it acts in
+    python -m dtail.eval.saved runs/x/checkpoints/tail.pt --task 0 --sampled
 
 With the defaults (100 deterministic episodes, base seed = the checkpoint's training seed)
 a run's final policy gives the figure its ``result.json`` records for it; ``--sampled`` draws
 the actions from the policy instead of taking its mean (or mode). The checkpoint's kind is
 read from its header (`dtail.agents.core.checkpoint.checkpoint_format`), so any of GAIL,
 DAIL-GAN, TAIL-GAN, DTAIL-GAN, BC, NFQI, NFQI + TA-TL and GAMA-PA loads; each is evaluated on
-the tasks it acts in, with the physics it was trained with (``--env`` / ``--physics`` pick
+the tasks its policy is trained to act in (a TAIL-GAN's target; ``--task`` picks any task of
+its set), with the physics it was trained with (``--env`` / ``--physics`` pick
 another task for a policy of the same spaces).
 """
 
@@ -70,15 +71,18 @@ def load_saved(path: str | os.PathLike[str]) -> Any:
     return getattr(importlib.import_module(module), name).load(path)
 
 
-def eval_targets(model: Any) -> list[EvalTarget]:
-    """The tasks `model` acts in, each with the physics it was trained with: every task of
-    an agent's or BC's task set (a DAIL-GAN's learner domain), the task of an NFQI, the
-    target task of an NFQI + TA-TL, the learner domain of a GAMA-PA."""
+def eval_targets(model: Any, *, acting: bool = True) -> list[EvalTarget]:
+    """The tasks `model` acts in, each with the physics it was trained with: the tasks of
+    an agent's or BC's task set that its policy is trained to act in (`acting_tasks`: a
+    TAIL-GAN's target only; `acting=False`: every task of the set; a DAIL-GAN's set is its
+    learner domain), the task of an NFQI, the target task of an NFQI + TA-TL, the learner
+    domain of a GAMA-PA."""
     from dtail.agents.core.tasks import TaskSet
 
     tasks = getattr(model, "tasks", None)
     if isinstance(tasks, TaskSet):
-        return [_target(slot.ref, slot.index) for slot in tasks]
+        chosen = getattr(model, "acting_tasks", None) if acting else None
+        return [_target(s.ref, s.index) for s in tasks if chosen is None or s.index in chosen]
     for owner in ("target_model", "y_slot"):  # NFQI + TA-TL, GAMA-PA
         if hasattr(model, owner):
             model_or_slot = getattr(model, owner)
@@ -102,8 +106,9 @@ def evaluate_saved(
     seed: int | None = None,
     deterministic: bool = True,
 ) -> list[tuple[EvalTarget, EvalResult]]:
-    """Loads `path` (`load_saved`) and evaluates it (`dtail.eval.evaluate`) on each of its
-    tasks (`eval_targets`), or only on task index `task`.
+    """Loads `path` (`load_saved`) and evaluates it (`dtail.eval.evaluate`) on each task it
+    acts in (`eval_targets`), or only on task index `task` (any task of its set: a
+    TAIL-GAN's source too).
 
     Args:
         path: the checkpoint.
@@ -126,12 +131,13 @@ def evaluate_saved(
     try:
         targets = eval_targets(model)
         if task is not None:
-            if isinstance(task, bool) or not 0 <= task < len(targets):
+            every = eval_targets(model, acting=False)
+            if isinstance(task, bool) or not 0 <= task < len(every):
                 raise ValueError(
                     f"task {task!r}: {str(path)!r} has task(s) "
-                    + ", ".join(f"{i} ({t.env})" for i, t in enumerate(targets))
+                    + ", ".join(f"{i} ({t.env})" for i, t in enumerate(every))
                 )
-            targets = [targets[task]]
+            targets = [every[task]]
         if env is not None or physics is not None:
             if len(targets) != 1:
                 raise ValueError(

@@ -33,13 +33,23 @@ def tail(tmp_path_factory) -> Path:
     return path
 
 
+@pytest.fixture(scope="module")
+def two_task_bc(tmp_path_factory) -> Path:
+    bc = BC(S, collect(S, 1, 0), seed=0)
+    bc.add_task(T, collect(T, 1, 0))
+    return bc.train(1).save(tmp_path_factory.mktemp("bc") / "bc.pt")
+
+
 def _returns(result) -> list[float]:
     return [float(r) for r in result.returns]
 
 
-def test_every_task_on_the_training_seed_as_a_direct_evaluation(tail) -> None:
+def test_each_task_on_the_training_seed_as_a_direct_evaluation(tail) -> None:
+    """By default a TAIL-GAN is evaluated on its target (its policy never acts in the
+    source); `task=` picks either."""
     assert checkpoint_format(tail) == "dtail.TAILGAN"
-    got = evaluate_saved(tail, n_episodes=3)
+    assert [t for t, _ in evaluate_saved(tail, n_episodes=1)] == [EvalTarget(T, None, 1)]
+    got = evaluate_saved(tail, task=0, n_episodes=3) + evaluate_saved(tail, task=1, n_episodes=3)
     assert [t for t, _ in got] == [EvalTarget(S, None, 0), EvalTarget(T, None, 1)]
     agent = TAILGAN.load(tail, verbose=0)
     for target, result in got:
@@ -53,7 +63,7 @@ def test_every_task_on_the_training_seed_as_a_direct_evaluation(tail) -> None:
     assert _returns(sampled) != _returns(got[0][1])  # σ > 0: sampled actions differ
 
 
-def test_another_env_or_physics_for_one_chosen_task(tail) -> None:
+def test_another_env_or_physics_for_one_chosen_task(tail, two_task_bc) -> None:
     ((target, result),) = evaluate_saved(tail, task=1, env=T, n_episodes=2)
     ((_, plain),) = evaluate_saved(tail, task=1, n_episodes=2)
     assert target == EvalTarget(T, None, 1) and _returns(result) == _returns(plain)
@@ -61,17 +71,21 @@ def test_another_env_or_physics_for_one_chosen_task(tail) -> None:
     with pytest.raises(ValueError, match="MuJoCo envs only; 'pendulum'"):
         evaluate_saved(tail, task=0, physics={"body_mass": {"pole": 2.0}}, n_episodes=2)
     with pytest.raises(ValueError, match="choose one with task="):
-        evaluate_saved(tail, env=S)
+        evaluate_saved(two_task_bc, env=S)  # BC acts in both its tasks
     with pytest.raises(ValueError, match=r"task 2: .* 0 \(pendulum\), 1 \(cartpole-continuous\)"):
         evaluate_saved(tail, task=2)
 
 
-def test_each_kind_acts_in_its_own_tasks() -> None:
+def test_each_kind_acts_in_its_own_tasks(two_task_bc) -> None:
     """DAIL-GAN: its learner domain only; BC: its task set; NFQI + TA-TL: the target task."""
     dail = DAILGAN(S, collect(S, 1, 0), "cartpole", config=TINY, seed=0, verbose=0)
     assert eval_targets(dail) == [EvalTarget("cartpole", None, 0)]
     dail.close()
     assert eval_targets(BC(T, collect(T, 1, 0), seed=0)) == [EvalTarget(T, None, 0)]
+    assert [t for t, _ in evaluate_saved(two_task_bc, n_episodes=1)] == [
+        EvalTarget(S, None, 0),
+        EvalTarget(T, None, 1),
+    ]
     assert eval_targets(NFQITATL(S, "cartpole", seed=0)) == [EvalTarget("cartpole", None, None)]
 
 

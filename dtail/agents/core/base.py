@@ -429,6 +429,9 @@ class AdversarialAgent(PolicyPredictor):
     """Whether Discrete action spaces are accepted (categorical policy, one-hot actions)."""
     phase_names: ClassVar[tuple[str, ...]] = ("source", "adapt")
     """The training phases the agent counts env steps, iterations and wall time of."""
+    acting_tasks: ClassVar[tuple[int, ...] | None] = None
+    """The indices of the tasks the policy is trained to act in (what
+    `dtail.eval.saved` evaluates by default); None: every task."""
 
     def __init__(
         self,
