@@ -148,4 +148,5 @@
 # Session 24, added by hand: result_files/s24/lin2M_s{7..10} (the same row, fresh seeds 7-10)
 # Session 26, added by hand: result_files/s26/lin_s15 (the same row, seed 15, the entropy
 # check's control) and result_files/s25/ent_s1 with s26/ent_s{15..18} (TAIL-GAN
-# [2M-spread10-linear-ent0.01], TRPO's entropy bonus 0.01)
+# [2M-spread10-linear-ent0.01], TRPO's entropy bonus 0.01); result_files/s24/lin3M_s{1,7},
+# s25/lin3M_s{11,12} and s26/lin3M_s{13,14} (TAIL-GAN [3M-spread10-linear])
