@@ -85,25 +85,17 @@ def _settings_suffix(task: Mapping[str, Any], spec: Mapping[str, Any]) -> str:
     return "-" + hashlib.sha256(text.encode("utf-8")).hexdigest()[:10]
 
 
-def _load_saved_expert(path: Path) -> Any | None:
-    """The expert this run folder saved at `path`, or None (said so) if it is unreadable."""
-    from dtail.experts import load_expert
-
-    try:
-        return load_expert(path)
-    except (OSError, ValueError) as e:
-        print(f"dtail: not using the saved expert {path}: {e}", file=sys.stderr)
-        return None
-
-
 def _saved_expert(*paths: Path) -> tuple[Any, Path] | None:
     """The first readable expert of `paths` (the run folder's, then the cache's) and its
-    path, or None when none is there."""
+    path, or None when none is there; an unreadable one is said so and skipped."""
+    from dtail.experts import load_expert
+
     for path in paths:
         if path.exists():
-            loaded = _load_saved_expert(path)
-            if loaded is not None:
-                return loaded, path
+            try:
+                return load_expert(path), path
+            except (OSError, ValueError) as e:
+                print(f"dtail: not using the saved expert {path}: {e}", file=sys.stderr)
     return None
 
 

@@ -85,8 +85,7 @@ def eval_targets(model: Any, *, acting: bool = True) -> list[EvalTarget]:
         return [_target(s.ref, s.index) for s in tasks if chosen is None or s.index in chosen]
     for owner in ("target_model", "y_slot"):  # NFQI + TA-TL, GAMA-PA
         if hasattr(model, owner):
-            model_or_slot = getattr(model, owner)
-            return [_target(model_or_slot.ref, None)]
+            return [_target(getattr(model, owner).ref, None)]
     if hasattr(model, "ref"):  # NFQI
         return [_target(model.ref, None)]
     raise TypeError(f"cannot tell which task a {type(model).__name__} acts in")
@@ -129,15 +128,14 @@ def evaluate_saved(
     """
     model = load_saved(path)
     try:
-        targets = eval_targets(model)
+        targets = eval_targets(model, acting=task is None)
         if task is not None:
-            every = eval_targets(model, acting=False)
-            if isinstance(task, bool) or not 0 <= task < len(every):
+            if isinstance(task, bool) or not 0 <= task < len(targets):
                 raise ValueError(
                     f"task {task!r}: {str(path)!r} has task(s) "
-                    + ", ".join(f"{i} ({t.env})" for i, t in enumerate(every))
+                    + ", ".join(f"{i} ({t.env})" for i, t in enumerate(targets))
                 )
-            targets = [every[task]]
+            targets = [targets[task]]
         if env is not None or physics is not None:
             if len(targets) != 1:
                 raise ValueError(
