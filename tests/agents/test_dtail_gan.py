@@ -22,6 +22,11 @@ TINY = dict(
     eval_every=0,
 )
 
+# DTAIL-GAN on TRPO (TAIL-GAN's learner), one generator per task, normalized learned reward
+TRPO = dict(
+    learner="trpo", trpo_cg_iters=5, trpo_critic_epochs=2, task_heads=True, normalize_reward=True
+)
+
 
 @pytest.fixture(scope="module")
 def demos():
@@ -88,8 +93,8 @@ def _state(agent: DTAILGAN) -> dict[str, torch.Tensor]:
 
 @pytest.mark.parametrize(
     "over",
-    [{}, {"distill_weight": 1.0, "task_heads": True, "ppo_bc_weight": 1.0}],
-    ids=["thesis", "distill+heads+bc"],
+    [{}, {"distill_weight": 1.0, "task_heads": True, "ppo_bc_weight": 1.0}, TRPO],
+    ids=["thesis", "distill+heads+bc", "trpo+heads"],
 )
 def test_checkpoint_resumes_bit_exactly(demos, tmp_path, over) -> None:
     straight = make(demos, **over)
@@ -227,6 +232,27 @@ def test_task_heads(demos, tmp_path) -> None:
     loaded = DTAILGAN.load(tmp_path / "h.pt", verbose=0)
     obs = np.zeros((3, 4), np.float32)
     np.testing.assert_array_equal(loaded.predict(obs, task=1)[0], agent.predict(obs, task=1)[0])
+
+
+def test_trpo_trains_each_task_head_inside_its_trust_region(demos) -> None:
+    agent = make(demos, **TRPO, trpo_max_kl=0.005)
+    for _ in range(2):
+        stats = agent._iterate(0, "source")
+        assert 0.0 < stats["trpo/approx_kl"] <= 0.005 + 1e-6, stats["trpo/approx_kl"]
+    agent.adapt(
+        "cartpole-continuous",
+        demos["cartpole-continuous"],
+        schedule=Never(),
+        total_timesteps=64,
+    )
+    start = {k: v.clone() for k, v in agent.generators[1].state_dict().items()}
+    source_head = {k: v.clone() for k, v in agent.generators[0].state_dict().items()}
+    stats = agent._iterate(1, "adapt")
+    assert 0.0 < stats["trpo/approx_kl"] <= 0.005 + 1e-6, stats["trpo/approx_kl"]
+    moved = [k for k, v in agent.generators[1].state_dict().items() if not torch.equal(v, start[k])]
+    assert moved, "TRPO left the target's generator where it was"
+    for k, v in agent.generators[0].state_dict().items():  # the source's G is not the target's
+        assert torch.equal(v, source_head[k]), k
 
 
 def test_bad_input(demos, tmp_path) -> None:
