@@ -31,7 +31,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from dtail._io import atomic_write
 from dtail.data import Demonstrations, from_minari, load_demos, save_demos
-from dtail.eval.tables import ORACLE_SUFFIX
+from dtail.eval.tables import entry_label
 from dtail.run_folder import StageRecord, open_run_folder, resume_flag
 
 __all__ = ["DTAIL_OWNED", "METHOD_RUNNERS", "get_demonstrations", "run_dtail_experiment"]
@@ -358,11 +358,11 @@ def _run_dtail(
 
     # 2. every method, in the order asked
     results: dict[str, Any] = {}
+    variant = str(cfg.get("variant") or "") or None  # a sweep point: rows "<method> [<variant>]"
     for method in methods:
         entry = METHOD_RUNNERS[method](run)
         if entry is not None:
-            label = method + ORACLE_SUFFIX if entry.get("selection") == "oracle" else method
-            results[label] = entry
+            results[entry_label(method, entry, variant)] = entry
 
     # 3. files: result.json, results.md, plots
     main = run.adapted.get(METHOD_DTAIL) or next(iter(run.adapted.values()), None)

@@ -397,9 +397,13 @@ def config_differences(old: Mapping[str, Any], new: Mapping[str, Any]) -> list[s
 
 def _differing(old: Mapping[str, Any], new: Mapping[str, Any]) -> Iterator[tuple[str, Any, Any]]:
     """(key, old value, new value) per key whose value differs, sorted by key (`_ABSENT`
-    for a side without it)."""
+    for a side without it). A label of `EXTEND_LABELS` that is null on one side and absent
+    on the other is no difference: a folder recorded before the job had the label reads as
+    unlabelled."""
     for key in sorted(set(old) | set(new)):
         a, b = old.get(key, _ABSENT), new.get(key, _ABSENT)
+        if key in EXTEND_LABELS and all(v is None or v is _ABSENT for v in (a, b)):
+            continue
         if a != b:
             yield key, a, b
 

@@ -33,9 +33,10 @@ __all__ = [
     "TASK_EXPERIMENTS",
     "TASK_METHODS",
     "THESIS",
+    "base_method",
+    "entry_label",
     "experiment_key",
     "format_value",
-    "protocol_base",
     "table_3_3",
     "table_4_3",
     "thesis_tables",
@@ -156,6 +157,23 @@ def _cell(ours: Value, thesis: float | None, *, what: str, suffix: str = "") -> 
     return text
 
 
+def base_method(label: str) -> str:
+    """The method of a table row's label: the label without `ORACLE_SUFFIX` and without a
+    trailing ``" [<variant>]"`` (a sweep point, e.g. ``"DAIL-GAN [lam=0.1]"``)."""
+    base = label.removesuffix(ORACLE_SUFFIX)
+    if base.endswith("]") and " [" in base:
+        base = base[: base.rindex(" [")]
+    return base
+
+
+def entry_label(method: str, entry: Mapping[str, Any], variant: str | None = None) -> str:
+    """The row name of an entry: ``method``, ``"method [variant]"`` for a sweep point
+    (config key `variant`), then `ORACLE_SUFFIX` when its reported policy was chosen by the
+    true success (DESIGN §4.4)."""
+    label = f"{method} [{variant}]" if variant else method
+    return label + ORACLE_SUFFIX if entry.get("selection") == "oracle" else label
+
+
 def _index_rows(rows: Iterable[Mapping[str, Any]]) -> dict[tuple[str, str], Mapping[str, Any]]:
     indexed: dict[tuple[str, str], Mapping[str, Any]] = {}
     for i, row in enumerate(rows):
@@ -169,9 +187,10 @@ def _index_rows(rows: Iterable[Mapping[str, Any]]) -> dict[tuple[str, str], Mapp
                 f"expected one of {list(EXPERIMENTS)}"
             )
         method = row["method"]
-        if method.removesuffix(ORACLE_SUFFIX) not in METHODS:
+        if base_method(method) not in METHODS:
             raise ValueError(
-                f"thesis_tables: row {i} has method {method!r}; expected one of {list(METHODS)}"
+                f"thesis_tables: row {i} has method {method!r}; expected one of {list(METHODS)} "
+                "(optionally followed by ' [<variant>]')"
             )
         if (experiment, method) in indexed:
             raise ValueError(f"thesis_tables: two rows for ({experiment!r}, {method!r})")
@@ -203,17 +222,17 @@ def thesis_tables(rows: Iterable[Mapping[str, Any]]) -> str:
             "| Method | " + " | ".join(EXPERIMENTS.values()) + " |",
             "|---|" + "---|" * len(EXPERIMENTS),
         ]
-        shown = [m for m in methods if m in THESIS.get(table, {})]
-        for m in methods:
-            for label in (m, m + ORACLE_SUFFIX):
-                if label not in shown and any(k[1] == label for k in indexed):
-                    shown.append(label)
-        shown.sort(key=lambda m: METHODS.index(m.removesuffix(ORACLE_SUFFIX)))
+        shown: list[str] = []
+        for m in methods:  # the table's order; a method's variants sorted after it
+            measured = sorted({k[1] for k in indexed if base_method(k[1]) == m})
+            if m in THESIS.get(table, {}) and m not in measured:
+                shown.append(m)
+            shown += measured
         for method in shown:
             cells = []
             for experiment in EXPERIMENTS:
                 row = indexed.get((experiment, method), {})
-                base = method.removesuffix(ORACLE_SUFFIX).removesuffix(" (thesis)")
+                base = base_method(method).removesuffix(" (thesis)")
                 thesis = THESIS.get(table, {}).get(base, {}).get(experiment)
                 what = f"{experiment} / {method} / {key}"
                 value, suffix = row.get(key), ""
@@ -356,15 +375,6 @@ def _figure_text(value: Figure) -> str:
     return f"{value:g}"
 
 
-def protocol_base(label: str) -> str:
-    """The method of a row label of Tables 3.3 / 4.3: the label without `ORACLE_SUFFIX` and
-    without a trailing ``" [<variant>]"`` (a sweep point, e.g. ``"DAIL-GAN [lam=0.1]"``)."""
-    base = label.removesuffix(ORACLE_SUFFIX)
-    if base.endswith("]") and " [" in base:
-        base = base[: base.rindex(" [")]
-    return base
-
-
 def _protocol_index(
     rows: Iterable[Mapping[str, Any]],
     experiments: Mapping[str, str],
@@ -379,7 +389,7 @@ def _protocol_index(
         experiment, method = str(row["experiment"]), str(row["method"])
         if not experiment:
             raise ValueError(f"table {table}: row {i} has an empty experiment name")
-        if protocol_base(method) not in methods:
+        if base_method(method) not in methods:
             raise ValueError(
                 f"table {table}: row {i} has method {method!r}; expected one of {list(methods)} "
                 "(optionally followed by ' [<variant>]')"
@@ -418,12 +428,12 @@ def _protocol_table(
     ]
     shown: list[str] = []
     for m in methods:  # the table's order; a method's variants sorted after it
-        measured = sorted({k[1] for k in indexed if protocol_base(k[1]) == m})
+        measured = sorted({k[1] for k in indexed if base_method(k[1]) == m})
         if m in thesis and m not in measured:
             shown.append(m)
         shown += measured
     for method in shown:
-        figures = thesis.get(protocol_base(method).removesuffix(" (thesis)"), {})
+        figures = thesis.get(base_method(method).removesuffix(" (thesis)"), {})
         cells = []
         for experiment in experiments:
             row = indexed.get((experiment, method), {})

@@ -177,6 +177,18 @@ def test_oracle_selection_is_named_in_results(tmp_path) -> None:
     assert "DTAIL-GAN [oracle selection]" in (tmp_path / "run" / "results.md").read_text()
 
 
+def test_a_variant_labels_the_rows_and_the_aggregate_keeps_them_apart(tmp_path) -> None:
+    from dtail.eval.aggregate import aggregate
+
+    cfg = compose_tiny(tmp_path, "variant=2M", 'methods=["DTAIL-GAN"]')
+    result = run_dtail_experiment(cfg)
+    assert list(result["methods"]) == ["DTAIL-GAN [2M]"]
+    assert "| DTAIL-GAN [2M] |" in (tmp_path / "run" / "results.md").read_text()
+    tables = aggregate(tmp_path / "run").thesis_tables()
+    assert "| DTAIL-GAN [2M] | 0.0 ± 0.0 [100] |" in tables  # its own row
+    assert "| DTAIL-GAN | — [100] |" in tables  # the preset's row: the thesis figure only
+
+
 def test_unknown_method_is_refused_before_work(tmp_path) -> None:
     cfg = compose_tiny(tmp_path, 'methods=["FOO"]')
     with pytest.raises(SystemExit, match="unknown methods"):

@@ -354,6 +354,20 @@ def test_item4_a_record_of_an_older_dtail_is_adopted_only_if_it_matches(tmp_path
         assert rec.get("x/y") == 2 and rec.get("config")["settings"] == {"agent.lr": 2}
 
 
+def test_a_folder_recorded_before_the_variant_label_resumes_unlabelled(tmp_path) -> None:
+    # the chapter-5 job gained `variant: null` in session 27: a folder recorded without the
+    # key reads as unlabelled, and a label on a plain rerun is still a difference
+    with open_run_folder(tmp_path, job="j", cfg={"agent": {"lr": 1}}, owned=[]):
+        pass
+    with open_run_folder(tmp_path, job="j", cfg={"agent": {"lr": 1}, "variant": None}, owned=[]):
+        pass
+    with (
+        pytest.raises(ConfigMismatch, match=r"variant: \(absent\) → \"2M\""),
+        open_run_folder(tmp_path, job="j", cfg={"agent": {"lr": 1}, "variant": "2M"}, owned=[]),
+    ):
+        pass
+
+
 # -- item 10: the expert of a run whose collection failed ------------------------------------
 
 

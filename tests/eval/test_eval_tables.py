@@ -77,6 +77,24 @@ def test_oracle_rows_are_marked_and_new_rows_shown() -> None:
         thesis_tables([{"experiment": "pendulum_cartpole", "method": "DAgger"}])
 
 
+def test_variant_rows_follow_their_method_with_its_thesis_figure() -> None:
+    text = thesis_tables(
+        [
+            {"experiment": "door_hammer", "method": "DTAIL-GAN", "source_before": 5.0},
+            {"experiment": "door_hammer", "method": "DTAIL-GAN [2M]", "source_before": 0.0},
+            {"experiment": "door_hammer", "method": "DTAIL-GAN [1M-trpo]", "source_before": 40},
+            {"experiment": "door_hammer", "method": "BC [wide]", "source_before": 90.0},
+        ]
+    )
+    t53 = {cells(r)[0]: cells(r)[1:] for r in table(text, "5.3")}
+    assert list(t53) == ["DTAIL-GAN", "DTAIL-GAN [1M-trpo]", "DTAIL-GAN [2M]", "BC [wide]", "PPO"]
+    assert t53["DTAIL-GAN [2M]"] == ["— [100]", "— [94]", "0.0 [87]"]
+    assert t53["BC [wide]"] == ["—", "—", "90.0"]
+    assert "BC" not in t53  # a variant alone does not add its method's row
+    with pytest.raises(ValueError, match=r"method 'DAgger \[x\]'"):
+        thesis_tables([{"experiment": "door_hammer", "method": "DAgger [x]"}])
+
+
 def test_thesis_constants() -> None:
     assert THESIS["5.3"]["DTAIL-GAN"] == {
         "pendulum_cartpole": 100,

@@ -8,6 +8,9 @@ defaults:
 
 job: dtail
 experiment_name: dtail_pendulum_cartpole
+# A sweep point's label (null: none): its rows are "<method> [<variant>]" in result.json,
+# results.md and the aggregate's tables, e.g. variant=2M with budget.source_timesteps=2000000
+variant: null
 source: {name: pendulum, physics: null}
 target: {name: cartpole-continuous, physics: null}
 demos:

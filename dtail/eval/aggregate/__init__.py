@@ -34,7 +34,7 @@ import numpy as np
 from dtail.eval.aggregate.docs import tables_report, update_docs
 from dtail.eval.aggregate.protocols import protocol_rows, protocol_tables
 from dtail.eval.results import read_result
-from dtail.eval.tables import METHODS, experiment_key, thesis_tables
+from dtail.eval.tables import METHODS, base_method, experiment_key, thesis_tables
 
 __all__ = [
     "AggregateResult",
@@ -180,7 +180,7 @@ class AggregateResult:
         rows: list[dict[str, Any]] = []
         for (experiment, method), metrics in self.metrics.items():
             key = experiment_key(experiment)
-            if key is None or method not in METHODS:
+            if key is None or base_method(method) not in METHODS:
                 continue
             source = metrics.get("source_before.success_pct") or metrics.get("source.success_pct")
             row: dict[str, Any] = {"experiment": key, "method": method}

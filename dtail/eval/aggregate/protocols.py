@@ -21,7 +21,7 @@ from dtail.eval.results import read_result
 from dtail.eval.tables import (
     DOMAIN_METHODS,
     TASK_METHODS,
-    protocol_base,
+    base_method,
     table_3_3,
     table_4_3,
 )
@@ -80,7 +80,7 @@ def protocol_rows(folder: str | Path) -> dict[str, list[dict[str, Any]]]:
     rows: dict[str, list[dict[str, Any]]] = {}
     for (protocol, column, method), by_seed in sorted(found.items()):
         names = _TABLES[protocol]
-        if protocol_base(method) not in names:
+        if base_method(method) not in names:
             continue
         runs = [by_seed[s] for s in sorted(by_seed)]
         returns = np.concatenate([np.asarray(r["returns"], dtype=np.float64) for r in runs])

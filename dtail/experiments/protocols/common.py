@@ -17,7 +17,7 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from dtail.eval.tables import ORACLE_SUFFIX
+from dtail.eval.tables import entry_label
 from dtail.run_folder import StageRecord, extend_flag
 
 __all__ = [
@@ -103,14 +103,6 @@ def same_spaces(a: Mapping[str, Any], b: Mapping[str, Any]) -> str | None:
         f"{a['name']}: obs {_describe_space(obs_a)}, act {_describe_space(act_a)}; "
         f"{b['name']}: obs {_describe_space(obs_b)}, act {_describe_space(act_b)}"
     )
-
-
-def entry_label(method: str, entry: Mapping[str, Any], variant: str | None = None) -> str:
-    """The row name of an entry: ``method``, ``"method [variant]"`` for a sweep point
-    (config key `variant`), then `ORACLE_SUFFIX` when its reported policy was chosen by the
-    true success (DESIGN §4.4)."""
-    label = f"{method} [{variant}]" if variant else method
-    return label + ORACLE_SUFFIX if entry.get("selection") == "oracle" else label
 
 
 class ProtocolRun:
