@@ -358,11 +358,11 @@ def _run_dtail(
 
     # 2. every method, in the order asked
     results: dict[str, Any] = {}
-    variant = str(cfg.get("variant") or "") or None  # a sweep point: rows "<method> [<variant>]"
+    variant = cfg.get("variant")  # a sweep point's label: rows "<method> [<variant>]"
     for method in methods:
         entry = METHOD_RUNNERS[method](run)
         if entry is not None:
-            results[entry_label(method, entry, variant)] = entry
+            results[entry_label(method, entry, str(variant) if variant else None)] = entry
 
     # 3. files: result.json, results.md, plots
     main = run.adapted.get(METHOD_DTAIL) or next(iter(run.adapted.values()), None)

@@ -174,6 +174,22 @@ def entry_label(method: str, entry: Mapping[str, Any], variant: str | None = Non
     return label + ORACLE_SUFFIX if entry.get("selection") == "oracle" else label
 
 
+def _shown(
+    indexed: Mapping[tuple[str, str], Mapping[str, Any]],
+    methods: Sequence[str],
+    thesis: Mapping[str, Any],
+) -> list[str]:
+    """The rows of a table: its methods in order, each followed by its measured variants and
+    oracle rows (sorted); a method the thesis has a figure for is shown even unmeasured."""
+    shown: list[str] = []
+    for m in methods:
+        measured = sorted({label for _, label in indexed if base_method(label) == m})
+        if m in thesis and m not in measured:
+            shown.append(m)
+        shown += measured
+    return shown
+
+
 def _index_rows(rows: Iterable[Mapping[str, Any]]) -> dict[tuple[str, str], Mapping[str, Any]]:
     indexed: dict[tuple[str, str], Mapping[str, Any]] = {}
     for i, row in enumerate(rows):
@@ -222,13 +238,7 @@ def thesis_tables(rows: Iterable[Mapping[str, Any]]) -> str:
             "| Method | " + " | ".join(EXPERIMENTS.values()) + " |",
             "|---|" + "---|" * len(EXPERIMENTS),
         ]
-        shown: list[str] = []
-        for m in methods:  # the table's order; a method's variants sorted after it
-            measured = sorted({k[1] for k in indexed if base_method(k[1]) == m})
-            if m in THESIS.get(table, {}) and m not in measured:
-                shown.append(m)
-            shown += measured
-        for method in shown:
+        for method in _shown(indexed, methods, THESIS.get(table, {})):
             cells = []
             for experiment in EXPERIMENTS:
                 row = indexed.get((experiment, method), {})
@@ -426,13 +436,7 @@ def _protocol_table(
         "| Method | " + " | ".join(experiments.values()) + " |",
         "|---|" + "---|" * len(experiments),
     ]
-    shown: list[str] = []
-    for m in methods:  # the table's order; a method's variants sorted after it
-        measured = sorted({k[1] for k in indexed if base_method(k[1]) == m})
-        if m in thesis and m not in measured:
-            shown.append(m)
-        shown += measured
-    for method in shown:
+    for method in _shown(indexed, methods, thesis):
         figures = thesis.get(base_method(method).removesuffix(" (thesis)"), {})
         cells = []
         for experiment in experiments:
