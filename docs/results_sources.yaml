@@ -150,7 +150,7 @@
 # check's control) and result_files/s25/ent_s1 with s26/ent_s{15..18} (TAIL-GAN
 # [2M-spread10-linear-ent0.01], TRPO's entropy bonus 0.01); result_files/s24/lin3M_s{1,7},
 # s25/lin3M_s{11,12} and s26/lin3M_s{13,14} (TAIL-GAN [3M-spread10-linear])
-# Session 27, added by hand: result_files/s27/dtonly_s{9,10} (TAIL-GAN
+# Session 27, added by hand: result_files/s27/dtonly_s{1,9,10} (TAIL-GAN
 # [2M-spread10-linear-DTonly]: that setting with target_weight 1, the target discriminator alone);
 # result_files/s27/ch5dh2M_s{0,1} (stage records only: DTAIL-GAN at 2M + 2M, stopped) and
 # s27/ch5dh_trpo_s* (DTAIL-GAN [1M-trpo]) are reported in the text, not in the tables
