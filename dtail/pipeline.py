@@ -358,11 +358,10 @@ def _run_dtail(
 
     # 2. every method, in the order asked
     results: dict[str, Any] = {}
-    variant = cfg.get("variant")  # a sweep point's label: rows "<method> [<variant>]"
     for method in methods:
         entry = METHOD_RUNNERS[method](run)
-        if entry is not None:
-            results[entry_label(method, entry, str(variant) if variant else None)] = entry
+        if entry is not None:  # a sweep point's rows are "<method> [<variant>]"
+            results[entry_label(method, entry, cfg.get("variant"))] = entry
 
     # 3. files: result.json, results.md, plots
     main = run.adapted.get(METHOD_DTAIL) or next(iter(run.adapted.values()), None)

@@ -166,10 +166,10 @@ def base_method(label: str) -> str:
     return base
 
 
-def entry_label(method: str, entry: Mapping[str, Any], variant: str | None = None) -> str:
+def entry_label(method: str, entry: Mapping[str, Any], variant: object = None) -> str:
     """The row name of an entry: ``method``, ``"method [variant]"`` for a sweep point
-    (config key `variant`), then `ORACLE_SUFFIX` when its reported policy was chosen by the
-    true success (DESIGN §4.4)."""
+    (config key `variant`, as the config holds it; None or empty: no label), then
+    `ORACLE_SUFFIX` when its reported policy was chosen by the true success (DESIGN §4.4)."""
     label = f"{method} [{variant}]" if variant else method
     return label + ORACLE_SUFFIX if entry.get("selection") == "oracle" else label
 
