@@ -673,17 +673,6 @@ def _check_protocol(c: _Checks, job: str) -> None:
     c.integer("torch_threads", optional=True)
     c.integer("bc.epochs", what=" (BC epochs)")
     c.config("bc.config", BCConfig)
-    variant = c.get("variant", None)
-    if variant is not None and (
-        isinstance(variant, bool)
-        or not isinstance(variant, str | int | float)
-        or not str(variant).strip()
-        or any(ch in str(variant) for ch in "[]")
-    ):
-        c.add(
-            "variant must be null or a short label of a sweep point without brackets "
-            f"(e.g. variant=lam=0.1), got {variant!r}"
-        )
     curves = False
     if job == "domain_adaptation":
         from dtail.agents import GAILConfig
@@ -767,6 +756,34 @@ def _check_collect(c: _Checks) -> None:
             )
 
 
+#: The jobs whose rows carry the `variant` label ("<method> [<variant>]").
+_VARIANT_JOBS = ("dtail", *_PROTOCOL_JOBS)
+
+
+def _check_variant(c: _Checks, job: str) -> None:
+    """`variant`: null, or a label without brackets in a job that writes labelled rows;
+    a job that writes none (data_efficiency, continual) refuses a label it would drop."""
+    variant = c.get("variant", None)
+    if variant is None or variant is _MISSING:
+        return
+    if job not in _VARIANT_JOBS:
+        c.add(
+            f"variant={variant} is ignored: the {job} job does not label its rows "
+            f"(only {', '.join(_VARIANT_JOBS)} do); keep the sweep point's runs apart with "
+            "hydra.run.dir=<folder>"
+        )
+    elif (
+        isinstance(variant, bool)
+        or not isinstance(variant, str | int | float)
+        or not str(variant).strip()
+        or any(ch in str(variant) for ch in "[]")
+    ):
+        c.add(
+            "variant must be null or a short label of a sweep point without brackets "
+            f"(e.g. variant=lam=0.1), got {variant!r}"
+        )
+
+
 def config_problems(cfg: DictConfig, *, overrides: Sequence[str] | None = None) -> list[str]:
     """Every problem of `cfg` (see the module docstring); empty when there is none.
     `overrides`: the command line's Hydra overrides, which name the groups the user chose
@@ -792,6 +809,7 @@ def config_problems(cfg: DictConfig, *, overrides: Sequence[str] | None = None) 
         from dtail.experiments.continual import continual_problems
 
         c.problems += continual_problems(cfg)
+    _check_variant(c, str(job))
     try:
         extend = extend_flag(cfg)
     except RunFolderError as e:

@@ -171,6 +171,23 @@ def test_item8_a_group_the_experiment_ignores_is_an_error_naming_it(no_work) -> 
     assert no_work == []
 
 
+def test_a_variant_label_is_checked_where_rows_carry_it_and_refused_where_none_do(no_work) -> None:
+    # the chapter-5 job and the protocols label their rows: a label with brackets is refused
+    for experiment in ("quickstart", "tail_door_hammer"):
+        message = refused(f"experiment={experiment}", "variant='a[b]'")
+        assert "variant must be null or a short label" in message and "'a[b]'" in message
+        assert config_problems(compose_cfg(f"experiment={experiment}", "variant=2M")) == []
+    # data_efficiency and continual write no labelled rows: a label would be dropped
+    for experiment, job in (
+        ("data_efficiency", "data_efficiency"),
+        ("continual_metaworld", "continual"),
+    ):
+        message = refused(f"experiment={experiment}", "variant=2M")
+        assert f"variant=2M is ignored: the {job} job does not label its rows" in message
+        assert "hydra.run.dir" in message
+    assert no_work == []
+
+
 # -- item 11: clear messages -----------------------------------------------------------
 
 
