@@ -334,10 +334,14 @@ def test_extend_continues_the_dail_gan_and_gail_rows(demo_files, tmp_path, capsy
 def test_extend_names_the_settings_whose_schedule_depends_on_the_budget() -> None:
     from dtail.experiments.protocols.common import budget_dependent_settings
 
-    base = ("experiment=tail_door_hammer",)
+    base = ("experiment=tail_windowopen_windowclose",)
     assert (
         budget_dependent_settings(compose_cfg(*base, "methods=[TAIL-GAN]"), TASK_ADAPTATION) == []
     )
+    # Door → Hammer's preset decays its step sizes: a continued row says so
+    assert budget_dependent_settings(
+        compose_cfg("experiment=tail_door_hammer", "methods=[TAIL-GAN]"), TASK_ADAPTATION
+    ) == ["tail_agent.lr_schedule: linear"]
     cfg = compose_cfg(
         *base,
         "methods=[TAIL-GAN,BC]",

@@ -24,7 +24,7 @@ demos:
   source_expert: {kind: adroit}   # AdroitDoorExpert (95 % on door)
   target_expert: {kind: adroit}   # AdroitHammerExpert (100 % on hammer, docs/experts.md)
 budget:
-  tail_timesteps: 1000000
+  tail_timesteps: 2000000        # TAIL-GAN's settings below (docs/results.md, session 29)
   ppo_source_timesteps: 1000000  # as in dtail_door_hammer
   ppo_target_timesteps: 500000
   nfqi_source_iterations: 30     # NFQI + TA-TL; not measured on Adroit
@@ -33,3 +33,9 @@ budget:
 nfqi_tatl:
   source: {action_levels: 3, reward_scale: 0.1}
   target: {action_levels: 3, reward_scale: 0.1}
+# TAIL-GAN (ours) on Door → Hammer: TRPO's step sizes decayed linearly to 0 over the 2M
+# steps, F's variance floor μ = 10 and a smaller initial σ (log σ −1.0; TRPO barely moves
+# it): 100 % hammer success on fresh seeds 19–23 (docs/results.md, sessions 28–29), against
+# 56.6 % at 1M constant steps. The literal preset and the controls keep their settings
+# (the controls read tail_agent: they get these too).
+tail_agent: {lr_schedule: linear, feature_spread: 10.0, log_std_init: -1.0}
