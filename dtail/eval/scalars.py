@@ -70,7 +70,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("logdir", help="a folder of event files, e.g. <run>/tensorboard/tail")
     parser.add_argument("tags", nargs="*", help="scalar tags; none: list them")
     parser.add_argument("--bin", type=int, default=100_000, help="bin width in env steps")
-    args = parser.parse_args(argv)
+    args = parser.parse_intermixed_args(argv)  # --bin anywhere, as the docstring shows
     if not args.tags:
         print("\n".join(scalar_tags(args.logdir)))
         return

@@ -30,6 +30,12 @@ def test_bin_means_match_a_direct_computation(logdir):
 def test_cli_prints_the_means(logdir, capsys):
     main([str(logdir), "train/disc/loss", "--bin", "100"])
     assert capsys.readouterr().out.strip() == "train/disc/loss 45 / 145 / 220"
+    # the order the module docstring shows: the option between the log and the tags
+    main([str(logdir), "--bin", "100", "train/disc/loss", "eval/success"])
+    assert capsys.readouterr().out.splitlines() == [
+        "train/disc/loss 45 / 145 / 220",
+        "eval/success 0.5",
+    ]
 
 
 def test_bad_input_is_named(logdir, tmp_path):
