@@ -37,5 +37,6 @@ nfqi_tatl:
 # steps, F's variance floor μ = 10 and a smaller initial σ (log σ −1.0; TRPO barely moves
 # it): 100 % hammer success on fresh seeds 19–23 (docs/results.md, sessions 28–29), against
 # 56.6 % at 1M constant steps. TAIL-GAN (literal) keeps the thesis's settings (at this
-# budget); the two controls are tail_agent with nothing trained, so they get these too.
+# budget); the two controls are tail_agent with its networks of the reward left untrained,
+# so they get these too.
 tail_agent: {lr_schedule: linear, feature_spread: 10.0, log_std_init: -1.0}
