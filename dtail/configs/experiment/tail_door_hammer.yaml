@@ -35,8 +35,7 @@ nfqi_tatl:
   target: {action_levels: 3, reward_scale: 0.1}
 # TAIL-GAN (ours) on Door → Hammer: TRPO's step sizes decayed linearly to 0 over the 2M
 # steps, F's variance floor μ = 10 and a smaller initial σ (log σ −1.0; TRPO barely moves
-# it): 100 % hammer success on fresh seeds 19–23 and 98 / 19 / 100 % on seeds 0–2
-# (docs/results.md, sessions 28–29), against 56.6 % at 1M constant steps. TAIL-GAN
-# (literal) keeps the thesis's settings (at this budget); the two controls are tail_agent
-# with its networks of the reward left untrained, so they get these too.
+# it); what each gets: docs/results.md, sessions 28–29. TAIL-GAN (literal) keeps the
+# thesis's settings (at this budget); the two controls are tail_agent with its networks of
+# the reward left untrained, so they get these too.
 tail_agent: {lr_schedule: linear, feature_spread: 10.0, log_std_init: -1.0}
