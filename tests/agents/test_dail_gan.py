@@ -4,6 +4,8 @@ into a Discrete learner domain (CartPole, Acrobot), bit-exact resume and bad inp
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 import torch
@@ -14,6 +16,7 @@ from dtail import rewards
 from dtail.agents import DAILGAN, GAIL, DAILGANConfig
 from dtail.agents.core.alignment import (
     AlignmentNetworks,
+    CollapseWatch,
     DomainSpec,
     aligned_steps,
     sample_aligned_rows,
@@ -190,6 +193,59 @@ def test_variance_floor_keeps_f_from_collapsing_under_the_alignment_loss() -> No
     assert stds[1.0] > 10 * stds[0.0] and stds[1.0] > start  # the floor holds them apart
     with pytest.raises(ValueError, match="feature_spread must be >= 0"):
         DAILGANConfig.from_dict({"feature_spread": -1.0})
+
+
+def test_collapse_watch_warns_once_after_a_streak_of_collapsed_updates() -> None:
+    """Collapsed: a tiny feature std *and* D at chance, `updates` times in a row; a healthy
+    update resets the streak, and it warns once."""
+    chance = 2 * np.log(2)
+    dead = {"align/feature_std": 0.001, "disc/loss": chance + 0.001}
+    watch = CollapseWatch(updates=3)
+    for stats in (dead, dead, {"align/feature_std": 0.1, "disc/loss": chance}, dead, dead):
+        watch.observe(stats)  # the healthy third update restarts the count: no warning yet
+    with pytest.warns(RuntimeWarning, match="collapsed.*feature_spread"):
+        watch.observe(dead)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for _ in range(5):
+            watch.observe(dead)  # once only
+        separating = CollapseWatch(updates=3)  # small features that D still tells apart
+        for _ in range(5):
+            separating.observe({"align/feature_std": 0.001, "disc/loss": 0.5})
+
+
+def test_update_warns_when_f_has_collapsed() -> None:
+    """Through `AlignmentNetworks.update`: F's output scaled to ~0 and D's to 0 (D's BCE exactly
+    2 ln 2) with a zero step size, so every round is collapsed; the same networks unscaled
+    (features' std ≈ 0.1 at init) do not warn."""
+    rng = np.random.default_rng(4)
+    e, a = _batch(PENDULUM, 64, rng), _batch(CARTPOLE, 64, rng)
+
+    def rows(x: torch.Tensor, act: torch.Tensor) -> ReplaySample:
+        z, i = np.zeros(len(x), np.float32), np.zeros(len(x), np.int64)
+        return ReplaySample(x.numpy(), act.numpy(), z, x.numpy(), z, i, i, i)
+
+    ex, ag, keep = rows(*e), rows(*a), np.ones(64, dtype=bool)
+    kw = {"lam": 1.0, "gumbel": None, "grad_penalty": 0.0, "max_grad_norm": None}
+    runs = {}
+    for collapsed in (False, True):
+        torch.manual_seed(0)
+        nets = AlignmentNetworks([PENDULUM, CARTPOLE], learner=1, size="low", inputs="pad", lr=0.0)
+        if collapsed:
+            with torch.no_grad():
+                out = [m for m in nets.feature.modules() if isinstance(m, torch.nn.Linear)][-1]
+                out.weight.mul_(1e-4)
+                last = [m for m in nets.disc.modules() if isinstance(m, torch.nn.Linear)][-1]
+                last.weight.zero_()
+                last.bias.zero_()
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            for _ in range(nets.collapse.updates):
+                stats = nets.update(ex, 0, ag, ag, keep, **kw)
+        runs[collapsed] = ([str(w.message) for w in caught], stats)
+    assert runs[False][0] == [] and runs[False][1]["align/feature_std"] > 0.05
+    assert len(runs[True][0]) == 1 and "feature_spread" in runs[True][0][0]
+    assert runs[True][1]["disc/loss"] == pytest.approx(2 * np.log(2), abs=1e-6)
 
 
 def test_alignment_loss_falls_under_the_generator_step() -> None:

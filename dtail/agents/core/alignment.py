@@ -25,6 +25,8 @@ reads like the one-hot rollout actions, so L_F's gradient reaches G.
 
 from __future__ import annotations
 
+import math
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -47,6 +49,7 @@ __all__ = [
     "SIZES",
     "AlignmentConfig",
     "AlignmentNetworks",
+    "CollapseWatch",
     "DomainSpec",
     "FeatureExtractor",
     "Generator",
@@ -236,6 +239,42 @@ def variance_floor(features: torch.Tensor) -> torch.Tensor:
     return torch.relu(1.0 - std).mean()
 
 
+class CollapseWatch:
+    """Warns, once, when F has collapsed: for `updates` network updates in a row its
+    features' mean per-feature std (`align/feature_std`) stayed below `std` while D's BCE
+    (`disc/loss`) stayed within `tol` of 2 ln 2, chance. L_F is minimized by a constant F;
+    there D sees one point for expert and learner, and the alignment's reward is a constant
+    that teaches π nothing. Measured: DAIL-GAN at λ 1 on Pendulum → Acrobot and on Hammer →
+    Hammer (mass 1) (std 0.001, docs/results.md "Session 30"), TAIL-GAN on Door → Hammer
+    (session 17); freshly initialized features have a std of about 0.1. What it warns is
+    not state: a resumed run counts from 0."""
+
+    def __init__(self, *, std: float = 0.01, tol: float = 0.01, updates: int = 50) -> None:
+        self.std, self.tol, self.updates = std, tol, updates
+        self.streak = 0
+        self.warned = False
+
+    def observe(self, stats: Mapping[str, float]) -> None:
+        """Counts one update from its stats; warns (`RuntimeWarning`) when the streak of
+        collapsed updates reaches `updates`."""
+        collapsed = (
+            stats["align/feature_std"] < self.std
+            and abs(stats["disc/loss"] - 2.0 * math.log(2.0)) < self.tol
+        )
+        self.streak = self.streak + 1 if collapsed else 0
+        if self.streak >= self.updates and not self.warned:
+            self.warned = True
+            warnings.warn(
+                f"F's features have collapsed: for {self.updates} updates their mean "
+                f"per-feature std stayed below {self.std} (now "
+                f"{stats['align/feature_std']:.2g}) and D's loss at 2 ln 2, so D cannot tell "
+                "expert from learner and the learned reward is a constant. Lower `lam` or "
+                "set `feature_spread` > 0 (docs/agents.md)",
+                RuntimeWarning,
+                stacklevel=2,
+            )
+
+
 def gumbel_noise(rng: np.random.Generator, n: int, k: int) -> np.ndarray:
     """(n, k) float32 Gumbel(0, 1) samples (G's relaxed one-hot for Discrete actions)."""
     u = rng.random((n, k)).clip(1e-12, 1.0 - 1e-7)
@@ -397,6 +436,9 @@ class AlignmentNetworks(nn.Module):
         inputs: "pad" or "per_domain" (see `FeatureExtractor`).
         lr: Adam learning rate of F, G and D.
         tau: Gumbel-softmax temperature of G (Discrete learner actions).
+
+    `update` feeds each round's stats to `collapse` (a `CollapseWatch`), which warns once
+    if F's features collapse to a constant.
     """
 
     def __init__(
@@ -433,6 +475,7 @@ class AlignmentNetworks(nn.Module):
             "disc": adam(self.disc.parameters(), lr=lr),
             "generator": adam(self.generator.parameters(), lr=lr),
         }
+        self.collapse = CollapseWatch()
 
     @property
     def device(self) -> torch.device:
@@ -621,6 +664,7 @@ class AlignmentNetworks(nn.Module):
         stats.update(
             self.generator_step(e, xp, rows, lam=lam, gumbel=g, max_grad_norm=max_grad_norm)
         )
+        self.collapse.observe(stats)
         return stats
 
     # -- checkpoints --------------------------------------------------------------------------
