@@ -199,9 +199,9 @@ def test_collapse_watch_warns_once_after_a_streak_of_collapsed_updates() -> None
     """Collapsed: a tiny feature std *and* D at chance, `updates` times in a row; a healthy
     update resets the streak, and it warns once."""
     chance = 2 * np.log(2)
-    dead = {"align/feature_std": 0.001, "disc/loss": chance + 0.001}
+    dead = {"align/feature_std": 0.001, "align/feature_adv": chance + 0.001}
     watch = CollapseWatch(updates=3)
-    for stats in (dead, dead, {"align/feature_std": 0.1, "disc/loss": chance}, dead, dead):
+    for stats in (dead, dead, {"align/feature_std": 0.1, "align/feature_adv": chance}, dead, dead):
         watch.observe(stats)  # the healthy third update restarts the count: no warning yet
     with pytest.warns(RuntimeWarning, match="collapsed.*feature_spread"):
         watch.observe(dead)
@@ -211,13 +211,13 @@ def test_collapse_watch_warns_once_after_a_streak_of_collapsed_updates() -> None
             watch.observe(dead)  # once only
         separating = CollapseWatch(updates=3)  # small features that D still tells apart
         for _ in range(5):
-            separating.observe({"align/feature_std": 0.001, "disc/loss": 0.5})
+            separating.observe({"align/feature_std": 0.001, "align/feature_adv": 0.5})
 
 
 def test_update_warns_when_f_has_collapsed() -> None:
-    """Through `AlignmentNetworks.update`: F's output scaled to ~0 and D's to 0 (D's BCE exactly
-    2 ln 2) with a zero step size, so every round is collapsed; the same networks unscaled
-    (features' std ≈ 0.1 at init) do not warn."""
+    """Through `AlignmentNetworks.update`: F's output scaled to ~0 and D's to 0 (D's BCE on
+    F's features exactly 2 ln 2) with a zero step size, so every round is collapsed; the
+    same networks unscaled (features' std ≈ 0.1 at init) do not warn."""
     rng = np.random.default_rng(4)
     e, a = _batch(PENDULUM, 64, rng), _batch(CARTPOLE, 64, rng)
 
@@ -245,7 +245,7 @@ def test_update_warns_when_f_has_collapsed() -> None:
         runs[collapsed] = ([str(w.message) for w in caught], stats)
     assert runs[False][0] == [] and runs[False][1]["align/feature_std"] > 0.05
     assert len(runs[True][0]) == 1 and "feature_spread" in runs[True][0][0]
-    assert runs[True][1]["disc/loss"] == pytest.approx(2 * np.log(2), abs=1e-6)
+    assert runs[True][1]["align/feature_adv"] == pytest.approx(2 * np.log(2), abs=1e-6)
 
 
 def test_alignment_loss_falls_under_the_generator_step() -> None:

@@ -241,13 +241,14 @@ def variance_floor(features: torch.Tensor) -> torch.Tensor:
 
 class CollapseWatch:
     """Warns, once, when F has collapsed: for `updates` network updates in a row its
-    features' mean per-feature std (`align/feature_std`) stayed below `std` while D's BCE
-    (`disc/loss`) stayed within `tol` of 2 ln 2, chance. L_F is minimized by a constant F;
-    there D sees one point for expert and learner, and the alignment's reward is a constant
-    that teaches π nothing. Measured: DAIL-GAN at λ 1 on Pendulum → Acrobot and on Hammer →
-    Hammer (mass 1) (std 0.001, docs/results.md "Session 30"), TAIL-GAN on Door → Hammer
-    (session 17); freshly initialized features have a std of about 0.1. What it warns is
-    not state: a resumed run counts from 0."""
+    features' mean per-feature std (`align/feature_std`) stayed below `std` while D's BCE on
+    them (`align/feature_adv`, without R1's penalty) stayed within `tol` of 2 ln 2, chance.
+    L_F is minimized by a constant F; there D sees one point for expert and learner, and the
+    alignment's reward is a constant that teaches π nothing. Seen here: TAIL-GAN on Door →
+    Hammer (std 0.001, docs/results.md "Session 17"), DAIL-GAN at λ 1 on Pendulum → Acrobot
+    (docs/agents.md) and on Hammer → Hammer (mass 1) (std 0.001, docs/results.md "Session
+    30"); freshly initialized features have a std of about 0.1. The streak is not saved in
+    checkpoints: a resumed run counts from 0."""
 
     def __init__(self, *, std: float = 0.01, tol: float = 0.01, updates: int = 50) -> None:
         self.std, self.tol, self.updates = std, tol, updates
@@ -259,7 +260,7 @@ class CollapseWatch:
         collapsed updates reaches `updates`."""
         collapsed = (
             stats["align/feature_std"] < self.std
-            and abs(stats["disc/loss"] - 2.0 * math.log(2.0)) < self.tol
+            and abs(stats["align/feature_adv"] - 2.0 * math.log(2.0)) < self.tol
         )
         self.streak = self.streak + 1 if collapsed else 0
         if self.streak >= self.updates and not self.warned:
