@@ -52,6 +52,12 @@ def _batch(spec: DomainSpec, n: int, rng: np.random.Generator, shift: float = 0.
     return x, a
 
 
+def _rows(x: torch.Tensor, act: torch.Tensor) -> ReplaySample:
+    """States and actions as replay rows (the other fields zero), for `AlignmentNetworks.update`."""
+    z, i = np.zeros(len(x), np.float32), np.zeros(len(x), np.int64)
+    return ReplaySample(x.numpy(), act.numpy(), z, x.numpy(), z, i, i, i)
+
+
 def _nets(inputs: str = "pad", size: str = "low", seed: int = 0) -> AlignmentNetworks:
     torch.manual_seed(seed)
     return AlignmentNetworks(
@@ -126,11 +132,7 @@ def test_balance_rule_skips_a_winning_discriminator() -> None:
         nets.disc_step(e, a)
     assert nets.accuracy(e, a) > 0.9
 
-    def rows(x: torch.Tensor, act: torch.Tensor) -> ReplaySample:
-        z, i = np.zeros(len(x), np.float32), np.zeros(len(x), np.int64)
-        return ReplaySample(x.numpy(), act.numpy(), z, x.numpy(), z, i, i, i)
-
-    ex, ag = rows(*e[:2]), rows(*a[:2])
+    ex, ag = _rows(*e[:2]), _rows(*a[:2])
     keep = np.ones(128, dtype=bool)
     d_before = [p.detach().clone() for p in nets.disc.parameters()]
     f_before = [p.detach().clone() for p in nets.feature.parameters()]
@@ -221,11 +223,7 @@ def test_update_warns_when_f_has_collapsed() -> None:
     rng = np.random.default_rng(4)
     e, a = _batch(PENDULUM, 64, rng), _batch(CARTPOLE, 64, rng)
 
-    def rows(x: torch.Tensor, act: torch.Tensor) -> ReplaySample:
-        z, i = np.zeros(len(x), np.float32), np.zeros(len(x), np.int64)
-        return ReplaySample(x.numpy(), act.numpy(), z, x.numpy(), z, i, i, i)
-
-    ex, ag, keep = rows(*e), rows(*a), np.ones(64, dtype=bool)
+    ex, ag, keep = _rows(*e), _rows(*a), np.ones(64, dtype=bool)
     kw = {"lam": 1.0, "gumbel": None, "grad_penalty": 0.0, "max_grad_norm": None}
     runs = {}
     for collapsed in (False, True):
