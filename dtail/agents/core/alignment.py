@@ -268,9 +268,9 @@ class CollapseWatch:
             warnings.warn(
                 f"F's features have collapsed: for {self.updates} updates their mean "
                 f"per-feature std stayed below {self.std} (now "
-                f"{stats['align/feature_std']:.2g}) and D's loss at 2 ln 2, so D cannot tell "
-                "expert from learner and the learned reward is a constant. Lower `lam` or "
-                "set `feature_spread` > 0 (docs/agents.md)",
+                f"{stats['align/feature_std']:.2g}) and D's BCE on them at 2 ln 2, so D "
+                "cannot tell expert from learner and the alignment's reward is a constant. "
+                "Lower `lam` or set `feature_spread` > 0 (docs/agents.md)",
                 RuntimeWarning,
                 stacklevel=2,
             )
