@@ -58,10 +58,12 @@ def _rows(x: torch.Tensor, act: torch.Tensor) -> ReplaySample:
     return ReplaySample(x.numpy(), act.numpy(), z, x.numpy(), z, i, i, i)
 
 
-def _nets(inputs: str = "pad", size: str = "low", seed: int = 0) -> AlignmentNetworks:
+def _nets(
+    inputs: str = "pad", size: str = "low", seed: int = 0, lr: float = 1e-2
+) -> AlignmentNetworks:
     torch.manual_seed(seed)
     return AlignmentNetworks(
-        [PENDULUM, CARTPOLE], learner=1, size=size, inputs=inputs, lr=1e-2, tau=0.5
+        [PENDULUM, CARTPOLE], learner=1, size=size, inputs=inputs, lr=lr, tau=0.5
     )
 
 
@@ -222,20 +224,16 @@ def test_update_warns_when_f_has_collapsed() -> None:
     same networks unscaled (features' std ≈ 0.1 at init) do not warn."""
     rng = np.random.default_rng(4)
     e, a = _batch(PENDULUM, 64, rng), _batch(CARTPOLE, 64, rng)
-
     ex, ag, keep = _rows(*e), _rows(*a), np.ones(64, dtype=bool)
     kw = {"lam": 1.0, "gumbel": None, "grad_penalty": 0.0, "max_grad_norm": None}
     runs = {}
     for collapsed in (False, True):
-        torch.manual_seed(0)
-        nets = AlignmentNetworks([PENDULUM, CARTPOLE], learner=1, size="low", inputs="pad", lr=0.0)
+        nets = _nets(lr=0.0)
         if collapsed:
-            with torch.no_grad():
-                out = [m for m in nets.feature.modules() if isinstance(m, torch.nn.Linear)][-1]
-                out.weight.mul_(1e-4)
-                last = [m for m in nets.disc.modules() if isinstance(m, torch.nn.Linear)][-1]
-                last.weight.zero_()
-                last.bias.zero_()
+            with torch.no_grad():  # the output layers: F's trunk's and D's last Linear
+                nets.feature.trunk[-1].weight.mul_(1e-4)
+                nets.disc[-1].weight.zero_()
+                nets.disc[-1].bias.zero_()
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             for _ in range(nets.collapse.updates):

@@ -73,6 +73,8 @@ SIZES: dict[str, dict[str, tuple[int, ...]]] = {
 INPUTS = ("pad", "per_domain")
 PAIRINGS = ("normalized", "cut")
 ABSORBING_VALUES = ("counts", "hold")
+_CHANCE_BCE = 2.0 * math.log(2.0)
+"""BCE(ℓ, 1) + BCE(ℓ, 0) at ℓ = 0: a discriminator's loss when it cannot tell the two apart."""
 
 
 @dataclass(frozen=True)
@@ -260,7 +262,7 @@ class CollapseWatch:
         collapsed updates reaches `updates`."""
         collapsed = (
             stats["align/feature_std"] < self.std
-            and abs(stats["align/feature_adv"] - 2.0 * math.log(2.0)) < self.tol
+            and abs(stats["align/feature_adv"] - _CHANCE_BCE) < self.tol
         )
         self.streak = self.streak + 1 if collapsed else 0
         if self.streak >= self.updates and not self.warned:
