@@ -8,7 +8,8 @@ them (`aligned_batch`). It prints the run's own D on F's features of those rows 
 mean ± std of its logits on each side), F's mean per-feature std on each side, and the
 held-out accuracy of a fresh 64-64 tanh classifier (no gradient penalty, Adam 1e-3, 2000
 steps of 256 rows, inputs standardized; half the rows to fit, half to score) on F's
-features, on the raw (s, a) rows, on s alone and on a alone. A fresh classifier that
+features, on the raw (s, a) rows, on s alone and on a alone (the raw ones only where both
+domains have the same spaces, as Table 3.4's shifts). A fresh classifier that
 separates F's features where the run's D does not points at D's training; one that
 cannot points at F. One thread, seed 0; about 15 s per checkpoint (here, beside two
 trainings).
@@ -78,14 +79,18 @@ def probe(path: str, rows: int) -> None:
         f"learner {l_a.mean():.3f} ± {l_a.std():.3f}"
     )
     print(f"  F's per-feature std: expert {f_e.std(0).mean():.2f}, learner {f_a.std(0).mean():.2f}")
-    raw_e = torch.cat([t(e.obs), t(e.act)], 1)
-    raw_a = torch.cat([t(a.obs), t(a.act)], 1)
-    for name, pos, neg in (
-        ("F's features", f_e, f_a),
-        ("raw (s, a)", raw_e, raw_a),
-        ("s alone", t(e.obs), t(a.obs)),
-        ("a alone", t(e.act), t(a.act)),
-    ):
+    sides = [("F's features", f_e, f_a)]
+    if e.obs.shape[1] == a.obs.shape[1] and e.act.shape[1] == a.act.shape[1]:
+        raw_e = torch.cat([t(e.obs), t(e.act)], 1)
+        raw_a = torch.cat([t(a.obs), t(a.act)], 1)
+        sides += [
+            ("raw (s, a)", raw_e, raw_a),
+            ("s alone", t(e.obs), t(a.obs)),
+            ("a alone", t(e.act), t(a.act)),
+        ]
+    else:
+        print("  (the domains' spaces differ: no probe on the raw rows)")
+    for name, pos, neg in sides:
         print(f"  a fresh D on {name}: held-out accuracy {fresh_accuracy(pos, neg):.3f}")
 
 

@@ -512,3 +512,35 @@ def test_learner_obs_norm_expert_reads_learner_states_like_the_demonstrations(
         DAILGANConfig(learner_obs_norm="demos")
     with pytest.raises(ValueError, match=r"learner_obs_norm: expert .*needs the same spaces"):
         DAILGAN("pendulum", demos["pendulum"], "cartpole", config={"learner_obs_norm": "expert"})
+
+
+def test_feature_probe_script_reads_a_saved_agent(demos, tmp_path, capsys) -> None:
+    """benchmarks/feature_probe.py: its fresh classifier separates separable rows and not
+    identical ones, and it probes a saved DAIL-GAN (spaces that differ: F's features only)."""
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).parents[2] / "benchmarks" / "feature_probe.py"
+    spec = importlib.util.spec_from_file_location("feature_probe", script)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    g = torch.Generator().manual_seed(0)
+    x, y = torch.randn(1000, 3, generator=g), torch.randn(1000, 3, generator=g)
+    assert mod.fresh_accuracy(x + 2.0, y, steps=300) > 0.9
+    assert 0.4 < mod.fresh_accuracy(x, y, steps=300) < 0.6
+    agent = DAILGAN("pendulum", demos["pendulum"], "cartpole", config=TINY, seed=0)
+    agent.train(128 * 2)
+    agent.save(tmp_path / "d.pt")
+    argv = sys.argv
+    sys.argv = ["feature_probe.py", str(tmp_path / "d.pt"), "--rows", "256"]
+    try:
+        mod.main()
+    finally:
+        sys.argv = argv
+    out = capsys.readouterr().out.splitlines()
+    assert out[1].startswith("  the run's D: accuracy") and "learner" in out[1]
+    assert out[2].startswith("  F's per-feature std")
+    assert "spaces differ" in out[3] and out[4].startswith("  a fresh D on F's features")
+    assert len(out) == 5
