@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import torch
 from acrobot_controller import collect_acrobot
+from benchmark_scripts import load_script, run_main
 from controllers import collect
 
 from dtail import rewards
@@ -517,15 +518,7 @@ def test_learner_obs_norm_expert_reads_learner_states_like_the_demonstrations(
 def test_feature_probe_script_reads_a_saved_agent(demos, tmp_path, capsys) -> None:
     """benchmarks/feature_probe.py: its fresh classifier separates separable rows and not
     identical ones, and it probes a saved DAIL-GAN (spaces that differ: F's features only)."""
-    import importlib.util
-    import sys
-    from pathlib import Path
-
-    script = Path(__file__).parents[2] / "benchmarks" / "feature_probe.py"
-    spec = importlib.util.spec_from_file_location("feature_probe", script)
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_script("feature_probe")
     g = torch.Generator().manual_seed(0)
     x, y = torch.randn(1000, 3, generator=g), torch.randn(1000, 3, generator=g)
     assert mod.fresh_accuracy(x + 2.0, y, steps=300) > 0.9
@@ -533,12 +526,7 @@ def test_feature_probe_script_reads_a_saved_agent(demos, tmp_path, capsys) -> No
     agent = DAILGAN("pendulum", demos["pendulum"], "cartpole", config=TINY, seed=0)
     agent.train(128 * 2)
     agent.save(tmp_path / "d.pt")
-    argv = sys.argv
-    sys.argv = ["feature_probe.py", str(tmp_path / "d.pt"), "--rows", "256"]
-    try:
-        mod.main()
-    finally:
-        sys.argv = argv
+    run_main(mod, str(tmp_path / "d.pt"), "--rows", "256")
     out = capsys.readouterr().out.splitlines()
     assert out[1].startswith("  the run's D: accuracy") and "learner" in out[1]
     assert out[2].startswith("  F's per-feature std")

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from benchmark_scripts import load_script, run_main
 from controllers import collect
 
 from dtail import rewards
@@ -252,27 +253,14 @@ def test_reward_freeze_stops_every_reward_network_but_not_the_policy(demos) -> N
 
 def test_reward_parts_script_scores_demos_and_rollouts(demos, tmp_path, capsys) -> None:
     """benchmarks/tail_reward_parts.py: the β-mix of the two parts, on a saved checkpoint."""
-    import importlib.util
-    import sys
-    from pathlib import Path
-
-    script = Path(__file__).parents[2] / "benchmarks" / "tail_reward_parts.py"
-    spec = importlib.util.spec_from_file_location("tail_reward_parts", script)
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_script("tail_reward_parts")
     agent = _agent(demos, target_weight=0.25)
     agent.train(128 * 2)
     e = agent.target.buffer.sample(64)
     parts = mod.reward_parts(agent, e.obs, e.act)
     assert parts["mix"] == pytest.approx(0.75 * parts["r_align"] + 0.25 * parts["r_target"], 1e-5)
     agent.save(tmp_path / "t.pt")
-    argv = sys.argv
-    sys.argv = ["tail_reward_parts.py", str(tmp_path / "t.pt"), "--rollouts", "1"]
-    try:
-        mod.main()
-    finally:
-        sys.argv = argv
+    run_main(mod, str(tmp_path / "t.pt"), "--rollouts", "1")
     out = capsys.readouterr().out.splitlines()
     assert out[0].startswith("target demonstrations") and "r_target" in out[0]
     assert out[1].startswith("policy rollout 0") and "success" in out[1]
