@@ -23,6 +23,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from dtail.agents import DAILGAN
 from dtail.agents.core.alignment import DomainSpec, aligned_batch
 from dtail.eval.saved import load_saved
 
@@ -53,8 +54,8 @@ def fresh_accuracy(pos: torch.Tensor, neg: torch.Tensor, *, steps: int = 2000) -
 def probe(path: str, rows: int) -> None:
     """Print the probe's lines for the DAIL-GAN checkpoint at `path`."""
     agent = load_saved(path)
-    if not hasattr(agent, "alignment") or not hasattr(agent, "expert"):
-        raise SystemExit(f"{path}: not a DAIL-GAN checkpoint")
+    if not isinstance(agent, DAILGAN):
+        raise SystemExit(f"{path}: a {type(agent).__name__} checkpoint, not a DAIL-GAN one")
     e, a, *_ = aligned_batch(
         agent.expert.buffer,
         agent._replays[0],
@@ -69,10 +70,11 @@ def probe(path: str, rows: int) -> None:
         return torch.as_tensor(np.asarray(x), dtype=torch.float32)
 
     nets = agent.alignment
+    expert, learner = (t(e.obs), t(e.act), 0), (t(a.obs), t(a.act), nets.learner)
     with torch.no_grad():
-        f_e, f_a = nets.feature(t(e.obs), t(e.act), 0), nets.feature(t(a.obs), t(a.act), 1)
+        f_e, f_a = nets.feature(*expert), nets.feature(*learner)
         l_e, l_a = nets.disc(f_e).reshape(-1), nets.disc(f_a).reshape(-1)
-    acc = 0.5 * float((l_e > 0).float().mean() + (l_a < 0).float().mean())
+    acc = nets.accuracy(expert, learner)
     print(path)
     print(
         f"  the run's D: accuracy {acc:.3f}; logits expert {l_e.mean():.3f} ± {l_e.std():.3f}, "

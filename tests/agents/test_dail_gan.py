@@ -517,7 +517,8 @@ def test_learner_obs_norm_expert_reads_learner_states_like_the_demonstrations(
 
 def test_feature_probe_script_reads_a_saved_agent(demos, tmp_path, capsys) -> None:
     """benchmarks/feature_probe.py: its fresh classifier separates separable rows and not
-    identical ones, and it probes a saved DAIL-GAN (spaces that differ: F's features only)."""
+    identical ones, it probes a saved DAIL-GAN (spaces that differ: F's features only), and
+    it refuses another agent's checkpoint by name."""
     mod = load_script("feature_probe")
     g = torch.Generator().manual_seed(0)
     x, y = torch.randn(1000, 3, generator=g), torch.randn(1000, 3, generator=g)
@@ -532,3 +533,6 @@ def test_feature_probe_script_reads_a_saved_agent(demos, tmp_path, capsys) -> No
     assert out[2].startswith("  F's per-feature std")
     assert "spaces differ" in out[3] and out[4].startswith("  a fresh D on F's features")
     assert len(out) == 5
+    GAIL("cartpole", demos["cartpole"], config=TINY, seed=0, verbose=0).save(tmp_path / "g.pt")
+    with pytest.raises(SystemExit, match="a GAIL checkpoint, not a DAIL-GAN one"):
+        run_main(mod, str(tmp_path / "g.pt"))
