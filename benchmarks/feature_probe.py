@@ -25,6 +25,7 @@ from torch import nn
 
 from dtail.agents import DAILGAN
 from dtail.agents.core.alignment import DomainSpec, aligned_batch
+from dtail.agents.core.networks import build_mlp
 from dtail.eval.saved import load_saved
 
 
@@ -37,9 +38,7 @@ def fresh_accuracy(pos: torch.Tensor, neg: torch.Tensor, *, steps: int = 2000) -
     order = torch.randperm(2 * n)
     fit, score = order[:n], order[n:]
     x = (x - x[fit].mean(0)) / (x[fit].std(0) + 1e-6)
-    net = nn.Sequential(
-        nn.Linear(x.shape[1], 64), nn.Tanh(), nn.Linear(64, 64), nn.Tanh(), nn.Linear(64, 1)
-    )
+    net = build_mlp(x.shape[1], (64, 64), 1)
     opt = torch.optim.Adam(net.parameters(), 1e-3)
     for _ in range(steps):
         b = fit[torch.randint(len(fit), (256,))]
