@@ -17,8 +17,9 @@ With ``--env-workers 0 1`` DTAIL-GAN is measured once per value: k worker proces
 share of the envs while the main process steps the rest (`AdversarialConfig.env_workers`),
 and SB3 is measured twice: with its default `DummyVecEnv` (one process) and with
 `SubprocVecEnv` (one process per env, SB3's only multi-process option), each ratio
-printed. "env stepping" is then the main process's own share plus its wait for the
-workers.
+printed. Each process rolls out its own envs for the whole rollout (the policy's forward
+included), so "env stepping" is then the main process's own envs, and its wait for the
+workers is in the rollout's rest.
 """
 
 from __future__ import annotations
@@ -60,6 +61,10 @@ def _demos(task: str) -> Any:
     return collect_demos(scripted_expert(task), task, n=5, seed=10_000, progress=False)
 
 
+ENV_PART = "env stepping (this process's envs)"
+FORWARD_PART = "rollout's rest (policy forward, encoding, the wait for workers)"
+
+
 class _Timers:
     def __init__(self) -> None:
         self.t: dict[str, float] = defaultdict(float)
@@ -82,15 +87,16 @@ def profile_dtail(
     task: str, demos: Any, steps: int, workers: int = 0
 ) -> tuple[dict[str, float], float]:
     from dtail.agents import DTAILGAN
-    from dtail.agents.core import base
+    from dtail.agents.core import base, rollout
 
     config = {**SETTINGS, "gamma": GAMMA[task], "env_workers": workers}
     agent = DTAILGAN(task, demos, config=config, seed=0, verbose=0)
     timers = _Timers()
-    pool = agent._env_pool(0)
-    timers.wrap(pool, "step", "env stepping")
-    timers.wrap(pool, "reset", "env stepping")
-    timers.wrap(agent.policy, "act", "policy forward (rollout)")
+    patched = [(rollout, "step_envs"), (rollout, "reset_envs"), (base, "collect_rollout")]
+    originals = [getattr(m, n) for m, n in patched]
+    timers.wrap(rollout, "step_envs", ENV_PART)
+    timers.wrap(rollout, "reset_envs", ENV_PART)
+    timers.wrap(base, "collect_rollout", "rollout")
     timers.wrap(agent, "_update_discriminator", "discriminator update")
     timers.wrap(agent, "_learned_reward", "learned reward")
     orig_gae = base.gae
@@ -106,8 +112,11 @@ def profile_dtail(
         done += SETTINGS["n_envs"] * SETTINGS["n_steps"]
     total = time.perf_counter() - t0
     base.gae = orig_gae
+    for (module, name), fn in zip(patched, originals, strict=True):
+        setattr(module, name, fn)
     parts = dict(timers.t)
-    parts["other (Python glue, buffers, encoding)"] = total - sum(parts.values())
+    parts[FORWARD_PART] = parts.pop("rollout") - parts[ENV_PART]
+    parts["other (Python glue, buffers)"] = total - sum(parts.values())
     agent.close()
     scale = 10_000 / done
     return {k: v * scale for k, v in parts.items()}, done / total
@@ -192,7 +201,7 @@ def main() -> None:
                 f"(median of {args.repeats})"
             )
             for k, v in sorted(med.items(), key=lambda kv: -kv[1]):
-                print(f"  {k:<40} {v:7.2f} s  {100 * v / total:5.1f} %")
+                print(f"  {k:<64} {v:7.2f} s  {100 * v / total:5.1f} %")
         median = {k: statistics.median(v) for k, v in rates.items()}
         print(f"\n{task}: env steps / s (median; runs)")
         for who, runs in rates.items():

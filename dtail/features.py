@@ -85,6 +85,10 @@ class FeatureLayout:
             [(s.obs_dim, s.act_dim, s.discrete) for s in specs], include_action
         )
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickled as the specs it was built from (an env worker rebuilds it)."""
+        return (_layout, (self.tasks, self.include_action))
+
     @property
     def width(self) -> int:
         """Width of one built input row."""
@@ -107,6 +111,11 @@ class FeatureLayout:
 
     def __repr__(self) -> str:
         return f"FeatureLayout(tasks={list(self.tasks)}, include_action={self.include_action})"
+
+
+def _layout(tasks: Sequence[TaskSpec], include_action: bool) -> FeatureLayout:
+    """`FeatureLayout.__reduce__`'s rebuild."""
+    return FeatureLayout(tasks, include_action=include_action)
 
 
 def build_inputs(

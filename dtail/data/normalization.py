@@ -88,5 +88,13 @@ class RunningMeanStd:
             raise ValueError(f"state has shape {tuple(state['shape'])}, expected {self.shape}")
         self._core.set_state(list(state["mean"]), list(state["var"]), float(state["count"]))
 
+    def __getstate__(self) -> dict[str, Any]:
+        return self.state_dict()
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Unpickling (an env worker's copy): the same statistics, bit for bit."""
+        self.__init__(tuple(state["shape"]))  # type: ignore[misc]
+        self.load_state_dict(state)
+
     def __repr__(self) -> str:
         return f"RunningMeanStd(shape={self.shape}, count={self.count:g})"

@@ -1,5 +1,5 @@
-"""Env pools: worker processes step the same envs as this process does, bit for bit;
-`env_workers` in the agents' config; failures named."""
+"""Env pools: worker processes step the same envs as this process does, bit for bit, and
+roll out the same rollouts; `env_workers` in the agents' config; failures named."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ from controllers import collect
 
 from dtail.agents import GAIL, GAILConfig
 from dtail.agents.core.envpool import ProcessEnvPool, SerialEnvPool, make_env_pool
+from dtail.agents.core.rollout import Actor, collect_rollout
 from dtail.agents.core.tasks import TaskRef
 
 TINY = dict(n_envs=3, n_steps=64, n_epochs=2, batch_size=64, disc_batch_size=64, eval_every=0)
@@ -59,6 +60,46 @@ def test_workers_step_the_same_envs_bit_for_bit() -> None:
     assert not procs._procs  # closed
 
 
+def test_rollouts_in_workers_equal_the_serial_one() -> None:
+    # Pendulum truncates at 200 of the 210 steps: episode endings and truncated values in
+    # every chunk (3 envs: chunks of 1 on 2 workers)
+    agent = GAIL("pendulum", collect("pendulum", 2, 0), config=TINY, seed=0, verbose=0)
+    policy, n_steps = agent.policy, 210
+    actor = Actor(
+        encode=agent.tasks.encoder(0),
+        act=functools.partial(policy.act_with, c=0, mask=agent.tasks.masks[0]),
+        value=functools.partial(policy.value, c=0),
+        to_env_action=agent.tasks[0].env_action_map(),
+    )
+    noise = policy.noise(np.random.default_rng(1), (n_steps, 3))
+    factory = functools.partial(TaskRef("pendulum").make, seed=None)
+    rollouts = []
+    for workers in (0, 2):
+        pool = make_env_pool(factory, 3, workers=workers, name="pendulum")
+        try:
+            rollouts.append(
+                collect_rollout(pool, actor, reset_seeds=[7, 8, 9], n_steps=n_steps, noise=noise)
+            )
+        finally:
+            pool.close()
+    serial, procs = rollouts
+    _equal(vars(serial), vars(procs))
+    assert len(serial.episode_returns) == 3 and serial.truncated_value[199].all()
+    assert serial.actions.shape == (n_steps, 3, 1)
+    with pytest.raises(ValueError, match="expected 3 reset seeds and noise of shape"):
+        collect_rollout(pool, actor, reset_seeds=[7, 8], n_steps=n_steps, noise=noise)
+
+
+def _echo(envs, x):
+    return x, len(envs)
+
+
+def _fails_in_a_worker(envs, x):
+    if multiprocessing.parent_process() is not None:
+        raise RuntimeError(f"chunk {x} failed")
+    return x
+
+
 def test_agent_trains_the_same_with_env_workers() -> None:
     demos = collect("cartpole", 3, 0)
     params = []
@@ -95,5 +136,10 @@ def test_failures_are_named() -> None:
     try:
         with pytest.raises(ValueError, match="expected 2 values"):
             pool.reset([1, 2, 3])
+        with pytest.raises(ValueError, match=r"expected 2 argument tuples \(one per chunk\)"):
+            pool.run(_fails_in_a_worker, [(0,)])
+        assert pool.run(_echo, [(0,), (1,)]) == [(0, 1), (1, 1)]  # one env per chunk
+        with pytest.raises(RuntimeError, match=r"(?s)worker 1:.*chunk 1 failed"):
+            pool.run(_fails_in_a_worker, [(0,), (1,)])
     finally:
         pool.close()

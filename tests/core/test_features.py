@@ -3,6 +3,8 @@ the module's own memory."""
 
 from __future__ import annotations
 
+import pickle
+
 import numpy as np
 import pytest
 import torch
@@ -71,6 +73,16 @@ def test_from_spaces() -> None:
     assert spec == TaskSpec(4, 2, True)
     with pytest.raises(TypeError):
         TaskSpec.from_spaces(gym.spaces.Discrete(3), gym.spaces.Discrete(2))
+
+
+def test_layout_pickles() -> None:
+    layout = FeatureLayout([TaskSpec(3, 1, False), TaskSpec(5, 2, False)], include_action=False)
+    copy = pickle.loads(pickle.dumps(layout))
+    assert copy.tasks == layout.tasks and not copy.include_action
+    obs = np.random.default_rng(0).standard_normal((4, 5)).astype(np.float32)
+    np.testing.assert_array_equal(
+        build_inputs(obs, task=1, layout=copy), build_inputs(obs, task=1, layout=layout)
+    )
 
 
 def test_build_inputs_errors() -> None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pickle
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -49,6 +51,11 @@ def test_normalize_clip_shapes_and_state() -> None:
     other.load_state_dict(rms.state_dict())
     np.testing.assert_array_equal(other.mean, rms.mean)
     assert other.count == rms.count
+    # pickled (what an env worker receives): the same statistics, bit for bit
+    copy = pickle.loads(pickle.dumps(rms))
+    assert copy.shape == rms.shape and copy.count == rms.count
+    np.testing.assert_array_equal(copy.var, rms.var)
+    np.testing.assert_array_equal(copy.normalize(x), z)
 
 
 def test_bad_input() -> None:

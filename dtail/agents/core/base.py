@@ -19,6 +19,7 @@ checkpoints that resume bit-exactly and `predict` live here.
 
 from __future__ import annotations
 
+import copy
 import functools
 import numbers
 import os
@@ -57,7 +58,7 @@ from dtail.agents.core.learners import (
     trpo_update,
 )
 from dtail.agents.core.policy import Policy, PolicyPredictor
-from dtail.agents.core.rollout import Rollout, collect_rollout, with_absorbing
+from dtail.agents.core.rollout import Actor, Rollout, collect_rollout, with_absorbing
 from dtail.agents.core.tasks import TaskSet, TaskSlot
 from dtail.data import Demonstrations, ReplayBuffer
 from dtail.eval.seeds import CURVE_BASE_SEED_OFFSET, EVAL_SEEDS_PER_RUN
@@ -113,9 +114,10 @@ class AdversarialConfig(ConfigDict):
     n_envs: int = 8
     """Parallel envs per task."""
     env_workers: int = 0
-    """Worker processes that step a share of each task's `n_envs` envs while this process
-    steps the rest (0: this process steps them all). The rollouts are the same either way;
-    on free cores, workers shorten the env time of Python-heavy envs (Meta-World, Adroit;
+    """Worker processes that each roll out a share of each task's `n_envs` envs for the
+    whole rollout (the policy's forward included) while this process rolls out the rest
+    (0: this process steps them all). The rollouts are the same either way; on free cores,
+    workers shorten the env time of Python-heavy envs (Meta-World, Adroit;
     docs/benchmarks.md). Training only: evaluation episodes run in this process. A script
     using them needs the ``if __name__ == "__main__":`` guard (the workers start with
     forkserver)."""
@@ -626,15 +628,23 @@ class AdversarialAgent(PolicyPredictor):
     def _roll_out(self, c: int) -> Rollout:
         """1. π in task c's envs; the rollout also goes into D's replay of agent pairs."""
         slot = self.tasks[c]
-        mask = self.tasks.masks[c]
+        pool = self._env_pool(c)
+        n_steps = self.config.n_steps or slot.horizon
+        policy = self.policy
+        if len(pool.bounds) > 1 and policy.log_std.device.type != "cpu":
+            policy = copy.deepcopy(policy).cpu()  # the workers run the forward on the CPU
+        actor = Actor(
+            encode=self.tasks.encoder(c),
+            act=functools.partial(policy.act_with, c=c, mask=self.tasks.masks[c]),
+            value=functools.partial(policy.value, c=c),
+            to_env_action=slot.env_action_map(),
+        )
         ro = collect_rollout(
-            self._env_pool(c),
+            pool,
+            actor,
             reset_seeds=self._reset_seeds(),
-            n_steps=self.config.n_steps or slot.horizon,
-            encode=lambda raw: self._encode(raw, c),
-            act=lambda x: self.policy.act(x, c, mask, self._rng),
-            value=lambda x: self.policy.value(x, c),
-            to_env_action=slot.env_actions,
+            n_steps=n_steps,
+            noise=self.policy.noise(self._rng, (n_steps, pool.n)),
         )
         x, a = ro.flat("inputs"), ro.flat("actions")
         replay = self._agent_replay(c, len(x))

@@ -8,12 +8,16 @@ bit for bit: the workers change the speed, never the numbers.
 
 A pool steps every env once per call and resets an env whose episode ended (unseeded, as
 ``env.reset()``), returning the reset observation in its place, the episode's last
-observation where it was truncated, and the final step's ``info["is_success"]``.
+observation where it was truncated, and the final step's ``info["is_success"]``. `run`
+hands each process its own chunk of envs and a function to run on them: a whole rollout
+(`dtail.agents.core.rollout`), so that the processes step their envs for a rollout's every
+step without waiting for each other.
 """
 
 from __future__ import annotations
 
 import contextlib
+import itertools
 import multiprocessing as mp
 import pickle
 import time
@@ -26,7 +30,15 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-__all__ = ["EnvPool", "PoolStep", "ProcessEnvPool", "SerialEnvPool", "make_env_pool"]
+__all__ = [
+    "EnvPool",
+    "PoolStep",
+    "ProcessEnvPool",
+    "SerialEnvPool",
+    "make_env_pool",
+    "reset_envs",
+    "step_envs",
+]
 
 EnvFactory = Callable[[], gym.Env[Any, Any]]
 
@@ -69,11 +81,19 @@ def _reset_envs(envs: Sequence[gym.Env[Any, Any]], seeds: Sequence[int]) -> list
     return [np.asarray(env.reset(seed=int(s))[0]) for env, s in zip(envs, seeds, strict=True)]
 
 
-_OPS: dict[str, Callable[[Sequence[gym.Env[Any, Any]], Sequence[Any]], list[Any]]] = {
-    "step": _step_envs,
-    "reset": _reset_envs,
-}
-"""What a pool's `reset` / `step` run on a chunk of envs, in a worker or in this process."""
+def step_envs(envs: Sequence[gym.Env[Any, Any]], actions: Sequence[Any]) -> PoolStep:
+    """One step of each of `envs` with its action, as `EnvPool.step` (for `EnvPool.run`)."""
+    return _gather(_step_envs(envs, actions))
+
+
+def reset_envs(envs: Sequence[gym.Env[Any, Any]], seeds: Sequence[int]) -> np.ndarray:
+    """Resets env i of `envs` with ``seeds[i]``, as `EnvPool.reset` (for `EnvPool.run`)."""
+    return np.stack(_reset_envs(envs, seeds))
+
+
+ChunkFn = Callable[..., Any]
+"""What `EnvPool.run` runs: ``fn(envs, *args)`` on one process's chunk of envs; a
+module-level function (it is sent to the workers by name)."""
 
 
 def _gather(outcomes: list[_Outcome]) -> PoolStep:
@@ -88,17 +108,49 @@ def _gather(outcomes: list[_Outcome]) -> PoolStep:
 
 
 class EnvPool:
-    """`n` envs of one task, stepped together (`SerialEnvPool`, `ProcessEnvPool`)."""
+    """`n` envs of one task, stepped together (`SerialEnvPool`, `ProcessEnvPool`), in
+    contiguous chunks, one per process (`bounds`)."""
 
     n: int
+    bounds: list[tuple[int, int]]
+    """The (start, stop) env indices of each process's chunk, this process's first."""
+
+    def run(self, fn: ChunkFn, args: Sequence[tuple[Any, ...]]) -> list[Any]:
+        """``fn(chunk's envs, *args[i])`` on chunk i (`bounds`), all chunks at once; the
+        results in chunk order. A worker's exception is raised here with its traceback."""
+        if len(args) != len(self.bounds):
+            raise ValueError(
+                f"expected {len(self.bounds)} argument tuples (one per chunk), got {len(args)}"
+            )
+        return self._run(fn, args)
+
+    def _run(self, fn: ChunkFn, args: Sequence[tuple[Any, ...]]) -> list[Any]:
+        raise NotImplementedError
+
+    def _split(self, values: Sequence[Any]) -> list[tuple[Any, ...]]:
+        if len(values) != self.n:
+            raise ValueError(f"expected {self.n} values (one per env), got {len(values)}")
+        return [(list(values[a:b]),) for a, b in self.bounds]
 
     def reset(self, seeds: Sequence[int]) -> np.ndarray:
         """Resets env i with ``seeds[i]``; the observations, one row per env."""
-        raise NotImplementedError
+        return np.concatenate(self.run(reset_envs, self._split([int(s) for s in seeds])))
 
     def step(self, actions: Sequence[Any]) -> PoolStep:
         """Steps env i with ``actions[i]`` (what the env receives)."""
-        raise NotImplementedError
+        parts: list[PoolStep] = self.run(step_envs, self._split(actions))
+        return PoolStep(
+            obs=np.concatenate([p.obs for p in parts]),
+            rewards=np.concatenate([p.rewards for p in parts]),
+            terminated=np.concatenate([p.terminated for p in parts]),
+            truncated=np.concatenate([p.truncated for p in parts]),
+            successes=np.concatenate([p.successes for p in parts]),
+            final_obs={
+                a + e: o
+                for p, (a, _) in zip(parts, self.bounds, strict=True)
+                for e, o in p.final_obs.items()
+            },
+        )
 
     def close(self) -> None:
         raise NotImplementedError
@@ -110,12 +162,10 @@ class SerialEnvPool(EnvPool):
     def __init__(self, envs: Sequence[gym.Env[Any, Any]]) -> None:
         self.envs = list(envs)
         self.n = len(self.envs)
+        self.bounds = [(0, self.n)]
 
-    def reset(self, seeds: Sequence[int]) -> np.ndarray:
-        return np.stack(_reset_envs(self.envs, seeds))
-
-    def step(self, actions: Sequence[Any]) -> PoolStep:
-        return _gather(_step_envs(self.envs, actions))
+    def _run(self, fn: ChunkFn, args: Sequence[tuple[Any, ...]]) -> list[Any]:
+        return [fn(self.envs, *args[0])]
 
     def close(self) -> None:
         for env in self.envs:
@@ -145,9 +195,10 @@ def _worker(conn: Connection, factory: EnvFactory, n: int) -> None:
         conn.send(("ok", None))
         while True:
             cmd, payload = _recv(conn)
-            if cmd not in _OPS:  # "close"
+            if cmd != "run":  # "close"
                 break
-            conn.send(("ok", _OPS[cmd](envs, payload)))
+            fn, args = payload
+            conn.send(("ok", fn(envs, *args)))
     except (EOFError, KeyboardInterrupt):
         pass
     except Exception:  # reported to the parent, which raises with the traceback
@@ -181,7 +232,8 @@ class ProcessEnvPool(EnvPool):
         self.n, self.name = n, name
         k = workers + 1
         sizes = [n // k + (1 if i < n % k else 0) for i in range(k)]
-        self._bounds = np.cumsum([0, *sizes]).tolist()
+        ends = np.cumsum([0, *sizes]).tolist()
+        self.bounds = list(itertools.pairwise(ends))
         methods = mp.get_all_start_methods()
         ctx: Any = mp.get_context("forkserver" if "forkserver" in methods else "spawn")
         self._local = [factory() for _ in range(sizes[0])]
@@ -211,20 +263,14 @@ class ProcessEnvPool(EnvPool):
             raise RuntimeError(f"an env worker of {self.name!r} failed:\n" + "\n".join(errors))
         return results
 
-    def _call(self, cmd: str, values: Sequence[Any]) -> list[Any]:
-        if len(values) != self.n:
-            raise ValueError(f"expected {self.n} values (one per env), got {len(values)}")
-        b = self._bounds
-        for i, conn in enumerate(self._conns, start=1):
-            conn.send((cmd, list(values[b[i] : b[i + 1]])))
-        own = _OPS[cmd](self._local, values[: b[1]])
-        return [*own, *(x for part in self._receive() for x in part)]
-
-    def reset(self, seeds: Sequence[int]) -> np.ndarray:
-        return np.stack(self._call("reset", [int(s) for s in seeds]))
-
-    def step(self, actions: Sequence[Any]) -> PoolStep:
-        return _gather(self._call("step", actions))
+    def _run(self, fn: ChunkFn, args: Sequence[tuple[Any, ...]]) -> list[Any]:
+        for conn, a in zip(self._conns, args[1:], strict=True):
+            conn.send(("run", (fn, a)))
+        try:
+            own = fn(self._local, *args[0])
+        finally:  # the workers' answers are read even if this chunk failed
+            others = self._receive()
+        return [own, *others]
 
     def close(self) -> None:
         for conn in self._conns:

@@ -146,20 +146,34 @@ class Policy(nn.Module):
             return out
         return _one_hot(np.argmax(_masked_logits_np(out, mask), axis=1), out.shape[1])
 
+    def noise(self, rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
+        """What `act` draws for `shape` rows (each of the padded action width): standard
+        normals (Box) or uniforms for the Gumbel-max trick (Discrete). A rollout draws every
+        step's at once; the generator yields the same numbers as step by step."""
+        full = (*shape, int(self.log_std.shape[1]))
+        if self.discrete:
+            return _uniforms(rng, full)
+        return rng.standard_normal(full).astype(np.float32)
+
     def act(
         self, x: np.ndarray, c: int, mask: torch.Tensor, rng: np.random.Generator
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Sampled actions, their log-probabilities and the values of inputs x."""
+        return self.act_with(x, self.noise(rng, (len(x),)), c=c, mask=mask)
+
+    def act_with(
+        self, x: np.ndarray, noise: np.ndarray, *, c: int, mask: torch.Tensor
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """`act` with the noise given (`noise`): the form a rollout's `Actor` binds."""
         out = self.mean_actions(x, c)
         m = mask.numpy()
         if self.discrete:
             logits = _masked_logits_np(out, mask)
-            idx = _gumbel_argmax(logits, rng)
+            idx = _gumbel_argmax(logits, noise)
             log_p = logits - _logsumexp(logits)
             lp = log_p[np.arange(len(idx)), idx].astype(np.float32)
             return _one_hot(idx, out.shape[1]), lp, self.value(x, c)
         std = np.exp(self.log_std.detach().cpu().numpy()[c])
-        noise = rng.standard_normal(out.shape).astype(np.float32)
         a = out + std * noise
         log_prob = (
             ((-0.5 * noise**2 - np.log(std) - 0.5 * _LOG_2PI) * m).sum(axis=1).astype(np.float32)
@@ -171,7 +185,7 @@ class Policy(nn.Module):
     ) -> np.ndarray:
         """A stochastic action around `mean_actions` output (what `predict` samples)."""
         if self.discrete:
-            idx = _gumbel_argmax(_masked_logits_np(mean, mask), rng)
+            idx = _gumbel_argmax(_masked_logits_np(mean, mask), _uniforms(rng, mean.shape))
             return _one_hot(idx, mean.shape[1])
         std = np.exp(self.log_std.detach().cpu().numpy()[c])
         return mean + std * rng.standard_normal(mean.shape).astype(np.float32)
@@ -319,9 +333,14 @@ def _masked_logits_np(logits: np.ndarray, mask: torch.Tensor) -> np.ndarray:
     return np.where(mask.numpy() > 0, logits, np.float32(-1e9)).astype(np.float32)
 
 
-def _gumbel_argmax(logits: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """Samples of the categorical distributions with these logits (Gumbel-max)."""
-    u = rng.random(logits.shape).clip(1e-12, 1.0 - 1e-7)
+def _uniforms(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
+    """Uniforms in (0, 1) for `_gumbel_argmax`, kept off 0 and 1."""
+    return rng.random(shape).clip(1e-12, 1.0 - 1e-7)
+
+
+def _gumbel_argmax(logits: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Samples of the categorical distributions with these logits (Gumbel-max), from
+    uniforms `u` (`_uniforms`) of their shape."""
     return np.argmax(logits - np.log(-np.log(u)), axis=1)
 
 

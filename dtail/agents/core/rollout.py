@@ -4,12 +4,14 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
-from dtail.agents.core.envpool import EnvPool
+from dtail.agents.core.envpool import EnvPool, reset_envs, step_envs
 
-__all__ = ["Rollout", "collect_rollout", "with_absorbing"]
+__all__ = ["Actor", "Rollout", "collect_rollout", "with_absorbing"]
 
 
 @dataclass
@@ -46,78 +48,141 @@ class Rollout:
         return arr.reshape(arr.shape[0] * arr.shape[1], *arr.shape[2:])
 
 
+@dataclass(frozen=True)
+class Actor:
+    """The policy of one task as a rollout uses it: four picklable callables (module-level
+    functions or an `nn.Module`'s methods, bound with `functools.partial`), so that an env
+    worker can roll out with the same policy and the same noise as this process."""
+
+    encode: Callable[[np.ndarray], np.ndarray]
+    """Raw observations (n, obs_dim) → network inputs."""
+    act: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
+    """(inputs, noise) → (sampled actions, their log-probabilities, values)."""
+    value: Callable[[np.ndarray], np.ndarray]
+    """Inputs → values (for bootstrapping truncated episodes)."""
+    to_env_action: Callable[[np.ndarray], np.ndarray]
+    """A sampled action → what the env receives."""
+
+
 def collect_rollout(
     envs: EnvPool,
+    actor: Actor,
     *,
     reset_seeds: Sequence[int],
     n_steps: int,
-    encode: Callable[[np.ndarray], np.ndarray],
-    act: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]],
-    value: Callable[[np.ndarray], np.ndarray],
-    to_env_action: Callable[[np.ndarray], np.ndarray],
+    noise: np.ndarray,
 ) -> Rollout:
     """Rolls the policy out for `n_steps` in every env, each reset with its seed first.
 
+    Each process of the pool rolls out its own chunk of envs (`EnvPool.run`) and the chunks
+    are joined in env order, so the rollout is the same whether the envs live in this
+    process or in workers: a deterministic function of the seeds, the policy and `noise`.
+
     Args:
         envs: the env pool (`dtail.agents.core.envpool`: in this process or in workers).
-        reset_seeds: one reset seed per env (a rollout is a deterministic function of these,
-            the policy and the torch generator state).
+        actor: the policy (`Actor`).
+        reset_seeds: one reset seed per env.
         n_steps: steps per env.
-        encode: raw observations (n_envs, obs_dim) → network inputs.
-        act: inputs → (sampled actions, their log-probabilities, values).
-        value: inputs → values (for bootstrapping truncated episodes).
-        to_env_action: a sampled action → what the env receives.
+        noise: `(n_steps, n_envs, ...)`: what `actor.act` turns into env i's sample at step
+            t (the policy's `noise`).
     """
-    n = envs.n
-    raw = envs.reset(reset_seeds)
-    x = encode(raw)
+    if len(reset_seeds) != envs.n or noise.shape[:2] != (n_steps, envs.n):
+        raise ValueError(
+            f"expected {envs.n} reset seeds and noise of shape ({n_steps}, {envs.n}, ...), "
+            f"got {len(reset_seeds)} and {noise.shape}"
+        )
+    seeds = [int(s) for s in reset_seeds]
+    parts: list[tuple[Rollout, list[int]]] = envs.run(
+        _roll_out_chunk, [(actor, seeds[a:b], n_steps, noise[:, a:b]) for a, b in envs.bounds]
+    )
+    if len(parts) == 1:
+        return parts[0][0]
+    # episode endings in the order one process would have seen them: by step, then env
+    ends = sorted(
+        (t, a + e, ret, ok)
+        for (ro, steps), (a, _) in zip(parts, envs.bounds, strict=True)
+        for (t, e), ret, ok in zip(steps, ro.episode_returns, ro.episode_successes, strict=True)
+    )
+    ros = [ro for ro, _ in parts]
+
+    def cat(name: str, axis: int) -> np.ndarray:
+        return np.concatenate([getattr(ro, name) for ro in ros], axis=axis)
+
+    return Rollout(
+        **{f: cat(f, 1) for f in _STEP_FIELDS},
+        last_inputs=cat("last_inputs", 0),
+        last_done=cat("last_done", 0),
+        episode_returns=[x[2] for x in ends],
+        episode_successes=[x[3] for x in ends],
+    )
+
+
+_STEP_FIELDS = (
+    "inputs",
+    "actions",
+    "log_probs",
+    "values",
+    "episode_starts",
+    "steps",
+    "truncated_value",
+    "terminated",
+)
+"""The `(n_steps, n_envs, ...)` fields of a `Rollout`."""
+
+
+def _roll_out_chunk(
+    envs: Sequence[gym.Env[Any, Any]],
+    actor: Actor,
+    seeds: list[int],
+    n_steps: int,
+    noise: np.ndarray,
+) -> tuple[Rollout, list[tuple[int, int]]]:
+    """The rollout of one process's envs, and the (step, env) of each episode ending."""
+    n = len(envs)
+    raw = reset_envs(envs, seeds)
+    x = actor.encode(raw)
     starts = np.ones(n, dtype=np.float32)
     step_index = np.zeros(n, dtype=np.int64)
     ep_ret = np.zeros(n)
-    buf_in, buf_act, buf_lp, buf_v, buf_start, buf_t, buf_trunc = [], [], [], [], [], [], []
-    buf_term: list[np.ndarray] = []
+    buf: dict[str, list[np.ndarray]] = {f: [] for f in _STEP_FIELDS}
     returns: list[float] = []
     successes: list[bool] = []
-    for _ in range(n_steps):
-        a, lp, v = act(x)
-        buf_in.append(x)
-        buf_act.append(a)
-        buf_lp.append(lp)
-        buf_v.append(v)
-        buf_start.append(starts.copy())
-        buf_t.append(step_index.copy())
-        out = envs.step([to_env_action(a[e]) for e in range(n)])
+    ended_at: list[tuple[int, int]] = []
+    for t in range(n_steps):
+        a, lp, v = actor.act(x, noise[t])
+        buf["inputs"].append(x)
+        buf["actions"].append(a)
+        buf["log_probs"].append(lp)
+        buf["values"].append(v)
+        buf["episode_starts"].append(starts.copy())
+        buf["steps"].append(step_index.copy())
+        out = step_envs(envs, [actor.to_env_action(a[e]) for e in range(n)])
         ep_ret += out.rewards
         ended = out.terminated | out.truncated
         for e in np.flatnonzero(ended):
             returns.append(float(ep_ret[e]))
             successes.append(bool(out.successes[e]))
+            ended_at.append((t, int(e)))
         ep_ret[ended] = 0.0
         done = ended.astype(np.float32)
         trunc_v = np.zeros(n, dtype=np.float32)
         if out.final_obs:
             idx = sorted(out.final_obs)
-            trunc_v[idx] = value(encode(np.stack([out.final_obs[e] for e in idx])))
-        buf_trunc.append(trunc_v)
-        buf_term.append(out.terminated.astype(np.float32))
+            trunc_v[idx] = actor.value(actor.encode(np.stack([out.final_obs[e] for e in idx])))
+        buf["truncated_value"].append(trunc_v)
+        buf["terminated"].append(out.terminated.astype(np.float32))
         raw = out.obs.astype(raw.dtype, copy=False)
-        x = encode(raw)
+        x = actor.encode(raw)
         starts = done
         step_index = np.where(done > 0, 0, step_index + 1)
-    return Rollout(
-        inputs=np.stack(buf_in),
-        actions=np.stack(buf_act),
-        log_probs=np.stack(buf_lp),
-        values=np.stack(buf_v),
-        episode_starts=np.stack(buf_start),
-        steps=np.stack(buf_t),
-        truncated_value=np.stack(buf_trunc),
-        terminated=np.stack(buf_term),
+    ro = Rollout(
+        **{f: np.stack(v) for f, v in buf.items()},
         last_inputs=x,
         last_done=starts,
         episode_returns=returns,
         episode_successes=successes,
     )
+    return ro, ended_at
 
 
 def with_absorbing(

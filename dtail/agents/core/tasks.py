@@ -6,6 +6,7 @@ observation normalizers and the per-task demonstration buffers."""
 from __future__ import annotations
 
 import copy
+import functools
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -227,12 +228,29 @@ class TaskSlot:
     def env_actions(self, act: np.ndarray) -> np.ndarray:
         """Normalized (padded) actions → env actions: the first act_dim dims, clipped and
         rescaled (Box), or the index of the largest of them (Discrete)."""
-        if self.discrete:
-            return np.argmax(act[..., : self.act_dim], axis=-1)
-        a = np.clip(act[..., : self.act_dim], -1.0, 1.0)
-        mid = (self.act_high + self.act_low) / 2
-        half = (self.act_high - self.act_low) / 2
-        return (mid + a * half).astype(np.float32)
+        return self.env_action_map()(act)
+
+    def env_action_map(self) -> functools.partial[np.ndarray]:
+        """`env_actions` as a picklable function (a rollout's `Actor`)."""
+        return functools.partial(
+            _env_actions,
+            act_dim=self.act_dim,
+            low=self.act_low,
+            high=self.act_high,
+            discrete=self.discrete,
+        )
+
+
+def _env_actions(
+    act: np.ndarray, *, act_dim: int, low: np.ndarray, high: np.ndarray, discrete: bool
+) -> np.ndarray:
+    """`TaskSlot.env_actions` of a task with these action bounds."""
+    if discrete:
+        return np.argmax(act[..., :act_dim], axis=-1)
+    a = np.clip(act[..., :act_dim], -1.0, 1.0)
+    mid = (high + low) / 2
+    half = (high - low) / 2
+    return (mid + a * half).astype(np.float32)
 
 
 class TaskSet:
@@ -351,8 +369,13 @@ class TaskSet:
 
     def encode(self, raw: np.ndarray, c: int) -> np.ndarray:
         """Raw states of task c → normalized, zero-padded network inputs (Rust, one pass)."""
-        return build_inputs(
-            np.asarray(raw, np.float32),
+        return self.encoder(c)(np.asarray(raw, np.float32))
+
+    def encoder(self, c: int) -> functools.partial[np.ndarray]:
+        """`encode` of task c as a picklable function of the raw states (a rollout's
+        `Actor`): the statistics as they are now."""
+        return functools.partial(
+            build_inputs,
             task=c,
             layout=self.state_layout,
             obs_rms=self.slots[c].obs_rms,
