@@ -9,6 +9,7 @@ import multiprocessing
 import numpy as np
 import pytest
 import torch
+from benchmark_scripts import BENCHMARKS, load_script, run_main
 from controllers import collect
 
 from dtail.agents import GAIL, GAILConfig
@@ -143,3 +144,17 @@ def test_failures_are_named() -> None:
             pool.run(_fails_in_a_worker, [(0,), (1,)])
     finally:
         pool.close()
+
+
+def test_compare_checkouts_measures_both_sides(tmp_path, capsys) -> None:
+    # this checkout against itself, on a tiny budget: every rate and both ratios printed
+    mod = load_script("compare_checkouts")
+    root = str(BENCHMARKS.parent)
+    run_main(mod, root, root, "--task", "pendulum", "--steps", "1600", "--repeats", "1")
+    out = capsys.readouterr().out
+    lines = [line.split() for line in out.splitlines() if line.startswith("repeat 1:")]
+    assert len(lines) == 3 and "after / before:" in out
+    rates = [float(words[-5].replace(",", "")) for words in lines]
+    assert all(r > 100 for r in rates)  # env steps per second, each side really ran
+    with pytest.raises(SystemExit, match="is not a dtail checkout"):
+        run_main(mod, str(tmp_path), root)
