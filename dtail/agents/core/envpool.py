@@ -77,10 +77,6 @@ def _step_envs(envs: Sequence[gym.Env[Any, Any]], actions: Sequence[Any]) -> lis
     return out
 
 
-def _reset_envs(envs: Sequence[gym.Env[Any, Any]], seeds: Sequence[int]) -> list[np.ndarray]:
-    return [np.asarray(env.reset(seed=int(s))[0]) for env, s in zip(envs, seeds, strict=True)]
-
-
 def step_envs(envs: Sequence[gym.Env[Any, Any]], actions: Sequence[Any]) -> PoolStep:
     """One step of each of `envs` with its action, as `EnvPool.step` (for `EnvPool.run`)."""
     return _gather(_step_envs(envs, actions))
@@ -88,7 +84,9 @@ def step_envs(envs: Sequence[gym.Env[Any, Any]], actions: Sequence[Any]) -> Pool
 
 def reset_envs(envs: Sequence[gym.Env[Any, Any]], seeds: Sequence[int]) -> np.ndarray:
     """Resets env i of `envs` with ``seeds[i]``, as `EnvPool.reset` (for `EnvPool.run`)."""
-    return np.stack(_reset_envs(envs, seeds))
+    return np.stack(
+        [np.asarray(env.reset(seed=int(s))[0]) for env, s in zip(envs, seeds, strict=True)]
+    )
 
 
 ChunkFn = Callable[..., Any]
