@@ -1,12 +1,13 @@
 """DTAIL-GAN's env steps per second in two checkouts of dtail, side by side, against SB3 PPO:
 did a change make training faster? (docs/benchmarks.md)
 
-    git worktree add /tmp/before <commit>      # and copy dtail/_rust.abi3.so into it
+    git worktree add /tmp/before <commit>      # and build or copy dtail/_rust.abi3.so into it
     python benchmarks/compare_checkouts.py /tmp/before . [--task window-open]
         [--env-workers 1] [--steps 10000] [--repeats 6]
 
 Each measurement is `benchmarks/profile_dtail.py`'s, run by that checkout's own copy of the
-script in a fresh Python process (so each side imports its own `dtail`), in the order
+script in a fresh Python process with the checkout first on `PYTHONPATH` (so each side
+imports its own `dtail`, whose Rust extension must be built in place), in the order
 before, after, SB3 PPO (`DummyVecEnv`, measured with the second checkout), reversed every
 other repeat. Printed: every rate, the medians, the ratio after / before (of the medians,
 and per repeat) and each side against SB3.
@@ -68,6 +69,11 @@ def main() -> None:
     for root, _ in sides.values():
         if not (root / "benchmarks" / "profile_dtail.py").is_file():
             raise SystemExit(f"{root} is not a dtail checkout (no benchmarks/profile_dtail.py)")
+        if not any((root / "dtail").glob("_rust*")):
+            raise SystemExit(
+                f"{root}/dtail has no built Rust extension: build it there (`maturin develop`) "
+                "or copy dtail/_rust.abi3.so from a build of the same Rust code"
+            )
     rates: dict[str, list[float]] = {k: [] for k in sides}
     order = list(sides)
     for r in range(args.repeats):

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import functools
 import multiprocessing
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,6 +13,7 @@ import torch
 from benchmark_scripts import BENCHMARKS, load_script, run_main
 from controllers import collect
 
+import dtail
 from dtail.agents import GAIL, GAILConfig
 from dtail.agents.core.envpool import ProcessEnvPool, SerialEnvPool, make_env_pool
 from dtail.agents.core.rollout import Actor, collect_rollout
@@ -147,9 +149,18 @@ def test_failures_are_named() -> None:
 
 
 def test_compare_checkouts_measures_both_sides(tmp_path, capsys) -> None:
-    # this checkout against itself, on a tiny budget: every rate and both ratios printed
+    # a checkout against itself, on a tiny budget: every rate and both ratios printed. The
+    # checkout is this one's scripts with the dtail that is installed (its extension built)
+    checkout = tmp_path / "checkout"
+    checkout.mkdir()
+    for name, target in (
+        ("benchmarks", BENCHMARKS),
+        ("tests", BENCHMARKS.parent / "tests"),
+        ("dtail", Path(dtail.__file__).parent),
+    ):
+        (checkout / name).symlink_to(target)
     mod = load_script("compare_checkouts")
-    root = str(BENCHMARKS.parent)
+    root = str(checkout)
     run_main(mod, root, root, "--task", "pendulum", "--steps", "1600", "--repeats", "1")
     out = capsys.readouterr().out
     lines = [line.split() for line in out.splitlines() if line.startswith("repeat 1:")]
@@ -158,3 +169,8 @@ def test_compare_checkouts_measures_both_sides(tmp_path, capsys) -> None:
     assert all(r > 100 for r in rates)  # env steps per second, each side really ran
     with pytest.raises(SystemExit, match="is not a dtail checkout"):
         run_main(mod, str(tmp_path), root)
+    bare = tmp_path / "bare"  # a checkout whose extension was never built
+    (bare / "dtail").mkdir(parents=True)
+    (bare / "benchmarks").symlink_to(BENCHMARKS)
+    with pytest.raises(SystemExit, match="has no built Rust extension"):
+        run_main(mod, str(bare), root)
