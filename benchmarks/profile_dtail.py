@@ -68,9 +68,17 @@ FORWARD_PART = "rollout's rest (policy forward, encoding, the wait for workers)"
 class _Timers:
     def __init__(self) -> None:
         self.t: dict[str, float] = defaultdict(float)
+        self._wrapped: list[tuple[Any, str, Any]] = []
+
+    def restore(self) -> None:
+        """Puts back every attribute `wrap` replaced."""
+        for obj, name, fn in reversed(self._wrapped):
+            setattr(obj, name, fn)
+        self._wrapped.clear()
 
     def wrap(self, obj: Any, name: str, label: str) -> None:
         fn = getattr(obj, name)
+        self._wrapped.append((obj, name, fn))
         timers = self.t
 
         def timed(*a: Any, **k: Any) -> Any:
@@ -92,14 +100,11 @@ def profile_dtail(
     config = {**SETTINGS, "gamma": GAMMA[task], "env_workers": workers}
     agent = DTAILGAN(task, demos, config=config, seed=0, verbose=0)
     timers = _Timers()
-    patched = [(rollout, "step_envs"), (rollout, "reset_envs"), (base, "collect_rollout")]
-    originals = [getattr(m, n) for m, n in patched]
     timers.wrap(rollout, "step_envs", ENV_PART)
     timers.wrap(rollout, "reset_envs", ENV_PART)
     timers.wrap(base, "collect_rollout", "rollout")
     timers.wrap(agent, "_update_discriminator", "discriminator update")
     timers.wrap(agent, "_learned_reward", "learned reward")
-    orig_gae = base.gae
     timers.wrap(base, "gae", "GAE (Rust)")
     timers.wrap(agent, "_update_policy", "PPO update")
     timers.wrap(agent, "_auxiliary_update", "contrastive / auxiliary step")
@@ -111,9 +116,7 @@ def profile_dtail(
         agent._iterate(0, "source")
         done += SETTINGS["n_envs"] * SETTINGS["n_steps"]
     total = time.perf_counter() - t0
-    base.gae = orig_gae
-    for (module, name), fn in zip(patched, originals, strict=True):
-        setattr(module, name, fn)
+    timers.restore()
     parts = dict(timers.t)
     parts[FORWARD_PART] = parts.pop("rollout") - parts[ENV_PART]
     parts["other (Python glue, buffers)"] = total - sum(parts.values())

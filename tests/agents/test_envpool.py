@@ -16,7 +16,7 @@ from controllers import collect
 import dtail
 from dtail.agents import GAIL, GAILConfig
 from dtail.agents.core.envpool import ProcessEnvPool, SerialEnvPool, make_env_pool
-from dtail.agents.core.rollout import Actor, collect_rollout
+from dtail.agents.core.rollout import collect_rollout
 from dtail.agents.core.tasks import TaskRef
 
 TINY = dict(n_envs=3, n_steps=64, n_epochs=2, batch_size=64, disc_batch_size=64, eval_every=0)
@@ -67,14 +67,9 @@ def test_rollouts_in_workers_equal_the_serial_one() -> None:
     # Pendulum truncates at 200 of the 210 steps: episode endings and truncated values in
     # every chunk (3 envs: chunks of 1 on 2 workers)
     agent = GAIL("pendulum", collect("pendulum", 2, 0), config=TINY, seed=0, verbose=0)
-    policy, n_steps = agent.policy, 210
-    actor = Actor(
-        encode=agent.tasks.encoder(0),
-        act=functools.partial(policy.act_with, c=0, mask=agent.tasks.masks[0]),
-        value=functools.partial(policy.value, c=0),
-        to_env_action=agent.tasks[0].env_action_map(),
-    )
-    noise = policy.noise(np.random.default_rng(1), (n_steps, 3))
+    n_steps = 210
+    actor = agent._actor(0, agent.policy)
+    noise = agent.policy.noise(np.random.default_rng(1), (n_steps, 3))
     factory = functools.partial(TaskRef("pendulum").make, seed=None)
     rollouts = []
     for workers in (0, 2):

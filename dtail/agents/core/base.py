@@ -627,21 +627,14 @@ class AdversarialAgent(PolicyPredictor):
 
     def _roll_out(self, c: int) -> Rollout:
         """1. π in task c's envs; the rollout also goes into D's replay of agent pairs."""
-        slot = self.tasks[c]
         pool = self._env_pool(c)
-        n_steps = self.config.n_steps or slot.horizon
+        n_steps = self.config.n_steps or self.tasks[c].horizon
         policy = self.policy
         if len(pool.bounds) > 1 and policy.log_std.device.type != "cpu":
             policy = copy.deepcopy(policy).cpu()  # the workers run the forward on the CPU
-        actor = Actor(
-            encode=self.tasks.encoder(c),
-            act=functools.partial(policy.act_with, c=c, mask=self.tasks.masks[c]),
-            value=functools.partial(policy.value, c=c),
-            to_env_action=slot.env_action_map(),
-        )
         ro = collect_rollout(
             pool,
-            actor,
+            self._actor(c, policy),
             reset_seeds=self._reset_seeds(),
             n_steps=n_steps,
             noise=self.policy.noise(self._rng, (n_steps, pool.n)),
@@ -650,6 +643,15 @@ class AdversarialAgent(PolicyPredictor):
         replay = self._agent_replay(c, len(x))
         replay.add(x, a, 0.0, x, 0.0, episode=self.counters.iteration, t=ro.flat("steps"), task=c)
         return ro
+
+    def _actor(self, c: int, policy: Policy) -> Actor:
+        """`policy` on task c as a rollout runs it (picklable, for the env workers)."""
+        return Actor(
+            encode=self.tasks.encoder(c),
+            act=functools.partial(policy.act_with, c=c, mask=self.tasks.masks[c]),
+            value=functools.partial(policy.value, c=c),
+            to_env_action=self.tasks[c].env_action_map(),
+        )
 
     def _update_discriminator(self, c: int, ro: Rollout) -> dict[str, float]:
         """2. D_c: expert pairs vs agent pairs (recent rollouts and/or generated pairs)."""
