@@ -18,8 +18,8 @@ share of the envs while the main process steps the rest (`AdversarialConfig.env_
 and SB3 is measured twice: with its default `DummyVecEnv` (one process) and with
 `SubprocVecEnv` (one process per env, SB3's only multi-process option), each ratio
 printed. Each process rolls out its own envs for the whole rollout (the policy's forward
-included), so "env stepping" is then the main process's own envs, and its wait for the
-workers is in the rollout's rest.
+included), so "env stepping" is then the main process's own envs, and the workers' forward
+and the wait for them are in the rollout's rest.
 """
 
 from __future__ import annotations
@@ -62,7 +62,8 @@ def _demos(task: str) -> Any:
 
 
 ENV_PART = "env stepping (this process's envs)"
-FORWARD_PART = "rollout's rest (policy forward, encoding, the wait for workers)"
+FORWARD_PART = "policy forward (rollout)"
+REST_PART = "rollout's rest (encoding; with workers: their forward, the wait)"
 
 
 class _Timers:
@@ -103,6 +104,8 @@ def profile_dtail(
     timers.wrap(rollout, "step_envs", ENV_PART)
     timers.wrap(rollout, "reset_envs", ENV_PART)
     timers.wrap(base, "collect_rollout", "rollout")
+    if workers == 0:  # a worker's forward runs in its own process, where no timer is
+        timers.wrap(agent.policy, "act_with", FORWARD_PART)
     timers.wrap(agent, "_update_discriminator", "discriminator update")
     timers.wrap(agent, "_learned_reward", "learned reward")
     timers.wrap(base, "gae", "GAE (Rust)")
@@ -118,7 +121,7 @@ def profile_dtail(
     total = time.perf_counter() - t0
     timers.restore()
     parts = dict(timers.t)
-    parts[FORWARD_PART] = parts.pop("rollout") - parts[ENV_PART]
+    parts[REST_PART] = parts.pop("rollout") - parts[ENV_PART] - parts.get(FORWARD_PART, 0.0)
     parts["other (Python glue, buffers)"] = total - sum(parts.values())
     agent.close()
     scale = 10_000 / done
