@@ -20,7 +20,7 @@ On the adversarial core (`dtail.agents.core`), DTAIL-GAN adds:
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -34,6 +34,8 @@ from dtail.agents.core import AdversarialConfig, TaskSlot
 from dtail.agents.core.continual import ContinualAgent
 from dtail.agents.core.device import tensor
 from dtail.agents.core.learners import adam
+from dtail.agents.core.policy import Policy
+from dtail.agents.core.rollout import Rollout
 from dtail.features import mlp_forward
 
 __all__ = ["DTAILGAN", "DTAILGANConfig", "adapt_phase"]
@@ -79,6 +81,13 @@ class DTAILGANConfig(AdversarialConfig):
     """Minibatches of the auxiliary step (contrastive / generator / BC) per iteration."""
     aux_batch_size: int = 256
     """Demo states per minibatch of the auxiliary step."""
+    aux_max_kl: float | None = None
+    """Trust region of the auxiliary step, as TRPO's line search: when its minibatches have
+    moved task c's policy by a mean KL above this on the iteration's rollout states or on
+    the task's demonstration states, the step is scaled back toward the parameters before
+    it (halved up to 10 times, else undone); scaled by `lr_schedule` as `trpo_max_kl` is.
+    None: unbounded (the thesis's algorithm). Both KLs are logged either way
+    (`aux/kl_rollout`, `aux/kl_demos`)."""
 
     _label: ClassVar[str] = "DTAIL-GAN"
     _positive_ints: ClassVar[tuple[str, ...]] = (
@@ -90,7 +99,11 @@ class DTAILGANConfig(AdversarialConfig):
         *AdversarialConfig._nonnegative_ints,
         "aux_steps",
     )
-    _positive: ClassVar[tuple[str, ...]] = (*AdversarialConfig._positive, "adapt_disc_lr")
+    _positive: ClassVar[tuple[str, ...]] = (
+        *AdversarialConfig._positive,
+        "adapt_disc_lr",
+        "aux_max_kl",
+    )
     _nonnegative: ClassVar[tuple[str, ...]] = (
         *AdversarialConfig._nonnegative,
         "contrastive_weight",
@@ -239,9 +252,10 @@ class DTAILGAN(ContinualAgent):
         if self.config.distill_weight > 0:
             self._make_anchor()
 
-    def _auxiliary_update(self, c: int, phase: str) -> dict[str, float]:
+    def _auxiliary_update(self, c: int, phase: str, ro: Rollout) -> dict[str, float]:
         """Contrastive loss, the generator's adversarial loss, optional BC (and
-        distillation while adapting) on minibatches of task c's demonstration states."""
+        distillation while adapting) on minibatches of task c's demonstration states; then
+        the step's KL on the rollout's states, bounded by `aux_max_kl`."""
         cfg = self.config
         adapting = self._adapting(phase)
         distill = adapting and self.anchor is not None
@@ -258,6 +272,10 @@ class DTAILGAN(ContinualAgent):
         scale = self._aug_scale(slot)
         disc = self.discriminators[c]
         totals = {"aux/contrastive": 0.0, "aux/generator_adv": 0.0, "aux/bc": 0.0}
+        params = [*self.embedding.parameters(), *self.generators.parameters()]
+        region = _TrustRegion(
+            self.policy, c, self.tasks.masks[c], [ro.flat("inputs"), slot.buffer.obs], params
+        )
         for _ in range(cfg.aux_steps):
             d = slot.buffer.sample(cfg.aux_batch_size)
             x = tensor(d.obs, self.device)
@@ -297,12 +315,14 @@ class DTAILGAN(ContinualAgent):
                 )
             self.aux_optimizer.zero_grad(set_to_none=True)
             loss.backward()
-            nn.utils.clip_grad_norm_(
-                [*self.embedding.parameters(), *self.generators.parameters()], cfg.max_grad_norm
-            )
+            nn.utils.clip_grad_norm_(params, cfg.max_grad_norm)
             self.aux_optimizer.step()
             for p in disc.parameters():  # D is not trained by the generator's loss
                 p.grad = None
+        max_kl = None if cfg.aux_max_kl is None else cfg.aux_max_kl * self._step_scale
+        (totals["aux/kl_rollout"], totals["aux/kl_demos"]), totals["aux/step_fraction"] = (
+            region.bound(max_kl)
+        )
         return totals
 
     # -- checkpoints ----------------------------------------------------------------------
@@ -313,3 +333,54 @@ class DTAILGAN(ContinualAgent):
     def _load_extra_state(self, state: Mapping[str, Any]) -> None:
         self.aux_optimizer.load_state_dict(state["aux_optimizer"])
         super()._load_extra_state(state)
+
+
+class _TrustRegion:
+    """The auxiliary step's KL on fixed sets of states, and its line search back toward the
+    parameters it started from (`DTAILGANConfig.aux_max_kl`)."""
+
+    def __init__(
+        self,
+        policy: Policy,
+        c: int,
+        mask: torch.Tensor,
+        states: Sequence[np.ndarray],
+        params: list[nn.Parameter],
+    ) -> None:
+        self.policy, self.c, self.mask, self.params = policy, c, mask, params
+        self.xs = [tensor(x, params[0].device) for x in states]
+        with torch.no_grad():
+            self.start = [p.detach().clone() for p in params]
+            self.before = [policy.distribution(x, c, mask) for x in self.xs]
+
+    def kls(self) -> list[float]:
+        """Mean KL(before ‖ now) of task c's policy on each set of states."""
+        out = []
+        with torch.no_grad():
+            for x, before in zip(self.xs, self.before, strict=True):
+                now = self.policy.distribution(x, self.c, self.mask)
+                out.append(float(self.policy.kl(before, now, self.mask).mean()))
+        return out
+
+    def bound(
+        self, max_kl: float | None, *, shrink: float = 0.5, steps: int = 10
+    ) -> tuple[list[float], float]:
+        """Scales the step taken since construction by shrink^k, the smallest k ≤ `steps`
+        whose KL is at most `max_kl` on every set (none: the step is undone); None: leaves
+        it. Returns (the KLs kept, the fraction of the step kept)."""
+        kls = self.kls()
+        if max_kl is None or max(kls) <= max_kl:
+            return kls, 1.0
+        with torch.no_grad():
+            delta = [p.detach() - p0 for p, p0 in zip(self.params, self.start, strict=True)]
+            fraction = 1.0
+            for _ in range(steps):
+                fraction *= shrink
+                for p, p0, d in zip(self.params, self.start, delta, strict=True):
+                    p.copy_(p0 + fraction * d)
+                kls = self.kls()
+                if max(kls) <= max_kl:
+                    return kls, fraction
+            for p, p0 in zip(self.params, self.start, strict=True):
+                p.copy_(p0)
+        return [0.0] * len(self.xs), 0.0

@@ -10,6 +10,7 @@ from controllers import collect
 
 from dtail.adaptation import Bernoulli, ForgettingCurve, Never
 from dtail.agents import DTAILGAN, DTAILGANConfig
+from dtail.agents.dtail_gan import _TrustRegion
 
 TINY = dict(
     n_envs=2,
@@ -255,6 +256,57 @@ def test_trpo_trains_each_task_head_inside_its_trust_region(demos) -> None:
         assert torch.equal(v, source_head[k]), k
 
 
+def test_aux_trust_region_bounds_the_auxiliary_steps_kl(demos) -> None:
+    """`aux_max_kl` scales the contrastive step back until the policy's KL on the rollout's
+    states is within it; unbounded, the same step moves the policy further."""
+    bound = 1e-6
+    over = dict(lr=3e-3, contrastive_weight=1.0, aux_steps=4)
+    free, held = make(demos, **over), make(demos, **over, aux_max_kl=bound)
+    for _ in range(2):
+        f, h = free._iterate(0, "source"), held._iterate(0, "source")
+    assert f["aux/step_fraction"] == 1.0 and f["aux/kl_demos"] > 10 * bound, f
+    assert h["aux/step_fraction"] < 1.0, h
+    assert h["aux/kl_rollout"] <= bound and h["aux/kl_demos"] <= bound, h
+
+
+def test_trust_region_line_search(demos) -> None:
+    """The line search keeps the longest halved step within the bound (its KL recomputed
+    independently), and undoes a step no halving brings within it."""
+    agent = make(demos)
+    policy, mask = agent.policy, agent.tasks.masks[0]
+    x = agent.tasks[0].buffer.sample(128).obs
+    params = [*agent.embedding.parameters(), *agent.generators.parameters()]
+    start = [p.detach().clone() for p in params]
+    gen = torch.Generator().manual_seed(0)
+
+    def kick() -> None:
+        with torch.no_grad():
+            for p in params:
+                p.add_(0.05 * torch.randn(p.shape, generator=gen))
+
+    region = _TrustRegion(policy, 0, mask, [x[:64], x], params)
+    kick()
+    full = max(region.kls())
+    (kl_part, kl), fraction = region.bound(full / 10)
+    assert kl_part <= full / 10
+    assert 0.0 < fraction < 1.0 and 0.0 < kl <= full / 10
+    xt = torch.as_tensor(x)
+    with torch.no_grad():
+        before = [p.detach().clone() for p in params]
+        for p, p0 in zip(params, start, strict=True):
+            p.copy_(p0)
+        d0 = policy.distribution(xt, 0, mask)
+        for p, p1 in zip(params, before, strict=True):
+            p.copy_(p1)
+        d1 = policy.distribution(xt, 0, mask)
+        assert float(policy.kl(d0, d1, mask).mean()) == pytest.approx(kl, rel=1e-5)
+
+    region = _TrustRegion(policy, 0, mask, [x], params)
+    kick()
+    assert region.bound(0.0) == ([0.0], 0.0)
+    assert all(torch.equal(p, p0) for p, p0 in zip(params, before, strict=True))
+
+
 def test_bad_input(demos, tmp_path) -> None:
     with pytest.raises(ValueError, match=r"obs \(T\+1, 4\).*obs \(T\+1, 3\)"):
         DTAILGAN("pendulum", demos["cartpole-continuous"], config=DTAILGANConfig(**TINY), seed=0)
@@ -262,6 +314,8 @@ def test_bad_input(demos, tmp_path) -> None:
         DTAILGAN("cartpole", demos["pendulum"], seed=0)
     with pytest.raises(ValueError, match="target_gamma"):
         DTAILGANConfig(target_gamma=1.5)
+    with pytest.raises(ValueError, match="aux_max_kl must be > 0"):
+        make(demos, aux_max_kl=0.0)
     with pytest.raises(ValueError, match="disc_input"):
         DTAILGANConfig(disc_input="pixels")
     with pytest.raises(ValueError, match="unknown DTAIL-GAN config keys"):

@@ -602,7 +602,7 @@ class AdversarialAgent(PolicyPredictor):
         rew = self._learned_reward(c, ro)
         adv, ret = self._advantages(c, ro, rew)
         learner = self._update_policy(c, ro, adv, ret, phase)
-        aux = self._auxiliary_update(c, phase)
+        aux = self._auxiliary_update(c, phase, ro)
         stats.update(
             {
                 "reward/mean_learned": float(np.mean(rew)),
@@ -864,8 +864,9 @@ class AdversarialAgent(PolicyPredictor):
         demo = tensor(demo_actions, actions.device)
         return ((actions - demo).pow(2) * mask).sum(1).mean()
 
-    def _auxiliary_update(self, c: int, phase: str) -> dict[str, float]:
-        """6. The agent's own update after the policy's (nothing here)."""
+    def _auxiliary_update(self, c: int, phase: str, ro: Rollout) -> dict[str, float]:
+        """6. The agent's own update after the policy's, given the iteration's rollout
+        (nothing here)."""
         return {}
 
     # -- training loops -------------------------------------------------------------------
