@@ -17,6 +17,9 @@ Stages, each resumable (`NFQITATL.save` / `NFQITATL.load`):
    ``cycle_weight``) that makes ψ an inverse of χ. Then two dynamics models (MLPs predicting
    the standardized state change): the source's ``f_S(s, a)`` on the source's NFQI and
    random transitions, the target's ``f_T(s, a)`` on the target's random transitions.
+   ``mapping_method: uma`` learns χ and ψ the paper's way instead: linear maps through the
+   shared space of an unsupervised manifold alignment of the two tasks' random states
+   (`dtail.baselines.manifold_alignment`).
 3. `train_target`: NFQI on the target task's true reward whose exploration follows the
    **target apprentice** with probability ``guide_start`` decaying linearly to
    ``guide_end`` over ``guide_iterations`` (the rest ε-greedy on the target's Q). The
@@ -50,6 +53,7 @@ from dtail.agents.core.base import check_agent_seed
 from dtail.agents.core.checkpoint import read_checkpoint, require_keys, restoring, write_checkpoint
 from dtail.agents.core.config import ConfigDict
 from dtail.agents.core.networks import build_mlp
+from dtail.baselines.manifold_alignment import alignment_maps, manifold_alignment
 from dtail.baselines.nfqi import NFQI, ActionGrid, NFQIConfig, discretization_problem
 
 __all__ = [
@@ -57,6 +61,7 @@ __all__ = [
     "StateAlignment",
     "TATLConfig",
     "fit_alignment",
+    "fit_manifold_alignment",
     "tatl_config",
     "tatl_problem",
 ]
@@ -106,6 +111,16 @@ class TATLConfig(ConfigDict):
     """Weight of the cycle-consistency term."""
     mapping_restarts: int = 4
     """Alignment fits from fresh random maps; the lowest objective is kept."""
+    mapping_method: str = "mmd"
+    """How χ and ψ are learnt: ``mmd`` (ours: the transition MMD fit above) or ``uma``
+    (the paper's: unsupervised manifold alignment of the random states,
+    `dtail.baselines.manifold_alignment`; linear maps only)."""
+    uma_points: int = 400
+    """``uma``: random states of each task aligned (a uniform subsample)."""
+    uma_neighbours: int = 4
+    """``uma``: the k of the local patches and neighbour graphs (k! orders are compared)."""
+    uma_mu: float = 1.0
+    """``uma``: weight of the cross-task similarity against the within-task graphs."""
     model_hidden: tuple[int, ...] = (64, 64)
     """Hidden layers of the dynamics models."""
     model_lr: float = 1e-3
@@ -141,6 +156,8 @@ class TATLConfig(ConfigDict):
             "model_batch",
             "model_updates",
             "guide_iterations",
+            "uma_points",
+            "uma_neighbours",
         ):
             if name not in skip and getattr(self, name) <= 0:
                 out.append(f"{name} must be a positive int, got {getattr(self, name)!r}")
@@ -149,6 +166,24 @@ class TATLConfig(ConfigDict):
         for name in ("mapping_lr", "model_lr"):
             if name not in skip and not getattr(self, name) > 0:
                 out.append(f"{name} must be > 0, got {getattr(self, name)!r}")
+        if "mapping_method" not in skip and self.mapping_method not in ("mmd", "uma"):
+            out.append(f"mapping_method must be 'mmd' or 'uma', got {self.mapping_method!r}")
+        if (
+            not skip & {"mapping_method", "mapping_hidden"}
+            and self.mapping_method == "uma"
+            and self.mapping_hidden
+        ):
+            out.append(
+                "mapping_method 'uma' learns linear maps: mapping_hidden must be empty, "
+                f"got {self.mapping_hidden!r}"
+            )
+        if "uma_neighbours" not in skip and self.uma_neighbours > 7:
+            out.append(
+                f"uma_neighbours must be at most 7 (k! neighbour orders are compared), "
+                f"got {self.uma_neighbours!r}"
+            )
+        if "uma_mu" not in skip and not self.uma_mu > 0:
+            out.append(f"uma_mu must be > 0, got {self.uma_mu!r}")
         if "cycle_weight" not in skip and self.cycle_weight < 0:
             out.append(f"cycle_weight must be >= 0, got {self.cycle_weight!r}")
         for name in ("guide_start", "guide_end"):
@@ -320,6 +355,60 @@ def fit_alignment(
     return best[1]
 
 
+def fit_manifold_alignment(
+    alignment: StateAlignment,
+    source: tuple[np.ndarray, np.ndarray],
+    target: tuple[np.ndarray, np.ndarray],
+    *,
+    points: int,
+    k: int,
+    mu: float,
+    cycle_weight: float,
+    rng: np.random.Generator,
+) -> list[float]:
+    """Sets linear χ and ψ of `alignment` (its norms first, as `fit_alignment`) from
+    unsupervised manifold alignment of up to `points` states of each task
+    (`dtail.baselines.manifold_alignment`). Returns the alignment objective of
+    `fit_alignment` on the same evaluation batch before (the maps as they were) and after,
+    so both methods' fits read on one scale."""
+    (s_obs, s_nxt), (t_obs, t_nxt) = source, target
+    for name, arr in (("source", s_obs), ("target", t_obs)):
+        if len(arr) <= k or not np.all(np.isfinite(arr)):
+            raise ValueError(
+                f"the {name} transitions must be > uma_neighbours ({k}) finite rows, "
+                f"got {arr.shape}"
+            )
+    alignment.norm_s.set(np.concatenate([s_obs, s_nxt]))
+    alignment.norm_t.set(np.concatenate([t_obs, t_nxt]))
+    chi, psi = alignment.chi_net, alignment.psi_net
+    if len(chi) != 1 or len(psi) != 1:
+        raise ValueError(
+            "manifold alignment learns linear maps: build the alignment without hidden layers"
+        )
+    ev_s = _pairs(s_obs, s_nxt, np.arange(min(256, len(s_obs))))
+    ev_t = _pairs(t_obs, t_nxt, np.arange(min(256, len(t_obs))))
+
+    def objective() -> float:
+        with torch.no_grad():
+            return float(alignment.loss(ev_s, ev_t, cycle_weight))  # type: ignore[arg-type]
+
+    def subsample(obs: np.ndarray, norm: _Norm) -> np.ndarray:
+        rows = obs if len(obs) <= points else obs[rng.choice(len(obs), points, replace=False)]
+        with torch.no_grad():
+            return norm.fwd(torch.as_tensor(rows)).numpy()
+
+    before = objective()
+    alpha, beta = manifold_alignment(
+        subsample(s_obs, alignment.norm_s), subsample(t_obs, alignment.norm_t), k=k, mu=mu
+    )
+    to_source, to_target = alignment_maps(alpha, beta)
+    with torch.no_grad():
+        for lin, m in ((chi[0], to_source), (psi[0], to_target)):
+            lin.weight.copy_(torch.as_tensor(m, dtype=torch.float32))
+            lin.bias.zero_()  # both state spaces are standardized
+    return [before, objective()]
+
+
 class _Dynamics(nn.Module):
     """``f(s, a)``: the next state, as an MLP of the standardized state and the action
     features predicting the standardized change."""
@@ -460,17 +549,29 @@ class NFQITATL:
         t0 = time.perf_counter()
         s_obs, s_act, _, s_nxt, _ = self._random_transitions(self.source_model)
         t_obs, t_act, t_rew, t_nxt, t_term = self._random_transitions(self.target_model)
-        self.mapping_curve = fit_alignment(
-            self.alignment,
-            (s_obs, s_nxt),
-            (t_obs, t_nxt),
-            steps=c.mapping_steps,
-            lr=c.mapping_lr,
-            batch=c.mapping_batch,
-            cycle_weight=c.cycle_weight,
-            rng=self._rng,
-            restarts=c.mapping_restarts,
-        )
+        if c.mapping_method == "uma":
+            self.mapping_curve = fit_manifold_alignment(
+                self.alignment,
+                (s_obs, s_nxt),
+                (t_obs, t_nxt),
+                points=c.uma_points,
+                k=c.uma_neighbours,
+                mu=c.uma_mu,
+                cycle_weight=c.cycle_weight,
+                rng=self._rng,
+            )
+        else:
+            self.mapping_curve = fit_alignment(
+                self.alignment,
+                (s_obs, s_nxt),
+                (t_obs, t_nxt),
+                steps=c.mapping_steps,
+                lr=c.mapping_lr,
+                batch=c.mapping_batch,
+                cycle_weight=c.cycle_weight,
+                rng=self._rng,
+                restarts=c.mapping_restarts,
+            )
         src = self.source_model.data
         s_data = (
             np.concatenate([s_obs, src.obs]),

@@ -9,7 +9,17 @@ import pytest
 import torch
 
 from dtail.baselines import NFQI, NFQITATL, TATLConfig
-from dtail.baselines.ta_tl import StateAlignment, fit_alignment, tatl_problem
+from dtail.baselines.manifold_alignment import (
+    alignment_maps,
+    local_geometry_similarity,
+    manifold_alignment,
+)
+from dtail.baselines.ta_tl import (
+    StateAlignment,
+    fit_alignment,
+    fit_manifold_alignment,
+    tatl_problem,
+)
 
 NFQ_TINY = {
     "q_hidden": [16],
@@ -88,6 +98,56 @@ def test_the_alignment_lowers_its_objective_towards_the_known_maps() -> None:
     assert np.abs(back - t).mean() < 0.2 * np.abs(t - t.mean(0)).mean()
 
 
+def test_manifold_alignment_recovers_a_map_that_keeps_local_geometry() -> None:
+    """The paper's mapping (`mapping_method: uma`): when the target states are the source
+    states rotated, scaled and re-ordered, the map it learns is near the true one; with a
+    constant extra target dimension the map stays finite (whitened coordinates)."""
+    rng = np.random.default_rng(0)
+    x = rng.standard_normal((300, 2)) * [1.0, 0.6]
+    rot = np.array([[0.6, -0.8], [0.8, 0.6]]) * 2.0
+    y = (x @ rot.T)[rng.permutation(300)]
+    w = local_geometry_similarity(x, y, k=4)
+    to_x, to_y = alignment_maps(*manifold_alignment(x, y, k=4))
+    truth = np.linalg.inv(rot)
+    assert np.linalg.norm(to_x - truth) < 0.3 * np.linalg.norm(truth)
+    assert np.linalg.norm(to_y - rot) < 0.3 * np.linalg.norm(rot)
+    assert w.shape == (300, 300) and (w > 0).sum(1).min() >= 3  # each row keeps its matches
+    y3 = np.concatenate([y, np.full((300, 1), 2.0)], 1)  # a dimension that never varies
+    to_x3, _ = alignment_maps(*manifold_alignment(x, y3, k=4))
+    assert to_x3.shape == (2, 3) and np.linalg.norm(to_x3[:, :2] - truth) < 0.3 * np.linalg.norm(
+        truth
+    )
+    with pytest.raises(ValueError, match="more than k = 4 rows"):
+        manifold_alignment(x[:4], y, k=4)
+    with pytest.raises(ValueError, match="finite"):
+        manifold_alignment(np.full((10, 2), np.nan), y, k=4)
+
+
+def test_manifold_alignment_sets_the_linear_maps_of_the_stage() -> None:
+    s, s2, t, t2, _ = _toy_pair(400)
+    al = StateAlignment(3, 4)
+    curve = fit_manifold_alignment(
+        al, (s, s2), (t, t2), points=200, k=4, mu=1.0, cycle_weight=1.0,
+        rng=np.random.default_rng(0),
+    )  # fmt: skip
+    assert len(curve) == 2 and curve[1] < curve[0]  # the same objective as the MMD fit's
+    assert np.all(np.isfinite(al.chi(t))) and al.chi(t).shape == s.shape
+    assert float(al.chi_net[0].bias.detach().abs().sum()) == 0.0
+    with pytest.raises(ValueError, match="linear maps"):
+        fit_manifold_alignment(
+            StateAlignment(3, 4, (8,)), (s, s2), (t, t2), points=50, k=4, mu=1.0,
+            cycle_weight=1.0, rng=np.random.default_rng(0),
+        )  # fmt: skip
+    m = NFQITATL(
+        "pendulum", "cartpole-continuous", config={**TINY, "mapping_method": "uma"}, seed=0
+    )
+    m.train_source(1)
+    m.fit_mapping()
+    assert m.mapped and len(m.mapping_curve) == 2
+    m.train_target(1)
+    assert m.target_model.iterations == 1
+
+
 def test_the_stages_run_in_order_and_the_apprentice_acts_in_the_target() -> None:
     m = NFQITATL("pendulum", "cartpole-continuous", config=TINY, seed=0)
     with pytest.raises(RuntimeError, match="train_source"):
@@ -163,6 +223,12 @@ def test_bad_settings_and_pairs_are_refused_by_name(monkeypatch) -> None:
         TATLConfig(source={"gamma": 2.0})
     with pytest.raises(ValueError, match="guide_end"):
         TATLConfig(guide_end=1.5)
+    with pytest.raises(ValueError, match="mapping_method must be 'mmd' or 'uma'"):
+        TATLConfig(mapping_method="procrustes")
+    with pytest.raises(ValueError, match="mapping_hidden must be empty"):
+        TATLConfig(mapping_method="uma", mapping_hidden=(8,))
+    with pytest.raises(ValueError, match="uma_neighbours must be at most 7"):
+        TATLConfig(mapping_method="uma", uma_neighbours=8)
     assert tatl_problem({"name": "pendulum"}, {"name": "cartpole-continuous"}) is None
     assert tatl_problem("window-open", "window-close") is None
 

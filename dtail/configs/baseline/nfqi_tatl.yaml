@@ -24,6 +24,7 @@ mapping_lr: 0.01
 mapping_batch: 128
 mapping_restarts: 4
 mapping_hidden: []         # linear χ and ψ
+mapping_method: mmd        # ours; uma: the paper's manifold alignment (uma_points, uma_neighbours, uma_mu)
 cycle_weight: 1.0
 model_hidden: [64, 64]
 model_lr: 0.001
