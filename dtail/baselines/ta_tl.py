@@ -40,7 +40,7 @@ from __future__ import annotations
 import copy
 import os
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar, cast
@@ -298,6 +298,34 @@ def _reinit(net: nn.Module, generator: torch.Generator) -> None:
                 m.bias.uniform_(-bound, bound, generator=generator)
 
 
+def _prepare(
+    alignment: StateAlignment,
+    source: tuple[np.ndarray, np.ndarray],
+    target: tuple[np.ndarray, np.ndarray],
+    *,
+    cycle_weight: float,
+    min_rows: int,
+) -> Callable[[], float]:
+    """Checks both tasks' ``(states, next states)``, sets the alignment's norms from them
+    and returns its objective on a fixed evaluation batch (≤ 256 pairs of each task)."""
+    (s_obs, s_nxt), (t_obs, t_nxt) = source, target
+    for name, arr in (("source", s_obs), ("target", t_obs)):
+        if len(arr) < min_rows or not np.all(np.isfinite(arr)):
+            raise ValueError(
+                f"the {name} transitions must be ≥ {min_rows} finite rows, got {arr.shape}"
+            )
+    alignment.norm_s.set(np.concatenate([s_obs, s_nxt]))
+    alignment.norm_t.set(np.concatenate([t_obs, t_nxt]))
+    ev_s = _pairs(s_obs, s_nxt, np.arange(min(256, len(s_obs))))
+    ev_t = _pairs(t_obs, t_nxt, np.arange(min(256, len(t_obs))))
+
+    def objective() -> float:
+        with torch.no_grad():
+            return float(alignment.loss(ev_s, ev_t, cycle_weight))  # type: ignore[arg-type]
+
+    return objective
+
+
 def fit_alignment(
     alignment: StateAlignment,
     source: tuple[np.ndarray, np.ndarray],
@@ -316,18 +344,8 @@ def fit_alignment(
     fit's objective on a fixed evaluation batch (≤ 256 pairs of each task) before, every 100
     steps and after."""
     (s_obs, s_nxt), (t_obs, t_nxt) = source, target
-    for name, arr in (("source", s_obs), ("target", t_obs)):
-        if len(arr) < 2 or not np.all(np.isfinite(arr)):
-            raise ValueError(f"the {name} transitions must be ≥ 2 finite rows, got {arr.shape}")
-    alignment.norm_s.set(np.concatenate([s_obs, s_nxt]))
-    alignment.norm_t.set(np.concatenate([t_obs, t_nxt]))
-    ev_s = _pairs(s_obs, s_nxt, np.arange(min(256, len(s_obs))))
-    ev_t = _pairs(t_obs, t_nxt, np.arange(min(256, len(t_obs))))
+    objective = _prepare(alignment, source, target, cycle_weight=cycle_weight, min_rows=2)
     nets = [alignment.chi_net, alignment.psi_net]
-
-    def objective() -> float:
-        with torch.no_grad():
-            return float(alignment.loss(ev_s, ev_t, cycle_weight))  # type: ignore[arg-type]
 
     best: tuple[float, list[float], list[dict[str, Any]]] | None = None
     for _ in range(restarts):
@@ -371,26 +389,13 @@ def fit_manifold_alignment(
     (`dtail.baselines.manifold_alignment`). Returns the alignment objective of
     `fit_alignment` on the same evaluation batch before (the maps as they were) and after,
     so both methods' fits read on one scale."""
-    (s_obs, s_nxt), (t_obs, t_nxt) = source, target
-    for name, arr in (("source", s_obs), ("target", t_obs)):
-        if len(arr) <= k or not np.all(np.isfinite(arr)):
-            raise ValueError(
-                f"the {name} transitions must be > uma_neighbours ({k}) finite rows, "
-                f"got {arr.shape}"
-            )
-    alignment.norm_s.set(np.concatenate([s_obs, s_nxt]))
-    alignment.norm_t.set(np.concatenate([t_obs, t_nxt]))
     chi, psi = alignment.chi_net, alignment.psi_net
     if len(chi) != 1 or len(psi) != 1:
         raise ValueError(
             "manifold alignment learns linear maps: build the alignment without hidden layers"
         )
-    ev_s = _pairs(s_obs, s_nxt, np.arange(min(256, len(s_obs))))
-    ev_t = _pairs(t_obs, t_nxt, np.arange(min(256, len(t_obs))))
-
-    def objective() -> float:
-        with torch.no_grad():
-            return float(alignment.loss(ev_s, ev_t, cycle_weight))  # type: ignore[arg-type]
+    objective = _prepare(alignment, source, target, cycle_weight=cycle_weight, min_rows=k + 1)
+    s_obs, t_obs = source[0], target[0]
 
     def subsample(obs: np.ndarray, norm: _Norm) -> np.ndarray:
         rows = obs if len(obs) <= points else obs[rng.choice(len(obs), points, replace=False)]
