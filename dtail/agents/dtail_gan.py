@@ -259,15 +259,16 @@ class DTAILGAN(ContinualAgent):
         cfg = self.config
         adapting = self._adapting(phase)
         distill = adapting and self.anchor is not None
+        slot = self.tasks[c]
+        assert slot.buffer is not None
+        spread = {"aux/embedding_cos": self._embedding_cosine(slot)}
         if cfg.aux_steps == 0 or (
             cfg.contrastive_weight == 0
             and cfg.gen_adv_weight == 0
             and cfg.bc_weight == 0
             and not distill
         ):
-            return {}
-        slot = self.tasks[c]
-        assert slot.buffer is not None
+            return spread
         others = [s for s in self.tasks if s.index != c] if adapting else []
         scale = self._aug_scale(slot)
         disc = self.discriminators[c]
@@ -323,7 +324,20 @@ class DTAILGAN(ContinualAgent):
         (totals["aux/kl_rollout"], totals["aux/kl_demos"]), totals["aux/step_fraction"] = (
             region.bound(max_kl)
         )
-        return totals
+        return {**totals, **spread}
+
+    def _embedding_cosine(self, slot: TaskSlot) -> float:
+        """Mean pairwise cosine of E over the task's demonstration states (before this
+        iteration's auxiliary step): near 1 when E puts them all on one ray, the contrastive
+        loss's degenerate optimum, which leaves G little of the state to read (see
+        docs/agents.md); near 0 when their directions spread."""
+        assert slot.buffer is not None
+        with torch.no_grad():
+            z = self.embedding(tensor(slot.buffer.obs, self.device))
+            u = nn.functional.normalize(z, dim=1)
+            n = len(u)
+            total = u.sum(0)
+            return float((total @ total - n) / max(n * (n - 1), 1))
 
     # -- checkpoints ----------------------------------------------------------------------
 

@@ -269,6 +269,27 @@ def test_aux_trust_region_bounds_the_auxiliary_steps_kl(demos) -> None:
     assert h["aux/kl_rollout"] <= bound and h["aux/kl_demos"] <= bound, h
 
 
+def test_embedding_cosine_reads_a_collapse(demos) -> None:
+    """`aux/embedding_cos`: the mean pairwise cosine of E on the demonstration states, 1
+    when E maps every state onto one ray; logged with and without the auxiliary step."""
+    agent = make(demos)
+    slot = agent.tasks[0]
+    with torch.no_grad():
+        u = torch.nn.functional.normalize(
+            agent.embedding(torch.as_tensor(np.array(slot.buffer.obs))), dim=1
+        )
+        cos = u @ u.T
+        n = len(u)
+        pairwise = float((cos.sum() - cos.diagonal().sum()) / (n * (n - 1)))
+    assert agent._embedding_cosine(slot) == pytest.approx(pairwise, abs=1e-5)
+    assert pairwise < 0.99
+    with torch.no_grad():  # E's last layer outputs its bias alone: one ray
+        agent.embedding[-1].weight.zero_()
+        agent.embedding[-1].bias.fill_(0.5)
+    assert agent._embedding_cosine(slot) == pytest.approx(1.0, abs=1e-5)
+    assert "aux/embedding_cos" in make(demos, contrastive_weight=0.0)._iterate(0, "source")
+
+
 def test_trust_region_line_search(demos) -> None:
     """The line search keeps the longest halved step within the bound (its KL recomputed
     independently), and undoes a step no halving brings within it."""
