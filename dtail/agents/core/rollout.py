@@ -156,7 +156,7 @@ def _roll_out_chunk(
         buf["values"].append(v)
         buf["episode_starts"].append(starts.copy())
         buf["steps"].append(step_index.copy())
-        out = step_envs(envs, [actor.to_env_action(a[e]) for e in range(n)])
+        out = step_envs(envs, list(actor.to_env_action(a)))  # one call for the chunk's rows
         ep_ret += out.rewards
         ended = out.terminated | out.truncated
         for e in np.flatnonzero(ended):
