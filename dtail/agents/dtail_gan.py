@@ -255,7 +255,8 @@ class DTAILGAN(ContinualAgent):
     def _auxiliary_update(self, c: int, phase: str, ro: Rollout) -> dict[str, float]:
         """Contrastive loss, the generator's adversarial loss, optional BC (and
         distillation while adapting) on minibatches of task c's demonstration states; then
-        the step's KL on the rollout's states, bounded by `aux_max_kl`."""
+        the step's KL on the rollout's and the demonstrations' states, bounded by
+        `aux_max_kl`. Logs E's spread on the demonstrations (`aux/embedding_cos`) too."""
         cfg = self.config
         adapting = self._adapting(phase)
         distill = adapting and self.anchor is not None
