@@ -262,7 +262,7 @@ class DTAILGAN(ContinualAgent):
         distill = adapting and self.anchor is not None
         slot = self.tasks[c]
         assert slot.buffer is not None
-        spread = {"aux/embedding_cos": self._embedding_cosine(slot)}
+        spread = {"aux/embedding_cos": self.embedding_cosine(c)}
         if cfg.aux_steps == 0 or (
             cfg.contrastive_weight == 0
             and cfg.gen_adv_weight == 0
@@ -327,11 +327,12 @@ class DTAILGAN(ContinualAgent):
         )
         return {**totals, **spread}
 
-    def _embedding_cosine(self, slot: TaskSlot) -> float:
-        """Mean pairwise cosine of E over the task's demonstration states (before this
-        iteration's auxiliary step): near 1 when E puts them all on one ray, the contrastive
-        loss's degenerate optimum, which leaves G little of the state to read (see
-        docs/agents.md); near 0 when their directions spread."""
+    def embedding_cosine(self, task: Any = 0) -> float:
+        """Mean pairwise cosine of E over `task`'s demonstration states (logged before each
+        auxiliary step as `aux/embedding_cos`): near 1 when E puts them all on one ray, the
+        contrastive loss's degenerate optimum, which leaves G little of the state to read
+        (docs/agents.md); near 0 when their directions spread."""
+        slot = self.tasks[self._task_index(task)]
         assert slot.buffer is not None
         with torch.no_grad():
             z = self.embedding(tensor(slot.buffer.obs, self.device))

@@ -281,12 +281,12 @@ def test_embedding_cosine_reads_a_collapse(demos) -> None:
         cos = u @ u.T
         n = len(u)
         pairwise = float((cos.sum() - cos.diagonal().sum()) / (n * (n - 1)))
-    assert agent._embedding_cosine(slot) == pytest.approx(pairwise, abs=1e-5)
+    assert agent.embedding_cosine(0) == pytest.approx(pairwise, abs=1e-5)
     assert pairwise < 0.99
     with torch.no_grad():  # E's last layer outputs its bias alone: one ray
         agent.embedding[-1].weight.zero_()
         agent.embedding[-1].bias.fill_(0.5)
-    assert agent._embedding_cosine(slot) == pytest.approx(1.0, abs=1e-5)
+    assert agent.embedding_cosine(0) == pytest.approx(1.0, abs=1e-5)
     assert "aux/embedding_cos" in make(demos, contrastive_weight=0.0)._iterate(0, "source")
 
 
