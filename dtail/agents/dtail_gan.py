@@ -84,8 +84,9 @@ class DTAILGANConfig(AdversarialConfig):
     aux_max_kl: float | None = None
     """Trust region of the auxiliary step, as TRPO's line search: when its minibatches have
     moved task c's policy by a mean KL above this on the iteration's rollout states or on
-    the task's demonstration states, the step is scaled back toward the parameters before
-    it (halved up to 10 times, else undone); scaled by `lr_schedule` as `trpo_max_kl` is.
+    the task's demonstration states (up to 1024 evenly spaced of each), the step is scaled
+    back toward the parameters before it (halved up to 10 times, else undone); scaled by
+    `lr_schedule` as `trpo_max_kl` is.
     None: unbounded (the thesis's algorithm). Both KLs are logged either way
     (`aux/kl_rollout`, `aux/kl_demos`)."""
 
@@ -276,7 +277,11 @@ class DTAILGAN(ContinualAgent):
         totals = {"aux/contrastive": 0.0, "aux/generator_adv": 0.0, "aux/bc": 0.0}
         params = [*self.embedding.parameters(), *self.generators.parameters()]
         region = _TrustRegion(
-            self.policy, c, self.tasks.masks[c], [ro.flat("inputs"), slot.buffer.obs], params
+            self.policy,
+            c,
+            self.tasks.masks[c],
+            [_spaced(ro.flat("inputs")), _spaced(slot.buffer.obs)],
+            params,
         )
         for _ in range(cfg.aux_steps):
             d = slot.buffer.sample(cfg.aux_batch_size)
@@ -328,14 +333,14 @@ class DTAILGAN(ContinualAgent):
         return {**totals, **spread}
 
     def embedding_cosine(self, task: Any = 0) -> float:
-        """Mean pairwise cosine of E over `task`'s demonstration states (logged before each
-        auxiliary step as `aux/embedding_cos`): near 1 when E puts them all on one ray, the
-        contrastive loss's degenerate optimum, which leaves G little of the state to read
-        (docs/agents.md); near 0 when their directions spread."""
+        """Mean pairwise cosine of E over `task`'s demonstration states (up to 1024 evenly
+        spaced; logged before each auxiliary step as `aux/embedding_cos`): near 1 when E
+        puts them all on one ray, the contrastive loss's degenerate optimum, which leaves G
+        little of the state to read (docs/agents.md); near 0 when their directions spread."""
         slot = self.tasks[self._task_index(task)]
         assert slot.buffer is not None
         with torch.no_grad():
-            z = self.embedding(tensor(slot.buffer.obs, self.device))
+            z = self.embedding(tensor(_spaced(slot.buffer.obs), self.device))
             u = nn.functional.normalize(z, dim=1)
             n = len(u)
             total = u.sum(0)
@@ -349,6 +354,12 @@ class DTAILGAN(ContinualAgent):
     def _load_extra_state(self, state: Mapping[str, Any]) -> None:
         self.aux_optimizer.load_state_dict(state["aux_optimizer"])
         super()._load_extra_state(state)
+
+
+def _spaced(rows: np.ndarray, most: int = 1024) -> np.ndarray:
+    """At most `most` evenly spaced rows (all when there are fewer): the states the
+    auxiliary step's diagnostics and trust region are measured on."""
+    return rows if len(rows) <= most else rows[:: -(-len(rows) // most)]
 
 
 class _TrustRegion:
