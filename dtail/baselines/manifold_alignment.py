@@ -50,8 +50,15 @@ def local_geometry_similarity(
     """Step 2 of the module docstring: W (n, m) between the rows of `x` and `y`, from their
     k-neighbourhoods' shapes only (so x and y may have different widths), each row and
     column keeping its `matches` closest shapes (0 elsewhere)."""
-    rx = _patches(x, _knn(x, k)[0])
-    ry = _patches(y, _knn(y, k)[0])
+    return _similarity(x, _knn(x, k)[0], y, _knn(y, k)[0], matches=matches, chunk=chunk)
+
+
+def _similarity(
+    x: np.ndarray, idx_x: np.ndarray, y: np.ndarray, idx_y: np.ndarray, *, matches: int, chunk: int
+) -> np.ndarray:
+    """`local_geometry_similarity` given each task's k-nearest-neighbour indices."""
+    k = idx_x.shape[1]
+    rx, ry = _patches(x, idx_x), _patches(y, idx_y)
     perms = [(0, *(1 + np.array(p))) for p in itertools.permutations(range(k))]
     ry_p = np.stack([ry[:, p][:, :, p] for p in perms], axis=1)  # (m, k!, k+1, k+1)
     a = rx.reshape(len(rx), -1)  # (n, e)
@@ -77,10 +84,10 @@ def local_geometry_similarity(
     return np.where(keep, np.exp(-dist / delta), 0.0)
 
 
-def _graph(x: np.ndarray, k: int) -> np.ndarray:
-    """Symmetric k-nearest-neighbour heat-kernel weights (n, n)."""
-    idx, d2 = _knn(x, k)
-    rows = np.repeat(np.arange(len(x)), k)
+def _graph(idx: np.ndarray, d2: np.ndarray) -> np.ndarray:
+    """Symmetric k-nearest-neighbour heat-kernel weights (n, n), from `_knn`'s output."""
+    n, k = idx.shape
+    rows = np.repeat(np.arange(n), k)
     cols = idx.reshape(-1)
     sigma2 = max(float(np.median(d2[rows, cols])), 1e-12)
     w = np.zeros_like(d2)
@@ -110,8 +117,10 @@ def manifold_alignment(
         )
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
         raise ValueError("manifold alignment needs finite states")
-    w = mu * local_geometry_similarity(x, y, k=k)
-    wx, wy = _graph(x, k), _graph(y, k)
+    knn_x, knn_y = _knn(x, k), _knn(y, k)
+    w = mu * _similarity(x, knn_x[0], y, knn_y[0], matches=3, chunk=64)
+    wx, wy = _graph(*knn_x), _graph(*knn_y)
+    deg_x, deg_y = wx.sum(1), wy.sum(1)
     # the projections are sought in each task's whitened principal coordinates (the same
     # costs): a direction a task's states never vary along would otherwise give a zero-cost
     # projection and a degenerate map
@@ -123,11 +132,11 @@ def manifold_alignment(
         raise ValueError(f"dim must lie in [1, {p + q}] (the states' ranks), got {dim}")
     lap = np.block(
         [
-            [np.diag(wx.sum(1) + w.sum(1)) - wx, -w],
-            [-w.T, np.diag(wy.sum(1) + w.sum(0)) - wy],
+            [np.diag(deg_x + w.sum(1)) - wx, -w],
+            [-w.T, np.diag(deg_y + w.sum(0)) - wy],
         ]
     )
-    deg = np.concatenate([wx.sum(1), wy.sum(1)])
+    deg = np.concatenate([deg_x, deg_y])
     z = np.zeros((p + q, len(x) + len(y)))
     z[:p, : len(x)], z[p:, len(x) :] = x.T, y.T
     a = z @ lap @ z.T
