@@ -187,9 +187,11 @@ class DTAILGAN(ContinualAgent):
 
     def _build_optimizers(self) -> None:
         super()._build_optimizers()
-        self.aux_optimizer = adam(
-            [*self.embedding.parameters(), *self.generators.parameters()], lr=self.config.lr
-        )
+        self.aux_optimizer = adam(self._aux_parameters(), lr=self.config.lr)
+
+    def _aux_parameters(self) -> list[nn.Parameter]:
+        """What the auxiliary step moves: E and every G (not log σ)."""
+        return [*self.embedding.parameters(), *self.generators.parameters()]
 
     def _optimizers(self, phase: str) -> list[tuple[torch.optim.Optimizer, float]]:
         cfg = self.config
@@ -275,7 +277,7 @@ class DTAILGAN(ContinualAgent):
         scale = self._aug_scale(slot)
         disc = self.discriminators[c]
         totals = {"aux/contrastive": 0.0, "aux/generator_adv": 0.0, "aux/bc": 0.0}
-        params = [*self.embedding.parameters(), *self.generators.parameters()]
+        params = self._aux_parameters()
         region = _TrustRegion(
             self.policy,
             c,
