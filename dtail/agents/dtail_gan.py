@@ -50,6 +50,11 @@ class DTAILGANConfig(AdversarialConfig):
     adapt_disc_lr: float | None = None
     """The discriminators' learning rate during adaptation (None: disc_lr). The target's D
     starts from scratch with fewer iterations than the source's had."""
+    adapt_trpo_bc_weight: float | None = None
+    """TRPO's demonstration term (`trpo_bc_weight`) on the new task's own iterations while
+    adapting (None: trpo_bc_weight). The reviews of earlier tasks keep `trpo_bc_weight`, so
+    with 0 here their demonstrations hold them while the new task learns from its learned
+    reward alone (a term that also holds the new task near BC slows it, docs/results.md)."""
     contrastive_weight: float = 0.05
     """Weight of the contrastive loss (0: no contrastive step). The auxiliary step's Adam
     makes its size independent of this weight whenever the loss is the step's only term
@@ -112,8 +117,10 @@ class DTAILGANConfig(AdversarialConfig):
         "gen_adv_weight",
         "bc_weight",
         "distill_weight",
+        "adapt_trpo_bc_weight",
     )
     _ppo_loss_terms: ClassVar[tuple[str, ...]] = ("ppo_bc_weight", "distill_weight")
+    _trpo_surrogate_terms: ClassVar[tuple[str, ...]] = ("trpo_bc_weight", "adapt_trpo_bc_weight")
 
     def _value_problems(self, skip: set[str]) -> list[str]:
         problems = super()._value_problems(skip)
@@ -215,6 +222,18 @@ class DTAILGAN(ContinualAgent):
         return scale
 
     # -- what DTAIL-GAN adds to the iteration ---------------------------------------------
+
+    def _trpo_bc_weight(self, c: int, phase: str) -> float:
+        """`adapt_trpo_bc_weight` on the new task's iterations while adapting, else
+        `trpo_bc_weight` (the source phase and the reviews of earlier tasks)."""
+        cfg = self.config
+        if (
+            self._adapting(phase)
+            and c == self.latest.index
+            and cfg.adapt_trpo_bc_weight is not None
+        ):
+            return cfg.adapt_trpo_bc_weight
+        return cfg.trpo_bc_weight
 
     def _extra_policy_loss(self, c: int, phase: str) -> Callable[[], torch.Tensor] | None:
         """Distillation while adapting, then the core's BC anchor."""

@@ -256,6 +256,37 @@ def test_trpo_trains_each_task_head_inside_its_trust_region(demos) -> None:
         assert torch.equal(v, source_head[k]), k
 
 
+def test_adapt_trpo_bc_weight_spares_the_new_task_and_keeps_the_reviews(demos) -> None:
+    """`adapt_trpo_bc_weight`: TRPO's demonstration term on the new task's iterations while
+    adapting; the source phase and the reviews of the source keep `trpo_bc_weight`."""
+    agent = make(demos, **TRPO, trpo_bc_weight=1.0, adapt_trpo_bc_weight=0.0)
+    seen: list[tuple[int, str, bool]] = []
+    original = agent._trpo_demo_objective
+
+    def spy(c, phase):
+        term = original(c, phase)
+        seen.append((c, phase, term is not None))
+        return term
+
+    agent._trpo_demo_objective = spy
+    agent.train(64)
+    sched = Bernoulli(0.5, seed=3)
+    agent.adapt(
+        "cartpole-continuous", demos["cartpole-continuous"], schedule=sched, total_timesteps=64 * 8
+    )
+    assert seen[0] == (0, "source", True)
+    adapt = seen[1:]
+    assert len(adapt) == 8 and {c for c, _, _ in adapt} == {0, 1}, adapt
+    assert all(on == (c == 0) for c, _, on in adapt), adapt  # reviews only
+    unset = make(demos, **TRPO, trpo_bc_weight=1.0)
+    unset.train(64)
+    unset.adapt(
+        "cartpole-continuous", demos["cartpole-continuous"], schedule=Never(), total_timesteps=64
+    )
+    assert unset._trpo_bc_weight(1, "adapt") == 1.0  # None: the new task keeps trpo_bc_weight
+    assert agent._trpo_bc_weight(1, "adapt") == 0.0 and agent._trpo_bc_weight(0, "adapt") == 1.0
+
+
 def test_aux_trust_region_bounds_the_auxiliary_steps_kl(demos) -> None:
     """`aux_max_kl` scales the contrastive step back until the policy's KL on the rollout's
     states is within it; unbounded, the same step moves the policy further."""
@@ -337,6 +368,10 @@ def test_bad_input(demos, tmp_path) -> None:
         DTAILGANConfig(target_gamma=1.5)
     with pytest.raises(ValueError, match="aux_max_kl must be > 0"):
         make(demos, aux_max_kl=0.0)
+    with pytest.raises(ValueError, match="adapt_trpo_bc_weight must be >= 0"):
+        make(demos, **TRPO, adapt_trpo_bc_weight=-1.0)
+    with pytest.raises(ValueError, match="adapt_trpo_bc_weight are terms of TRPO's surrogate"):
+        make(demos, adapt_trpo_bc_weight=0.5)  # PPO
     with pytest.raises(ValueError, match="disc_input"):
         DTAILGANConfig(disc_input="pixels")
     with pytest.raises(ValueError, match="unknown DTAIL-GAN config keys"):

@@ -254,8 +254,8 @@ def test_trpo_bc_term_holds_a_bc_fit_that_plain_trpo_drifts_from(demos) -> None:
     seen = []
     original = agent._trpo_demo_objective
 
-    def spy(c, original=original, seen=seen):
-        term = original(c)
+    def spy(c, phase, original=original, seen=seen):
+        term = original(c, phase)
         seen.append(None if term is None else agent._remaining)
         return term
 
@@ -263,7 +263,7 @@ def test_trpo_bc_term_holds_a_bc_fit_that_plain_trpo_drifts_from(demos) -> None:
     agent.train(5 * 2 * 64)
     assert seen == pytest.approx([1.0, 0.8, 0.6, 0.4, 0.2])
     agent._remaining = 0.0
-    assert original(0) is None  # decayed to 0: no term
+    assert original(0, "source") is None  # decayed to 0: no term
     for bad, match in (
         ({"trpo_bc_weight": -1.0}, "trpo_bc_weight must be >= 0"),
         ({"trpo_bc_schedule": "cosine"}, "trpo_bc_schedule"),
@@ -284,7 +284,7 @@ def test_trpo_bc_term_mse_form_moves_the_mean_and_leaves_sigma(demos) -> None:
     for form in ("log_prob", "mse"):
         cfg = {**base, "trpo_bc_weight": 1.0, "trpo_bc_form": form}
         agent = GAIL("pendulum", d, config=cfg, seed=0, verbose=0)
-        term = agent._trpo_demo_objective(0)
+        term = agent._trpo_demo_objective(0, "source")
         assert term is not None
         agent.policy.zero_grad()
         term().backward()

@@ -279,6 +279,8 @@ class AdversarialConfig(ConfigDict):
     _ppo_loss_terms: ClassVar[tuple[str, ...]] = ("ppo_bc_weight",)
     """Weights of terms that only the PPO loss has (TRPO's step reads none of them): > 0 with
     `learner="trpo"` is refused."""
+    _trpo_surrogate_terms: ClassVar[tuple[str, ...]] = ("trpo_bc_weight",)
+    """Weights of terms that only TRPO's surrogate has: > 0 with `learner="ppo"` is refused."""
 
     def _value_problems(self, skip: set[str]) -> list[str]:
         """The range checks (after `ConfigDict`'s type checks); `skip`: fields of the
@@ -343,12 +345,16 @@ class AdversarialConfig(ConfigDict):
             problems.append(
                 f"{' and '.join(terms)} {are} of the PPO loss; set {them} to 0 with learner='trpo'"
             )
-        if not skip & {"learner", "trpo_bc_weight"} and (
-            self.learner == "ppo" and self.trpo_bc_weight > 0
+        terms = self._trpo_surrogate_terms
+        if (
+            not skip & {"learner", *terms}
+            and self.learner == "ppo"
+            and any((getattr(self, t) or 0) > 0 for t in terms)
         ):
+            are, them = ("are terms", "them") if len(terms) > 1 else ("is a term", "it")
             problems.append(
-                "trpo_bc_weight is a term of TRPO's surrogate; set it to 0 with learner='ppo' "
-                "(PPO's is ppo_bc_weight)"
+                f"{' and '.join(terms)} {are} of TRPO's surrogate; set {them} to 0 with "
+                "learner='ppo' (PPO's is ppo_bc_weight)"
             )
         return problems
 
@@ -777,7 +783,7 @@ class AdversarialAgent(PolicyPredictor):
                 critic_epochs=cfg.trpo_critic_epochs,
                 batch_size=cfg.batch_size,
                 max_grad_norm=cfg.max_grad_norm,
-                demo_objective=self._trpo_demo_objective(c),
+                demo_objective=self._trpo_demo_objective(c, phase),
                 ent_coef=cfg.ent_coef,
                 **batch,
             )
@@ -797,12 +803,12 @@ class AdversarialAgent(PolicyPredictor):
             **batch,
         )
 
-    def _trpo_demo_objective(self, c: int) -> Callable[[], torch.Tensor] | None:
+    def _trpo_demo_objective(self, c: int, phase: str) -> Callable[[], torch.Tensor] | None:
         """`trpo_bc_weight`'s term for this TRPO step, in `trpo_bc_form`: w · mean log π(a | s)
         or −w · mean ‖μ(s) − a‖² on one draw of `TRPO_BC_ROWS` of task c's BC rows, fixed for
         the step (its line search compares like with like)."""
         cfg = self.config
-        w = cfg.trpo_bc_weight * schedule_factor(self._remaining, cfg.trpo_bc_schedule)
+        w = self._trpo_bc_weight(c, phase) * schedule_factor(self._remaining, cfg.trpo_bc_schedule)
         rows = self._bc_buffer(c)
         if w == 0 or rows is None:
             return None
@@ -812,6 +818,11 @@ class AdversarialAgent(PolicyPredictor):
         if cfg.trpo_bc_form == "mse" and not self.tasks.discrete:
             return lambda: -w * self._bc_term(pol.head(c)(pol.embedding(x)), d.act, c)
         return lambda: w * pol.log_prob(pol.distribution(x, c, mask), act, mask).mean()
+
+    def _trpo_bc_weight(self, c: int, phase: str) -> float:
+        """The weight of TRPO's demonstration term on task c's steps in `phase`:
+        `trpo_bc_weight` here (an agent may weigh its phases' tasks apart)."""
+        return self.config.trpo_bc_weight
 
     def _extra_policy_loss(self, c: int, phase: str) -> Callable[[], torch.Tensor] | None:
         """Terms added to every PPO minibatch loss: the BC anchor `ppo_bc_weight` here;
