@@ -36,6 +36,7 @@ from dtail.agents.core.device import tensor
 from dtail.agents.core.learners import adam
 from dtail.agents.core.policy import Policy
 from dtail.agents.core.rollout import Rollout
+from dtail.data import Demonstrations
 from dtail.features import mlp_forward
 
 __all__ = ["DTAILGAN", "DTAILGANConfig", "adapt_phase"]
@@ -55,6 +56,9 @@ class DTAILGANConfig(AdversarialConfig):
     adapting (None: trpo_bc_weight). The reviews of earlier tasks keep `trpo_bc_weight`, so
     with 0 here their demonstrations hold them while the new task learns from its learned
     reward alone (a term that also holds the new task near BC slows it, docs/results.md)."""
+    adapt_log_std_init: float | None = None
+    """Initial log σ of each task `adapt` adds (None: log_std_init), so the source can start
+    narrow around a BC fit while a new task explores from a wider σ."""
     contrastive_weight: float = 0.05
     """Weight of the contrastive loss (0: no contrastive step). The auxiliary step's Adam
     makes its size independent of this weight whenever the loss is the step's only term
@@ -208,6 +212,14 @@ class DTAILGAN(ContinualAgent):
             (self.aux_optimizer, cfg.lr),
             *((o, disc_lr) for o in self.discriminators.optimizers),
         ]
+
+    def _add_task(self, task: Any, demos: Demonstrations) -> TaskSlot:
+        """The core's; a task added by `adapt` starts at `adapt_log_std_init` when set."""
+        slot = super()._add_task(task, demos)
+        if slot.index > 0 and self.config.adapt_log_std_init is not None:
+            with torch.no_grad():
+                self.policy.log_std[slot.index] = self.config.adapt_log_std_init
+        return slot
 
     def _aug_scale(self, s: TaskSlot) -> np.ndarray:
         """Std of ε per network-input dimension (normalized units; 0 on padding)."""

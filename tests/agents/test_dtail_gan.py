@@ -287,6 +287,26 @@ def test_adapt_trpo_bc_weight_spares_the_new_task_and_keeps_the_reviews(demos) -
     assert agent._trpo_bc_weight(1, "adapt") == 0.0 and agent._trpo_bc_weight(0, "adapt") == 1.0
 
 
+def test_adapt_log_std_init_sets_the_new_tasks_sigma(demos, tmp_path) -> None:
+    """`adapt_log_std_init`: the task `adapt` adds starts there, the source keeps its own σ;
+    None: the new task starts at `log_std_init`; a reloaded agent keeps the trained σ."""
+    for over, expect in (({"adapt_log_std_init": -1.0}, -1.0), ({}, -2.0)):
+        agent = make(demos, log_std_init=-2.0, lr=1e-5, **over)
+        agent.train(64)
+        agent.adapt(
+            "cartpole-continuous",
+            demos["cartpole-continuous"],
+            schedule=Never(),
+            total_timesteps=64,
+        )
+        log_std = agent.log_std.detach()
+        assert log_std[0, 0] == pytest.approx(-2.0, abs=0.01)
+        assert log_std[1, 0] == pytest.approx(expect, abs=0.01), over
+        agent.log_std.data[1] = -3.0  # as if trained there
+        agent.save(tmp_path / "a.pt")
+        assert torch.equal(DTAILGAN.load(tmp_path / "a.pt").log_std.detach(), agent.log_std.data)
+
+
 def test_aux_trust_region_bounds_the_auxiliary_steps_kl(demos) -> None:
     """`aux_max_kl` scales the contrastive step back until the policy's KL on the rollout's
     states is within it; unbounded, the same step moves the policy further."""
