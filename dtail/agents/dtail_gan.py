@@ -59,6 +59,12 @@ class DTAILGANConfig(AdversarialConfig):
     adapt_log_std_init: float | None = None
     """Initial log σ of each task `adapt` adds (None: log_std_init), so the source can start
     narrow around a BC fit while a new task explores from a wider σ."""
+    trpo_retention_weight: float = 0.0
+    """With `learner: trpo`, while adapting: the new task's TRPO step is bounded by its
+    rollout's KL + w · the mean over earlier tasks of their policies' KL on their
+    demonstration states (up to 1024 evenly spaced), in the Fisher of its direction and in
+    its line search, so it avoids directions that move the earlier tasks' actions (0: off,
+    the thesis)."""
     contrastive_weight: float = 0.05
     """Weight of the contrastive loss (0: no contrastive step). The auxiliary step's Adam
     makes its size independent of this weight whenever the loss is the step's only term
@@ -122,6 +128,7 @@ class DTAILGANConfig(AdversarialConfig):
         "bc_weight",
         "distill_weight",
         "adapt_trpo_bc_weight",
+        "trpo_retention_weight",
     )
     _ppo_loss_terms: ClassVar[tuple[str, ...]] = ("ppo_bc_weight", "distill_weight")
     _trpo_surrogate_terms: ClassVar[tuple[str, ...]] = ("trpo_bc_weight", "adapt_trpo_bc_weight")
@@ -136,6 +143,14 @@ class DTAILGANConfig(AdversarialConfig):
             problems.append(
                 "gen_adv_weight > 0 trains G through D, which a state-only D "
                 "(disc_input 'state') does not let reach the actions: set it to 0"
+            )
+        if (
+            not skip & {"learner", "trpo_retention_weight"}
+            and self.learner == "ppo"
+            and self.trpo_retention_weight > 0
+        ):
+            problems.append(
+                "trpo_retention_weight bounds TRPO's step; set it to 0 with learner='ppo'"
             )
         return problems
 
@@ -246,6 +261,29 @@ class DTAILGAN(ContinualAgent):
         ):
             return cfg.adapt_trpo_bc_weight
         return cfg.trpo_bc_weight
+
+    def _retention_kl(self, c: int, phase: str) -> Callable[[], torch.Tensor] | None:
+        """`trpo_retention_weight` · the mean over the earlier tasks of their policies' KL
+        from before this step, on their demonstration states: on the new task's iterations
+        while adapting."""
+        w = self.config.trpo_retention_weight
+        if w == 0 or not self._adapting(phase) or c != self.latest.index:
+            return None
+        pol, held = self.policy, []
+        for s in self.tasks:
+            if s.index != c and s.buffer is not None:
+                x = tensor(_spaced(s.buffer.obs), self.device)
+                mask = self.tasks.masks[s.index]
+                with torch.no_grad():
+                    held.append((x, s.index, mask, pol.distribution(x, s.index, mask)))
+        if not held:
+            return None
+
+        def kl() -> torch.Tensor:
+            terms = [pol.kl(d0, pol.distribution(x, j, m), m).mean() for x, j, m, d0 in held]
+            return w * torch.stack(terms).mean()
+
+        return kl
 
     def _extra_policy_loss(self, c: int, phase: str) -> Callable[[], torch.Tensor] | None:
         """Distillation while adapting, then the core's BC anchor."""

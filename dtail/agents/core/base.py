@@ -785,6 +785,7 @@ class AdversarialAgent(PolicyPredictor):
                 max_grad_norm=cfg.max_grad_norm,
                 demo_objective=self._trpo_demo_objective(c, phase),
                 ent_coef=cfg.ent_coef,
+                retention_kl=self._retention_kl(c, phase),
                 **batch,
             )
         return ppo_update(
@@ -818,6 +819,11 @@ class AdversarialAgent(PolicyPredictor):
         if cfg.trpo_bc_form == "mse" and not self.tasks.discrete:
             return lambda: -w * self._bc_term(pol.head(c)(pol.embedding(x)), d.act, c)
         return lambda: w * pol.log_prob(pol.distribution(x, c, mask), act, mask).mean()
+
+    def _retention_kl(self, c: int, phase: str) -> Callable[[], torch.Tensor] | None:
+        """A KL on other tasks' states that bounds task c's TRPO step with its rollout's
+        (`trpo_update`'s `retention_kl`): none here."""
+        return None
 
     def _trpo_bc_weight(self, c: int, phase: str) -> float:
         """The weight of TRPO's demonstration term on task c's steps in `phase`:

@@ -195,6 +195,7 @@ def trpo_update(
     max_grad_norm: float,
     demo_objective: Callable[[], torch.Tensor] | None = None,
     ent_coef: float = 0.0,
+    retention_kl: Callable[[], torch.Tensor] | None = None,
 ) -> PPOStats:
     """One TRPO step of the actor and `critic_epochs` Adam epochs of the critic.
 
@@ -206,6 +207,10 @@ def trpo_update(
     2018: a weighted log-likelihood of demonstration pairs); the trust region is still the
     KL on the rollout's states. `ent_coef` > 0 adds ``ent_coef · mean entropy`` to that
     surrogate as well (OpenAI Baselines' `entcoeff` in TRPO); at 0 nothing is added.
+    `retention_kl()`, if given, is a (weighted) KL of the policy on other states from where
+    it was before this step; it is added to the rollout's KL that bounds the step, in the
+    Fisher the step direction comes from and in the line search's check, so the step
+    avoids the directions that move those states' actions.
     """
     with torch.no_grad():
         old = tuple(t.detach() for t in distribution(inputs))
@@ -221,9 +226,13 @@ def trpo_update(
             objective = objective + ent_coef * entropy(new).mean()
         return objective, new
 
+    def bounded_kl(new: tuple[torch.Tensor, ...]) -> torch.Tensor:
+        total = kl(old, new).mean()
+        return total if retention_kl is None else total + retention_kl()
+
     loss, new = surrogate()
     g = _flat_grad(loss, params, retain_graph=True)
-    kl_grad = _flat_grad(kl(old, new).mean(), params, create_graph=True)
+    kl_grad = _flat_grad(bounded_kl(new), params, create_graph=True)
 
     def fvp(v: torch.Tensor) -> torch.Tensor:
         return _flat_grad(kl_grad @ v, params, retain_graph=True) + cg_damping * v
@@ -247,7 +256,7 @@ def trpo_update(
         for _ in range(line_search_steps):
             assign(flat_old + scale * step)
             new_loss, trial = surrogate()
-            kl_value = float(kl(old, trial).mean())
+            kl_value = float(bounded_kl(trial))
             if kl_value <= max_kl and new_loss > loss:
                 accepted = True
                 break
@@ -258,6 +267,8 @@ def trpo_update(
         ent = float(entropy(distribution(inputs)).mean())
         if demo_objective is not None:
             extra["demo_objective"] = float(demo_objective())
+        if retention_kl is not None:
+            extra["retention_kl"] = float(retention_kl())
     n = inputs.shape[0]
     vfs = []
     for _ in range(critic_epochs):
