@@ -307,6 +307,40 @@ def test_adapt_log_std_init_sets_the_new_tasks_sigma(demos, tmp_path) -> None:
         assert torch.equal(DTAILGAN.load(tmp_path / "a.pt").log_std.detach(), agent.log_std.data)
 
 
+def test_trpo_retention_bound_holds_the_source_policy(demos) -> None:
+    """`trpo_retention_weight`: the target's TRPO steps are bounded by the source policy's
+    KL on the source demonstration states as well, so the source's distribution there moves
+    far less than without the bound (no reviews: `Never`); the logged retention KL stays
+    within TRPO's bound, and a review's step has no such term."""
+    over = dict(**{**TRPO, "task_heads": False}, trpo_max_kl=0.05, log_std_init=-1.0)
+
+    def moved(weight: float) -> tuple[float, list[dict[str, float]]]:
+        agent = make(demos, **over, trpo_retention_weight=weight)
+        agent.train(64)
+        agent.adapt(
+            "cartpole-continuous",
+            demos["cartpole-continuous"],
+            schedule=Never(),
+            total_timesteps=64,
+        )
+        x = torch.as_tensor(agent.source.buffer.obs)
+        mask = agent.tasks.masks[0]
+        with torch.no_grad():
+            before = agent.policy.distribution(x, 0, mask)
+        stats = [agent._iterate(1, "adapt") for _ in range(4)]
+        with torch.no_grad():
+            after = agent.policy.distribution(x, 0, mask)
+            kl = float(agent.policy.kl(before, after, mask).mean())
+        assert agent._retention_kl(0, "adapt") is None  # reviews: no retention term
+        return kl, stats
+
+    free, free_stats = moved(0.0)
+    held, held_stats = moved(10.0)
+    assert all("trpo/retention_kl" not in st for st in free_stats)
+    assert all(0.0 <= st["trpo/retention_kl"] <= 0.05 + 1e-6 for st in held_stats), held_stats
+    assert free > 0 and held < 0.25 * free, (held, free)
+
+
 def test_aux_trust_region_bounds_the_auxiliary_steps_kl(demos) -> None:
     """`aux_max_kl` scales the contrastive step back until the policy's KL on the rollout's
     states is within it; unbounded, the same step moves the policy further."""
@@ -392,6 +426,10 @@ def test_bad_input(demos, tmp_path) -> None:
         make(demos, **TRPO, adapt_trpo_bc_weight=-1.0)
     with pytest.raises(ValueError, match="adapt_trpo_bc_weight are terms of TRPO's surrogate"):
         make(demos, adapt_trpo_bc_weight=0.5)  # PPO
+    with pytest.raises(ValueError, match="trpo_retention_weight bounds TRPO's step"):
+        make(demos, trpo_retention_weight=1.0)  # PPO
+    with pytest.raises(ValueError, match="trpo_retention_weight must be >= 0"):
+        make(demos, **TRPO, trpo_retention_weight=-1.0)
     with pytest.raises(ValueError, match="disc_input"):
         DTAILGANConfig(disc_input="pixels")
     with pytest.raises(ValueError, match="unknown DTAIL-GAN config keys"):
