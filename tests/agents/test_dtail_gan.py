@@ -43,6 +43,16 @@ def make(demos, **over):
     )
 
 
+def make_adapted(demos, **over):
+    """`make`, trained one source iteration, then adapted one target iteration (no reviews)."""
+    agent = make(demos, **over)
+    agent.train(64)
+    agent.adapt(
+        "cartpole-continuous", demos["cartpole-continuous"], schedule=Never(), total_timesteps=64
+    )
+    return agent
+
+
 def test_networks_and_shapes(demos) -> None:
     agent = make(demos)
     assert agent.embedding[-1].out_features == 64
@@ -278,11 +288,7 @@ def test_adapt_trpo_bc_weight_spares_the_new_task_and_keeps_the_reviews(demos) -
     adapt = seen[1:]
     assert len(adapt) == 8 and {c for c, _, _ in adapt} == {0, 1}, adapt
     assert all(on == (c == 0) for c, _, on in adapt), adapt  # reviews only
-    unset = make(demos, **TRPO, trpo_bc_weight=1.0)
-    unset.train(64)
-    unset.adapt(
-        "cartpole-continuous", demos["cartpole-continuous"], schedule=Never(), total_timesteps=64
-    )
+    unset = make_adapted(demos, **TRPO, trpo_bc_weight=1.0)
     assert unset._trpo_bc_weight(1, "adapt") == 1.0  # None: the new task keeps trpo_bc_weight
     assert agent._trpo_bc_weight(1, "adapt") == 0.0 and agent._trpo_bc_weight(0, "adapt") == 1.0
 
@@ -291,14 +297,7 @@ def test_adapt_log_std_init_sets_the_new_tasks_sigma(demos, tmp_path) -> None:
     """`adapt_log_std_init`: the task `adapt` adds starts there, the source keeps its own σ;
     None: the new task starts at `log_std_init`; a reloaded agent keeps the trained σ."""
     for over, expect in (({"adapt_log_std_init": -1.0}, -1.0), ({}, -2.0)):
-        agent = make(demos, log_std_init=-2.0, lr=1e-5, **over)
-        agent.train(64)
-        agent.adapt(
-            "cartpole-continuous",
-            demos["cartpole-continuous"],
-            schedule=Never(),
-            total_timesteps=64,
-        )
+        agent = make_adapted(demos, log_std_init=-2.0, lr=1e-5, **over)
         log_std = agent.log_std.detach()
         assert log_std[0, 0] == pytest.approx(-2.0, abs=0.01)
         assert log_std[1, 0] == pytest.approx(expect, abs=0.01), over
@@ -315,14 +314,7 @@ def test_trpo_retention_bound_holds_the_source_policy(demos) -> None:
     over = dict(**{**TRPO, "task_heads": False}, trpo_max_kl=0.05, log_std_init=-1.0)
 
     def moved(weight: float) -> tuple[float, list[dict[str, float]]]:
-        agent = make(demos, **over, trpo_retention_weight=weight)
-        agent.train(64)
-        agent.adapt(
-            "cartpole-continuous",
-            demos["cartpole-continuous"],
-            schedule=Never(),
-            total_timesteps=64,
-        )
+        agent = make_adapted(demos, **over, trpo_retention_weight=weight)
         x = torch.as_tensor(agent.source.buffer.obs)
         mask = agent.tasks.masks[0]
         with torch.no_grad():
