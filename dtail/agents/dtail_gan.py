@@ -20,7 +20,7 @@ On the adversarial core (`dtail.agents.core`), DTAIL-GAN adds:
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -34,8 +34,8 @@ from dtail.agents.core import AdversarialConfig, TaskSlot
 from dtail.agents.core.continual import ContinualAgent
 from dtail.agents.core.device import tensor
 from dtail.agents.core.learners import adam
-from dtail.agents.core.policy import Policy
 from dtail.agents.core.rollout import Rollout
+from dtail.agents.core.trust_region import PolicyTrustRegion, spaced
 from dtail.data import Demonstrations
 from dtail.features import mlp_forward
 
@@ -250,15 +250,15 @@ class DTAILGAN(ContinualAgent):
 
     # -- what DTAIL-GAN adds to the iteration ---------------------------------------------
 
+    def _new_task_step(self, c: int, phase: str) -> bool:
+        """Whether this iteration learns the task being added (not a review, not the source)."""
+        return self._adapting(phase) and c == self.latest.index
+
     def _trpo_bc_weight(self, c: int, phase: str) -> float:
         """`adapt_trpo_bc_weight` on the new task's iterations while adapting, else
         `trpo_bc_weight` (the source phase and the reviews of earlier tasks)."""
         cfg = self.config
-        if (
-            self._adapting(phase)
-            and c == self.latest.index
-            and cfg.adapt_trpo_bc_weight is not None
-        ):
+        if self._new_task_step(c, phase) and cfg.adapt_trpo_bc_weight is not None:
             return cfg.adapt_trpo_bc_weight
         return cfg.trpo_bc_weight
 
@@ -267,12 +267,12 @@ class DTAILGAN(ContinualAgent):
         from before this step, on their demonstration states: on the new task's iterations
         while adapting."""
         w = self.config.trpo_retention_weight
-        if w == 0 or not self._adapting(phase) or c != self.latest.index:
+        if w == 0 or not self._new_task_step(c, phase):
             return None
         pol, held = self.policy, []
         for s in self.tasks:
             if s.index != c and s.buffer is not None:
-                x = tensor(_spaced(s.buffer.obs), self.device)
+                x = tensor(spaced(s.buffer.obs), self.device)
                 mask = self.tasks.masks[s.index]
                 with torch.no_grad():
                     held.append((x, s.index, mask, pol.distribution(x, s.index, mask)))
@@ -347,11 +347,11 @@ class DTAILGAN(ContinualAgent):
         disc = self.discriminators[c]
         totals = {"aux/contrastive": 0.0, "aux/generator_adv": 0.0, "aux/bc": 0.0}
         params = self._aux_parameters()
-        region = _TrustRegion(
+        region = PolicyTrustRegion(
             self.policy,
             c,
             self.tasks.masks[c],
-            [_spaced(ro.flat("inputs")), _spaced(slot.buffer.obs)],
+            [spaced(ro.flat("inputs")), spaced(slot.buffer.obs)],
             params,
         )
         for _ in range(cfg.aux_steps):
@@ -411,7 +411,7 @@ class DTAILGAN(ContinualAgent):
         slot = self.tasks[self._task_index(task)]
         assert slot.buffer is not None
         with torch.no_grad():
-            z = self.embedding(tensor(_spaced(slot.buffer.obs), self.device))
+            z = self.embedding(tensor(spaced(slot.buffer.obs), self.device))
             u = nn.functional.normalize(z, dim=1)
             n = len(u)
             total = u.sum(0)
@@ -425,60 +425,3 @@ class DTAILGAN(ContinualAgent):
     def _load_extra_state(self, state: Mapping[str, Any]) -> None:
         self.aux_optimizer.load_state_dict(state["aux_optimizer"])
         super()._load_extra_state(state)
-
-
-def _spaced(rows: np.ndarray, most: int = 1024) -> np.ndarray:
-    """At most `most` evenly spaced rows (all when there are fewer): the states the
-    auxiliary step's diagnostics and trust region are measured on."""
-    return rows if len(rows) <= most else rows[:: -(-len(rows) // most)]
-
-
-class _TrustRegion:
-    """The auxiliary step's KL on fixed sets of states, and its line search back toward the
-    parameters it started from (`DTAILGANConfig.aux_max_kl`)."""
-
-    def __init__(
-        self,
-        policy: Policy,
-        c: int,
-        mask: torch.Tensor,
-        states: Sequence[np.ndarray],
-        params: list[nn.Parameter],
-    ) -> None:
-        self.policy, self.c, self.mask, self.params = policy, c, mask, params
-        self.xs = [tensor(x, params[0].device) for x in states]
-        with torch.no_grad():
-            self.start = [p.detach().clone() for p in params]
-            self.before = [policy.distribution(x, c, mask) for x in self.xs]
-
-    def kls(self) -> list[float]:
-        """Mean KL(before ‖ now) of task c's policy on each set of states."""
-        out = []
-        with torch.no_grad():
-            for x, before in zip(self.xs, self.before, strict=True):
-                now = self.policy.distribution(x, self.c, self.mask)
-                out.append(float(self.policy.kl(before, now, self.mask).mean()))
-        return out
-
-    def bound(
-        self, max_kl: float | None, *, shrink: float = 0.5, steps: int = 10
-    ) -> tuple[list[float], float]:
-        """Scales the step taken since construction by shrink^k, the smallest k ≤ `steps`
-        whose KL is at most `max_kl` on every set (none: the step is undone); None: leaves
-        it. Returns (the KLs kept, the fraction of the step kept)."""
-        kls = self.kls()
-        if max_kl is None or max(kls) <= max_kl:
-            return kls, 1.0
-        with torch.no_grad():
-            delta = [p.detach() - p0 for p, p0 in zip(self.params, self.start, strict=True)]
-            fraction = 1.0
-            for _ in range(steps):
-                fraction *= shrink
-                for p, p0, d in zip(self.params, self.start, delta, strict=True):
-                    p.copy_(p0 + fraction * d)
-                kls = self.kls()
-                if max(kls) <= max_kl:
-                    return kls, fraction
-            for p, p0 in zip(self.params, self.start, strict=True):
-                p.copy_(p0)
-        return [0.0] * len(self.xs), 0.0

@@ -10,7 +10,7 @@ from controllers import collect
 
 from dtail.adaptation import Bernoulli, ForgettingCurve, Never
 from dtail.agents import DTAILGAN, DTAILGANConfig
-from dtail.agents.dtail_gan import _TrustRegion
+from dtail.agents.core.trust_region import PolicyTrustRegion
 
 TINY = dict(
     n_envs=2,
@@ -382,7 +382,7 @@ def test_trust_region_line_search(demos) -> None:
             for p in params:
                 p.add_(0.05 * torch.randn(p.shape, generator=gen))
 
-    region = _TrustRegion(policy, 0, mask, [x[:64], x], params)
+    region = PolicyTrustRegion(policy, 0, mask, [x[:64], x], params)
     kick()
     full = max(region.kls())
     (kl_part, kl), fraction = region.bound(full / 10)
@@ -399,7 +399,7 @@ def test_trust_region_line_search(demos) -> None:
         d1 = policy.distribution(xt, 0, mask)
         assert float(policy.kl(d0, d1, mask).mean()) == pytest.approx(kl, rel=1e-5)
 
-    region = _TrustRegion(policy, 0, mask, [x], params)
+    region = PolicyTrustRegion(policy, 0, mask, [x], params)
     kick()
     assert region.bound(0.0) == ([0.0], 0.0)
     assert all(torch.equal(p, p0) for p, p0 in zip(params, before, strict=True))
