@@ -92,6 +92,10 @@ class DTAILGANConfig(AdversarialConfig):
     task_heads: bool = False
     """One generator G per task (a new task's G starts as a copy of the latest task's) on
     the shared embedding E, instead of one G for all tasks (the thesis)."""
+    adapt_fresh_head: bool = False
+    """With `task_heads`: each task `adapt` adds gets a newly initialized G (small initial
+    actions, as the source's G at construction) instead of a copy of the latest task's, so
+    a new task does not start from an earlier task's actions (a BC fit's, say)."""
     aux_steps: int = 4
     """Minibatches of the auxiliary step (contrastive / generator / BC) per iteration."""
     aux_batch_size: int = 256
@@ -144,6 +148,10 @@ class DTAILGANConfig(AdversarialConfig):
                 "gen_adv_weight > 0 trains G through D, which a state-only D "
                 "(disc_input 'state') does not let reach the actions: set it to 0"
             )
+        if not skip & {"task_heads", "adapt_fresh_head"} and (
+            self.adapt_fresh_head and not self.task_heads
+        ):
+            problems.append("adapt_fresh_head gives each new task its own G: it needs task_heads")
         if (
             not skip & {"learner", "trpo_retention_weight"}
             and self.learner == "ppo"
@@ -229,11 +237,16 @@ class DTAILGAN(ContinualAgent):
         ]
 
     def _add_task(self, task: Any, demos: Demonstrations) -> TaskSlot:
-        """The core's; a task added by `adapt` starts at `adapt_log_std_init` when set."""
+        """The core's; a task added by `adapt` starts at `adapt_log_std_init` when set, and
+        from a new G with `adapt_fresh_head`."""
         slot = super()._add_task(task, demos)
-        if slot.index > 0 and self.config.adapt_log_std_init is not None:
+        cfg = self.config
+        if slot.index > 0 and cfg.adapt_log_std_init is not None:
             with torch.no_grad():
-                self.policy.log_std[slot.index] = self.config.adapt_log_std_init
+                self.policy.log_std[slot.index] = cfg.adapt_log_std_init
+        if slot.index > 0 and cfg.adapt_fresh_head:
+            self.policy.reset_head(slot.index, seed=self.seed * 1000 + slot.index)
+            self._build_optimizers()  # they held the copied G's parameters
         return slot
 
     def _aug_scale(self, s: TaskSlot) -> np.ndarray:

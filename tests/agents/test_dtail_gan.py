@@ -306,6 +306,42 @@ def test_adapt_log_std_init_sets_the_new_tasks_sigma(demos, tmp_path) -> None:
         assert torch.equal(DTAILGAN.load(tmp_path / "a.pt").log_std.detach(), agent.log_std.data)
 
 
+def test_adapt_fresh_head_starts_the_new_task_from_a_new_generator(demos, tmp_path) -> None:
+    """`adapt_fresh_head`: the task `adapt` adds gets a newly initialized G (small initial
+    actions), not the copy of the source's G that `task_heads` gives; the source's G is
+    untouched; the same seed gives the same head, and save / load keeps it."""
+    over = dict(task_heads=True, lr=1e-6, n_epochs=1)
+
+    def heads(**more):
+        agent = make(demos, **over, **more)
+        agent.train(64)
+        source_g = [p.detach().clone() for p in agent.head(0).parameters()]
+        agent.adapt(
+            "cartpole-continuous",
+            demos["cartpole-continuous"],
+            schedule=Never(),
+            total_timesteps=64,
+        )
+        for before, p in zip(source_g, agent.head(0).parameters(), strict=True):
+            assert torch.equal(before, p)  # no reviews: the source's G stays as trained
+        return agent
+
+    copied, fresh, again = heads(), heads(adapt_fresh_head=True), heads(adapt_fresh_head=True)
+    w0, w1 = (a.head(1)[0].weight.detach() for a in (copied, fresh))
+    assert (w0 - copied.head(0)[0].weight.detach()).abs().max() < 1e-3  # a copy, barely moved
+    assert (w1 - fresh.head(0)[0].weight.detach()).abs().max() > 0.05  # a new network
+    for p, q in zip(fresh.head(1).parameters(), again.head(1).parameters(), strict=True):
+        assert torch.equal(p, q)
+    x = np.asarray(fresh.tasks[1].buffer.obs)  # the new task's demonstration states
+    assert np.abs(fresh.policy.mean_actions(x, 1)).max() < 0.2  # small initial actions
+    fresh.save(tmp_path / "f.pt")
+    loaded = DTAILGAN.load(tmp_path / "f.pt")
+    for p, q in zip(fresh.head(1).parameters(), loaded.head(1).parameters(), strict=True):
+        assert torch.equal(p, q)
+    with pytest.raises(ValueError, match=r"adapt_fresh_head.*task_heads"):
+        DTAILGANConfig(adapt_fresh_head=True, task_heads=False)
+
+
 def test_trpo_retention_bound_holds_the_source_policy(demos) -> None:
     """`trpo_retention_weight`: the target's TRPO steps are bounded by the source policy's
     KL on the source demonstration states as well, so the source's distribution there moves

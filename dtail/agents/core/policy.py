@@ -81,9 +81,7 @@ class Policy(nn.Module):
         # one σ per task: a new task explores from log_std_init, whatever the source converged to
         self.log_std = nn.Parameter(torch.full((1, n_act), log_std_init))
         self.critic = build_mlp(n_obs + 1, critic_hidden, 1, activation=activation)
-        with torch.no_grad():  # small initial actions, as SB3 initializes its action net
-            generator[-1].weight.mul_(0.01)
-            generator[-1].bias.zero_()
+        _small_actions(generator)
 
     # -- structure ------------------------------------------------------------------------
 
@@ -124,6 +122,23 @@ class Policy(nn.Module):
             n_obs + old_n + 1,
             list(range(old_obs)) + [n_obs + k for k in range(old_n)],
         )
+
+    def reset_head(self, c: int, *, seed: int) -> None:
+        """Re-initializes task c's G (`task_heads` only) as a new network is, from `seed`
+        (PyTorch's default initialization, drawn on the CPU, then the small initial actions),
+        in place of the copy of the latest task's G that `grow` gave it."""
+        if not self.task_heads:
+            raise ValueError("reset_head needs task_heads (one G per task)")
+        head = self.generators[c]
+        device = head[-1].weight.device
+        fresh = copy.deepcopy(head).cpu()
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(seed)
+            for layer in fresh:
+                if isinstance(layer, nn.Linear):
+                    layer.reset_parameters()
+        _small_actions(fresh)
+        self.generators[c] = fresh.to(device)
 
     # -- NumPy forwards (rollouts, evaluation, reward labelling) --------------------------
 
@@ -353,3 +368,10 @@ def _one_hot(idx: np.ndarray, n: int) -> np.ndarray:
     out = np.zeros((len(idx), n), np.float32)
     out[np.arange(len(idx)), idx] = 1.0
     return out
+
+
+def _small_actions(generator: nn.Sequential) -> None:
+    """Scales G's last layer to small initial actions, as SB3 initializes its action net."""
+    with torch.no_grad():
+        generator[-1].weight.mul_(0.01)
+        generator[-1].bias.zero_()
