@@ -60,7 +60,7 @@ __all__ = ["NFQI", "ActionGrid", "NFQIConfig", "discretization_problem"]
 
 _FORMAT = "dtail.NFQI"
 _MULTI_DIM = ("auto", "grid", "axes")
-_SELECTIONS = ("final", "best_return")
+_SELECTIONS = ("final", "best_return", "best_window")
 _OPTIMIZERS = ("adam", "rprop")
 _Q_INITS = ("warm", "fresh")
 
@@ -207,10 +207,14 @@ class NFQIConfig(ConfigDict):
     obs_clip: float = 10.0
     """Standardized observations are clipped to ±obs_clip."""
     selection: str = "final"
-    """The policy `predict` uses: ``final`` (the last Q) or ``best_return`` (the Q that
+    """The policy `predict` uses: ``final`` (the last Q); ``best_return`` (the Q that
     collected the iteration of highest mean return among those run with ε = epsilon_end and
-    no guide — its own near-greedy episodes; the latest on ties). Training episodes only:
-    no evaluation episode is ever consulted."""
+    no guide — its own near-greedy episodes; the latest on ties); ``best_window`` (the Q that
+    collected the last of `selection_window` consecutive such iterations of highest mean
+    return: a moving average, less at the mercy of one lucky pair of episodes). Training
+    episodes only: no evaluation episode is ever consulted."""
+    selection_window: int = 5
+    """Iterations in ``best_window``'s moving average."""
 
     def _value_problems(self, skip: set[str]) -> list[str]:
         out = []
@@ -234,6 +238,7 @@ class NFQIConfig(ConfigDict):
             "epsilon_decay_iterations",
             "max_dataset",
             "max_grid_actions",
+            "selection_window",
         ):
             v = getattr(self, name)
             if name not in skip and v <= 0:
@@ -557,7 +562,7 @@ class NFQI:
             if self.iterations == 0 and self.config.warmup_episodes:
                 returns += self.collect(self.config.warmup_episodes, epsilon=1.0)
             own = (
-                self.config.selection == "best_return"
+                self.config.selection != "final"
                 and self.obs_mean is not None
                 and p == 0.0
                 and eps <= self.config.epsilon_end + 1e-12
@@ -567,14 +572,9 @@ class NFQI:
                 self.config.episodes_per_iteration, epsilon=eps, guide=guide, guide_prob=p
             )
             returns += collected
-            if before is not None and (
-                self.best is None or float(np.mean(collected)) >= self.best["return"]
-            ):
-                self.best = {
-                    "iteration": self.iterations,
-                    "return": float(np.mean(collected)),
-                    "q": before,
-                }
+            score = None if before is None else self._selection_score(float(np.mean(collected)))
+            if score is not None and (self.best is None or score >= self.best["return"]):
+                self.best = {"iteration": self.iterations, "return": score, "q": before}
                 self._policy_q = None
             if after_collect is not None:
                 after_collect(self)
@@ -587,11 +587,24 @@ class NFQI:
                     "episodes": float(len(returns)),
                     "mean_return": float(np.mean(returns)),
                     "dataset": float(len(self.data)),
+                    "own": float(before is not None),
                     **stats,
                 }
             )
         self.wall_time_s += time.perf_counter() - t0
         return self
+
+    def _selection_score(self, mean_return: float) -> float | None:
+        """What `selection` ranks this own (near-greedy, unguided) iteration by: its mean
+        return, or (``best_window``) the mean over it and the `selection_window` − 1 iterations
+        before it when all were own ones (None until then)."""
+        k = self.config.selection_window
+        if self.config.selection != "best_window" or k == 1:
+            return mean_return
+        earlier = self.history[-(k - 1) :]
+        if len(earlier) < k - 1 or not all(h.get("own", 0.0) for h in earlier):
+            return None
+        return float(np.mean([h["mean_return"] for h in earlier] + [mean_return]))
 
     # -- checkpoints ---------------------------------------------------------------------
 

@@ -256,3 +256,30 @@ def test_best_return_selection_keeps_the_q_that_collected_the_best_episodes(tmp_
     with pytest.raises(ValueError, match="selection"):
         NFQIConfig(selection="oracle")
     assert NFQI("cartpole", config=TINY, seed=0).train(3).best is None  # "final": the last Q
+
+
+def test_best_window_selection_ranks_by_a_moving_average(tmp_path) -> None:
+    """``best_window``: the Q that collected the last of `selection_window` consecutive own
+    iterations of highest mean return (the latest on ties); a window of 1 is
+    ``best_return``; the window survives save / load mid-run."""
+    cfg = {**TINY, "selection": "best_window", "selection_window": 3}
+    cfg["epsilon_decay_iterations"] = 1
+    m = NFQI("cartpole", config=cfg, seed=0).train(8)
+    r = [h["mean_return"] for h in m.history]
+    assert [h["own"] for h in m.history] == [0.0] + [1.0] * 7
+    windows = {i: float(np.mean(r[i - 2 : i + 1])) for i in range(3, 8)}  # own from 1
+    best = max(windows.values())
+    assert m.best is not None and m.best["return"] == pytest.approx(best)
+    assert m.best["iteration"] == max(i for i, w in windows.items() if w == pytest.approx(best))
+    one = NFQI("cartpole", config={**cfg, "selection_window": 1}, seed=0).train(8)
+    ret = NFQI("cartpole", config={**cfg, "selection": "best_return"}, seed=0).train(8)
+    assert one.best is not None and ret.best is not None
+    assert (one.best["iteration"], one.best["return"]) == (
+        ret.best["iteration"],
+        ret.best["return"],
+    )
+    half = NFQI.load(NFQI("cartpole", config=cfg, seed=0).train(4).save(tmp_path / "h.pt"))
+    half.train(4)
+    assert half.best is not None and half.best["iteration"] == m.best["iteration"]
+    with pytest.raises(ValueError, match="selection_window"):
+        NFQIConfig(selection_window=0)
