@@ -59,6 +59,11 @@ class DTAILGANConfig(AdversarialConfig):
     adapt_log_std_init: float | None = None
     """Initial log σ of each task `adapt` adds (None: log_std_init), so the source can start
     narrow around a BC fit while a new task explores from a wider σ."""
+    trpo_rehearsal_weight: float = 0.0
+    """With `learner: trpo`, while adapting: w · the mean over earlier tasks of their
+    demonstration terms (`trpo_bc_form`, as `trpo_bc_weight`'s; not scheduled) added to the
+    new task's TRPO surrogate, so its steps also hold the earlier tasks' policies on their
+    demonstrations, against the drift that per-step bounds let accumulate (0: off)."""
     trpo_retention_weight: float = 0.0
     """With `learner: trpo`, while adapting: the new task's TRPO step is bounded by its
     rollout's KL + w · the mean over earlier tasks of their policies' KL on their
@@ -133,9 +138,14 @@ class DTAILGANConfig(AdversarialConfig):
         "distill_weight",
         "adapt_trpo_bc_weight",
         "trpo_retention_weight",
+        "trpo_rehearsal_weight",
     )
     _ppo_loss_terms: ClassVar[tuple[str, ...]] = ("ppo_bc_weight", "distill_weight")
-    _trpo_surrogate_terms: ClassVar[tuple[str, ...]] = ("trpo_bc_weight", "adapt_trpo_bc_weight")
+    _trpo_surrogate_terms: ClassVar[tuple[str, ...]] = (
+        "trpo_bc_weight",
+        "adapt_trpo_bc_weight",
+        "trpo_rehearsal_weight",
+    )
 
     def _value_problems(self, skip: set[str]) -> list[str]:
         problems = super()._value_problems(skip)
@@ -274,6 +284,19 @@ class DTAILGAN(ContinualAgent):
         if self._new_task_step(c, phase) and cfg.adapt_trpo_bc_weight is not None:
             return cfg.adapt_trpo_bc_weight
         return cfg.trpo_bc_weight
+
+    def _trpo_demo_objective(self, c: int, phase: str) -> Callable[[], torch.Tensor] | None:
+        """The core's term for task c, plus on the new task's steps `trpo_rehearsal_weight`
+        · the mean of the earlier tasks' demonstration terms."""
+        own = super()._trpo_demo_objective(c, phase)
+        w = self.config.trpo_rehearsal_weight
+        earlier = [s.index for s in self.tasks if s.index != c]
+        if w == 0 or not self._new_task_step(c, phase) or not earlier:
+            return own
+        terms = [t for j in earlier if (t := self._demo_term(j, w / len(earlier))) is not None]
+        if own is not None:
+            terms.append(own)
+        return lambda: torch.stack([t() for t in terms]).sum()
 
     def _retention_kl(self, c: int, phase: str) -> Callable[[], torch.Tensor] | None:
         """`trpo_retention_weight` · the mean over the earlier tasks of their policies' KL

@@ -369,6 +369,31 @@ def test_trpo_retention_bound_holds_the_source_policy(demos) -> None:
     assert free > 0 and held < 0.25 * free, (held, free)
 
 
+def test_trpo_rehearsal_holds_the_source_demonstrations(demos) -> None:
+    """`trpo_rehearsal_weight`: the new task's TRPO steps also ascend the source's
+    demonstration log-likelihood, so it stays higher than without the term (shared G, no
+    reviews: `Never`); a review gets no such term; refused with PPO."""
+    over = dict(**{**TRPO, "task_heads": False}, trpo_max_kl=0.05, log_std_init=-1.0)
+
+    def source_loglik(weight: float) -> float:
+        agent = make_adapted(demos, **over, trpo_rehearsal_weight=weight)
+        for _ in range(4):
+            agent._iterate(1, "adapt")
+        x = torch.as_tensor(agent.source.buffer.obs)
+        act = torch.as_tensor(agent.source.buffer.act)
+        mask = agent.tasks.masks[0]
+        assert agent._trpo_demo_objective(0, "adapt") is None  # reviews: no rehearsal
+        with torch.no_grad():
+            return float(
+                agent.policy.log_prob(agent.policy.distribution(x, 0, mask), act, mask).mean()
+            )
+
+    free, held = source_loglik(0.0), source_loglik(10.0)
+    assert held > free + 0.1, (held, free)
+    with pytest.raises(ValueError, match="trpo_rehearsal_weight"):
+        DTAILGANConfig(trpo_rehearsal_weight=1.0)  # learner ppo
+
+
 def test_aux_trust_region_bounds_the_auxiliary_steps_kl(demos) -> None:
     """`aux_max_kl` scales the contrastive step back until the policy's KL on the rollout's
     states is within it; unbounded, the same step moves the policy further."""

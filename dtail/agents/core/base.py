@@ -810,6 +810,12 @@ class AdversarialAgent(PolicyPredictor):
         the step (its line search compares like with like)."""
         cfg = self.config
         w = self._trpo_bc_weight(c, phase) * schedule_factor(self._remaining, cfg.trpo_bc_schedule)
+        return self._demo_term(c, w)
+
+    def _demo_term(self, c: int, w: float) -> Callable[[], torch.Tensor] | None:
+        """w · task c's demonstration term in `trpo_bc_form` on one draw of `TRPO_BC_ROWS` of
+        its BC rows (None when w is 0 or it has none)."""
+        cfg = self.config
         rows = self._bc_buffer(c)
         if w == 0 or rows is None:
             return None
