@@ -35,7 +35,7 @@ from dtail.agents.core.continual import ContinualAgent
 from dtail.agents.core.device import tensor
 from dtail.agents.core.learners import adam
 from dtail.agents.core.rollout import Rollout
-from dtail.agents.core.trust_region import PolicyTrustRegion, spaced
+from dtail.agents.core.trust_region import PolicyTrustRegion, earlier_tasks_kl, spaced
 from dtail.data import Demonstrations
 from dtail.features import mlp_forward
 
@@ -299,27 +299,12 @@ class DTAILGAN(ContinualAgent):
         return lambda: torch.stack([t() for t in terms]).sum()
 
     def _retention_kl(self, c: int, phase: str) -> Callable[[], torch.Tensor] | None:
-        """`trpo_retention_weight` · the mean over the earlier tasks of their policies' KL
-        from before this step, on their demonstration states: on the new task's iterations
-        while adapting."""
+        """`trpo_retention_weight` · the earlier tasks' KL on their demonstration states
+        (`earlier_tasks_kl`): on the new task's iterations while adapting."""
         w = self.config.trpo_retention_weight
         if w == 0 or not self._new_task_step(c, phase):
             return None
-        pol, held = self.policy, []
-        for s in self.tasks:
-            if s.index != c and s.buffer is not None:
-                x = tensor(spaced(s.buffer.obs), self.device)
-                mask = self.tasks.masks[s.index]
-                with torch.no_grad():
-                    held.append((x, s.index, mask, pol.distribution(x, s.index, mask)))
-        if not held:
-            return None
-
-        def kl() -> torch.Tensor:
-            terms = [pol.kl(d0, pol.distribution(x, j, m), m).mean() for x, j, m, d0 in held]
-            return w * torch.stack(terms).mean()
-
-        return kl
+        return earlier_tasks_kl(self.policy, self.tasks, c, w, self.device)
 
     def _extra_policy_loss(self, c: int, phase: str) -> Callable[[], torch.Tensor] | None:
         """Distillation while adapting, then the core's BC anchor."""

@@ -1,9 +1,11 @@
 """A policy's trust region outside its learner: the KL of a step taken by any optimizer on
-fixed sets of states, and a line search back toward where the step started (as TRPO's)."""
+fixed sets of states, and a line search back toward where the step started (as TRPO's);
+and the other tasks' KL that can bound a TRPO step of one task (`earlier_tasks_kl`)."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -12,13 +14,38 @@ from torch import nn
 from dtail.agents.core.device import tensor
 from dtail.agents.core.policy import Policy
 
-__all__ = ["PolicyTrustRegion", "spaced"]
+if TYPE_CHECKING:
+    from dtail.agents.core.tasks import TaskSet
+
+__all__ = ["PolicyTrustRegion", "earlier_tasks_kl", "spaced"]
 
 
 def spaced(rows: np.ndarray, most: int = 1024) -> np.ndarray:
     """At most `most` evenly spaced rows (all when there are fewer): the states a policy's
     KL or spread is measured on when every state would cost too much."""
     return rows if len(rows) <= most else rows[:: -(-len(rows) // most)]
+
+
+def earlier_tasks_kl(
+    policy: Policy, tasks: TaskSet, c: int, weight: float, device: torch.device | str
+) -> Callable[[], torch.Tensor] | None:
+    """`weight` · the mean over the tasks other than c of their policies' KL from now, on
+    their demonstration states (up to 1024 evenly spaced each): a `trpo_update`
+    `retention_kl` (None when there is no other task with demonstrations)."""
+    held = []
+    for s in tasks:
+        if s.index != c and s.buffer is not None:
+            x, mask = tensor(spaced(s.buffer.obs), device), tasks.masks[s.index]
+            with torch.no_grad():
+                held.append((x, s.index, mask, policy.distribution(x, s.index, mask)))
+    if not held:
+        return None
+
+    def kl() -> torch.Tensor:
+        terms = [policy.kl(d0, policy.distribution(x, j, m), m).mean() for x, j, m, d0 in held]
+        return weight * torch.stack(terms).mean()
+
+    return kl
 
 
 class PolicyTrustRegion:
