@@ -63,7 +63,8 @@ class DTAILGANConfig(AdversarialConfig):
     """With `learner: trpo`, while adapting: w · the mean over earlier tasks of their
     demonstration terms (`trpo_bc_form`, as `trpo_bc_weight`'s; not scheduled) added to the
     new task's TRPO surrogate, so its steps also hold the earlier tasks' policies on their
-    demonstrations, against the drift that per-step bounds let accumulate (0: off)."""
+    demonstrations (0: off; at 1 it held a door worse than the bound alone, docs/results.md
+    "Session 35")."""
     trpo_retention_weight: float = 0.0
     """With `learner: trpo`, while adapting: the new task's TRPO step is bounded by its
     rollout's KL + w · the mean over earlier tasks of their policies' KL on their
