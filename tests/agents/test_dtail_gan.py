@@ -477,7 +477,7 @@ def test_bad_input(demos, tmp_path) -> None:
         make(demos, aux_max_kl=0.0)
     with pytest.raises(ValueError, match="adapt_trpo_bc_weight must be >= 0"):
         make(demos, **TRPO, adapt_trpo_bc_weight=-1.0)
-    with pytest.raises(ValueError, match="adapt_trpo_bc_weight are terms of TRPO's surrogate"):
+    with pytest.raises(ValueError, match="adapt_trpo_bc_weight and trpo_rehearsal_weight are"):
         make(demos, adapt_trpo_bc_weight=0.5)  # PPO
     with pytest.raises(ValueError, match="trpo_retention_weight bounds TRPO's step"):
         make(demos, trpo_retention_weight=1.0)  # PPO
