@@ -291,9 +291,9 @@ class DTAILGAN(ContinualAgent):
         · the mean of the earlier tasks' demonstration terms."""
         own = super()._trpo_demo_objective(c, phase)
         w = self.config.trpo_rehearsal_weight
-        earlier = [s.index for s in self.tasks if s.index != c]
-        if w == 0 or not self._new_task_step(c, phase) or not earlier:
+        if w == 0 or not self._new_task_step(c, phase):
             return own
+        earlier = [s.index for s in self.tasks if s.index != c]  # a new task has some
         terms = [t for j in earlier if (t := self._demo_term(j, w / len(earlier))) is not None]
         if own is not None:
             terms.append(own)
