@@ -71,6 +71,11 @@ class DTAILGANConfig(AdversarialConfig):
     demonstration states (up to 1024 evenly spaced), in the Fisher of its direction and in
     its line search, so it avoids directions that move the earlier tasks' actions (0: off,
     the thesis)."""
+    adapt_embedding_warmup: int = 0
+    """With `learner: trpo`, while adapting: for the phase's first N env steps the new task's
+    TRPO steps move only its own G and log σ, not E (a linear probe before fine-tuning, as
+    LP-FT: a new G's first steps pull E where they move the earlier tasks' actions most);
+    reviews move E as before (0: off)."""
     contrastive_weight: float = 0.05
     """Weight of the contrastive loss (0: no contrastive step). The auxiliary step's Adam
     makes its size independent of this weight whenever the loss is the step's only term
@@ -124,6 +129,7 @@ class DTAILGANConfig(AdversarialConfig):
     _nonnegative_ints: ClassVar[tuple[str, ...]] = (
         *AdversarialConfig._nonnegative_ints,
         "aux_steps",
+        "adapt_embedding_warmup",
     )
     _positive: ClassVar[tuple[str, ...]] = (
         *AdversarialConfig._positive,
@@ -163,14 +169,10 @@ class DTAILGANConfig(AdversarialConfig):
             self.adapt_fresh_head and not self.task_heads
         ):
             problems.append("adapt_fresh_head gives each new task its own G: it needs task_heads")
-        if (
-            not skip & {"learner", "trpo_retention_weight"}
-            and self.learner == "ppo"
-            and self.trpo_retention_weight > 0
-        ):
-            problems.append(
-                "trpo_retention_weight bounds TRPO's step; set it to 0 with learner='ppo'"
-            )
+        trpo_step = (("trpo_retention_weight", "bounds"), ("adapt_embedding_warmup", "holds"))
+        for name, what in trpo_step:
+            if not skip & {"learner", name} and self.learner == "ppo" and getattr(self, name) > 0:
+                problems.append(f"{name} {what} TRPO's step; set it to 0 with learner='ppo'")
         return problems
 
 
@@ -274,10 +276,6 @@ class DTAILGAN(ContinualAgent):
 
     # -- what DTAIL-GAN adds to the iteration ---------------------------------------------
 
-    def _new_task_step(self, c: int, phase: str) -> bool:
-        """Whether this iteration learns the task being added (not a review, not the source)."""
-        return self._adapting(phase) and c == self.latest.index
-
     def _trpo_bc_weight(self, c: int, phase: str) -> float:
         """`adapt_trpo_bc_weight` on the new task's iterations while adapting, else
         `trpo_bc_weight` (the source phase and the reviews of earlier tasks)."""
@@ -298,6 +296,14 @@ class DTAILGAN(ContinualAgent):
         if own is not None:
             terms.append(own)
         return lambda: torch.stack([t() for t in terms]).sum()
+
+    def _trpo_actor_parameters(self, c: int, phase: str) -> list[nn.Parameter]:
+        """The core's; the new task's G and log σ alone in the first `adapt_embedding_warmup`
+        env steps of its phase."""
+        warmup = self.config.adapt_embedding_warmup
+        if self._new_task_step(c, phase) and self.counters.phases[phase].env_steps < warmup:
+            return [*self.head(c).parameters(), self.policy.log_std]
+        return super()._trpo_actor_parameters(c, phase)
 
     def _retention_kl(self, c: int, phase: str) -> Callable[[], torch.Tensor] | None:
         """`trpo_retention_weight` · the earlier tasks' KL on their demonstration states
@@ -432,12 +438,7 @@ class DTAILGAN(ContinualAgent):
         little of the state to read (docs/agents.md); near 0 when their directions spread."""
         slot = self.tasks[self._task_index(task)]
         assert slot.buffer is not None
-        with torch.no_grad():
-            z = self.embedding(tensor(spaced(slot.buffer.obs), self.device))
-            u = nn.functional.normalize(z, dim=1)
-            n = len(u)
-            total = u.sum(0)
-            return float((total @ total - n) / max(n * (n - 1), 1))
+        return self.policy.embedding_cosine(tensor(spaced(slot.buffer.obs), self.device))
 
     # -- checkpoints ----------------------------------------------------------------------
 

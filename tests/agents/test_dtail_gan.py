@@ -3,6 +3,8 @@ schedule inside the loop, bad input."""
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 import torch
@@ -367,6 +369,39 @@ def test_trpo_retention_bound_holds_the_source_policy(demos) -> None:
     assert all("trpo/retention_kl" not in st for st in free_stats)
     assert all(0.0 <= st["trpo/retention_kl"] <= 0.05 + 1e-6 for st in held_stats), held_stats
     assert free > 0 and held < 0.25 * free, (held, free)
+
+
+def test_adapt_embedding_warmup_holds_e_then_lets_it_move(demos) -> None:
+    """`adapt_embedding_warmup`: the new task's first TRPO steps move its own G only, so E
+    on the source's states stays as trained (fresh head, no reviews, no auxiliary step)
+    while the new head learns; after the warm-up's env steps E moves again; refused with
+    PPO."""
+    over = dict(**TRPO, adapt_fresh_head=True, trpo_max_kl=0.05, contrastive_weight=0.0)
+
+    def e_moved(warmup: int, steps: int) -> tuple[float, DTAILGAN]:
+        agent = make(demos, **over, adapt_embedding_warmup=warmup)
+        agent.train(64)
+        x = np.array(agent.source.buffer.obs[:, : agent.source.obs_dim])  # its demo states
+        before = agent.embed(x, task=0)
+        agent.adapt(
+            "cartpole-continuous",
+            demos["cartpole-continuous"],
+            schedule=Never(),
+            total_timesteps=steps,
+        )
+        return float(np.abs(agent.embed(x, task=0) - before).max()), agent
+
+    held, agent = e_moved(10**6, 192)  # three iterations, all in the warm-up
+    assert held < 1e-6, held
+    untrained = copy.deepcopy(agent.policy)  # the new head as `adapt` made it
+    untrained.reset_head(1, seed=agent.seed * 1000 + 1)
+    w, w0 = agent.head(1)[-1].weight.detach(), untrained.head(1)[-1].weight.detach()
+    assert float((w - w0).abs().max()) > 1e-4  # the new head learnt meanwhile
+    free, _ = e_moved(0, 192)
+    late, _ = e_moved(64, 192)  # the warm-up ends after the first iteration
+    assert free > 1e-3 and late > 1e-3, (free, late)
+    with pytest.raises(ValueError, match="adapt_embedding_warmup holds TRPO's step"):
+        DTAILGANConfig(adapt_embedding_warmup=1000)  # learner ppo
 
 
 def test_trpo_rehearsal_holds_the_source_demonstrations(demos) -> None:

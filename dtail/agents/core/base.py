@@ -770,7 +770,7 @@ class AdversarialAgent(PolicyPredictor):
                 log_prob=lambda d, a: pol.log_prob(d, a, mask),
                 kl=lambda d0, d1: pol.kl(d0, d1, mask),
                 entropy=lambda d: pol.entropy(d, mask, len(x)),
-                actor_parameters=pol.actor_parameters(),
+                actor_parameters=self._trpo_actor_parameters(c, phase),
                 value=lambda xc: pol.critic(xc).reshape(-1),
                 critic_parameters=list(pol.critic.parameters()),
                 critic_optimizer=self.policy_optimizer,
@@ -825,6 +825,11 @@ class AdversarialAgent(PolicyPredictor):
         if cfg.trpo_bc_form == "mse" and not self.tasks.discrete:
             return lambda: -w * self._bc_term(pol.head(c)(pol.embedding(x)), d.act, c)
         return lambda: w * pol.log_prob(pol.distribution(x, c, mask), act, mask).mean()
+
+    def _trpo_actor_parameters(self, c: int, phase: str) -> list[torch.nn.Parameter]:
+        """What task c's TRPO step moves in `phase`: the whole actor here (an agent may hold
+        some of it)."""
+        return self.policy.actor_parameters()
 
     def _retention_kl(self, c: int, phase: str) -> Callable[[], torch.Tensor] | None:
         """A KL on other tasks' states that bounds task c's TRPO step with its rollout's

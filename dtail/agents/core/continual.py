@@ -95,6 +95,10 @@ class ContinualAgent(AdversarialAgent):
         """Whether `phase` is an adaptation phase ("adapt", "adapt2", …)."""
         return phase.startswith("adapt")
 
+    def _new_task_step(self, c: int, phase: str) -> bool:
+        """Whether this iteration learns the task being added (not a review, not the source)."""
+        return self._adapting(phase) and c == self.latest.index
+
     def reviews_per_phase(self) -> dict[str, list[int]]:
         """Per adaptation phase, the iterations spent reviewing each earlier task (the
         phase's last task is the one it learned and is left out)."""

@@ -140,6 +140,13 @@ class Policy(nn.Module):
         _small_actions(fresh)
         self.generators[c] = fresh.to(device)
 
+    def embedding_cosine(self, x: torch.Tensor) -> float:
+        """Mean pairwise cosine of E over the states x (see `DTAILGAN.embedding_cosine`)."""
+        with torch.no_grad():
+            u = nn.functional.normalize(self.embedding(x), dim=1)
+            n, total = len(u), u.sum(0)
+            return float((total @ total - n) / max(n * (n - 1), 1))
+
     # -- NumPy forwards (rollouts, evaluation, reward labelling) --------------------------
 
     def critic_inputs(self, x: np.ndarray, c: int) -> np.ndarray:
