@@ -1,33 +1,8 @@
-"""Session 36 (as session 35's): a [bcinit-dapg1-ret1]-style source checkpoint adapted to the hammer with
-config fields changed (e.g. adapt_fresh_head=true), stopped after <stop> of a <total>-step
-phase (the linear schedule as in a <total> run); hammer and door on 100 held-out episodes.
-python runs/s36/fresh.py <source.pt> <name> <seed> <total> <stop> key=value ..."""
-import json, sys, time
-import torch
-from dtail.adaptation import Bernoulli, Never
-from dtail.agents import DTAILGAN
-from dtail.data import load_demos
-from dtail.eval import evaluate
-torch.set_num_threads(1)
-path, name, seed, total, stop, *kv = sys.argv[1:]
-seed, total, stop = int(seed), int(total), int(stop)
-agent = DTAILGAN.load(path, tensorboard_log=f"runs/s36/{name}/tb", verbose=0)
-lam = 0.1  # the experiment's Bernoulli λ; lam=0 reviews never
-for item in kv:
-    k, v = item.split("=")
-    if k == "lam":
-        lam = json.loads(v)
-        continue
-    setattr(agent.config, k, json.loads(v))
-ham = load_demos(f"runs/cache/demos/hammer-adroit-seed{seed + 1}-n15.npz")
-t = time.time()
-done = lambda a, stats: a.counters.phases["adapt"].env_steps < stop
-agent.adapt("hammer", ham, schedule=Bernoulli(lam, seed=seed) if lam else Never(), total_timesteps=total, callback=done)
-agent.save(f"runs/s36/{name}/adapt.pt")
-out = {"name": name, "source": path, "seed": seed, "total": total, "stop": stop, "changed": kv,
-       "env_steps": agent.counters.phases["adapt"].env_steps,
-       "hammer": evaluate(agent, "hammer", n_episodes=100, seed=seed, task="hammer").success_rate,
-       "door": evaluate(agent, "door", n_episodes=100, seed=seed, task="door").success_rate,
-       "wall_s": round(time.time() - t)}
-print(json.dumps(out))
-json.dump(out, open(f"runs/s36/{name}/out.json", "w"))
+"""Session 36: session 35's fresh.py (docs/result_files/s35/scripts/fresh.py) writing under
+runs/s36. python docs/result_files/s36/scripts/fresh.py <source.pt> <name> <seed> <total> <stop> key=value ..."""
+import os
+import runpy
+from pathlib import Path
+
+os.environ.setdefault("FRESH_OUT", "runs/s36")
+runpy.run_path(str(Path(__file__).parents[2] / "s35" / "scripts" / "fresh.py"), run_name="__main__")
