@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Session 36 (amended 16:15): after the warm-up screen, λ 0.3 and the reviews with DAPG weight 10,
+# Session 36 (amended 16:10): after the warm-up screen, λ 0.3 and the reviews with DAPG weight 10,
 # one at a time, from the worktree at 8ffe2d4.
 cd /work/run36b
 src=runs/s34/screen-dapg1-ls2_s50/checkpoints/source.pt
