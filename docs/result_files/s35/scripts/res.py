@@ -1,12 +1,15 @@
 """Session 35: the [bcinit-dapg1-ret1-fresh] rows: door before from session 34's result.json
-(the same source checkpoints), hammer and door after from this session's out.json."""
+(the same source checkpoints), hammer and door after from this session's out.json.
+python res.py [runs folder pattern, default runs/s35/fresh-ret1_s{s}]"""
 import json
+import sys
 import numpy as np
+pattern = sys.argv[1] if len(sys.argv) > 1 else "runs/s35/fresh-ret1_s{s}"
 rows = []
 for s in (0, 1, 2):
     r = json.load(open(f"runs/s34/bcinit-dapg1-ret1_s{s}/result.json"))
     m = next(iter(r["metrics"]["methods"].values()))
-    o = json.load(open(f"runs/s35/fresh-ret1_s{s}/out.json"))
+    o = json.load(open(pattern.format(s=s) + "/out.json"))
     b = m["source_before"]["success_rate"]
     rows.append((s, b, o["hammer"], o["door"], round(100 * (b - o["door"])), o["wall_s"]))
     print(f"| {s} | {100*b:.0f} % | {100*o['hammer']:.0f} % | {100*o['door']:.0f} % | {rows[-1][4]} pp | {o['wall_s']} s |")

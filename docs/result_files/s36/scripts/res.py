@@ -1,15 +1,7 @@
-"""Session 36: the [bcinit-dapg1-ret1-fresh-3M] rows: door before from session 34's result.json
-(the same source checkpoints), hammer and door after from this session's out.json."""
-import json
-import numpy as np
-rows = []
-for s in (0, 1, 2):
-    r = json.load(open(f"runs/s34/bcinit-dapg1-ret1_s{s}/result.json"))
-    m = next(iter(r["metrics"]["methods"].values()))
-    o = json.load(open(f"runs/s36/fresh3m-ret1_s{s}/out.json"))
-    b = m["source_before"]["success_rate"]
-    rows.append((s, b, o["hammer"], o["door"], round(100 * (b - o["door"])), o["wall_s"]))
-    print(f"| {s} | {100*b:.0f} % | {100*o['hammer']:.0f} % | {100*o['door']:.0f} % | {rows[-1][4]} pp | {o['wall_s']} s |")
-a = np.array([[100 * b, 100 * h, 100 * d, det] for _, b, h, d, det, _ in rows])
-mu, sd = a.mean(0), a.std(0, ddof=1)
-print("| mean | " + " | ".join(f"{x:.1f} ± {y:.1f}" for x, y in zip(mu, sd)) + " |")
+"""Session 36: the [bcinit-dapg1-ret1-fresh-3M] rows, by session 35's res.py on this session's runs."""
+import runpy
+import sys
+from pathlib import Path
+
+sys.argv[1:] = ["runs/s36/fresh3m-ret1_s{s}"]
+runpy.run_path(str(Path(__file__).parents[2] / "s35" / "scripts" / "res.py"), run_name="__main__")
