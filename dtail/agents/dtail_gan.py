@@ -73,9 +73,9 @@ class DTAILGANConfig(AdversarialConfig):
     the thesis)."""
     adapt_embedding_warmup: int = 0
     """With `learner: trpo`, while adapting: for the phase's first N env steps the new task's
-    TRPO steps move only its own G and log σ, not E (a linear probe before fine-tuning, as
-    LP-FT: a new G's first steps pull E where they move the earlier tasks' actions most);
-    reviews move E as before (0: off)."""
+    TRPO steps move only its own G and log σ, not E (as LP-FT's linear probe); reviews move E
+    as before (0: off; in its one screen the door held while E did, but the hammer never
+    started, docs/results.md "Session 36")."""
     contrastive_weight: float = 0.05
     """Weight of the contrastive loss (0: no contrastive step). The auxiliary step's Adam
     makes its size independent of this weight whenever the loss is the step's only term
